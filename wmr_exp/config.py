@@ -1,0 +1,207 @@
+"""Validated run configuration: the composed Hydra config checked against dataclass schemas.
+
+Every user mistake becomes one :class:`ConfigError` naming the key, the value and what
+is allowed, before any work starts.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from .core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from .core.disturbances import DISTURBANCES
+from .core.fields import choice, num, vector
+from .core.trajectories import TRAJECTORIES
+
+
+class ConfigError(ValueError):
+    """A bad config value: ``key``, ``value`` and what is ``allowed``."""
+
+    def __init__(self, key: str, value: Any, allowed: str):
+        self.key, self.value, self.allowed = key, value, allowed
+        super().__init__(f"config error: {key} = {value!r}: {allowed}")
+
+
+@dataclass
+class PlantConfig:
+    """Nominal physical parameters (section 5; r from SPEC §1) and the initial state."""
+
+    m: float = num(4.0, gt=0.0, unit="kg")
+    I: float = num(2.5, gt=0.0, unit="kg m^2")
+    b: float = num(0.25, gt=0.0, unit="m")
+    r: float = num(0.05, gt=0.0, unit="m")
+    q0: list = vector([1.0, 1.0, math.pi / 6], 3, unit="m, m, rad")
+    mu0: list = vector([0.0, 0.0], 2, unit="m/s, rad/s")
+
+
+@dataclass
+class SimConfig:
+    """Time stepping (SPEC §3), divergence guard, logging and metric tolerances."""
+
+    dt: float = num(1e-3, gt=0.0, le=0.1, unit="s")
+    duration: float = num(20.0, gt=0.0, unit="s")
+    mu_c_dot: str = choice("exact", ("exact", "backward"))
+    divergence_limit: float = num(1e4, gt=0.0)
+    log_rate_hz: float = num(50.0, ge=0.0, unit="Hz")
+    tol_pos: float = num(0.02, gt=0.0, unit="m")
+    tol_theta: float = num(0.02, gt=0.0, unit="rad")
+    tol_s: float = num(0.01, gt=0.0)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+
+@dataclass
+class ControllerConfig:
+    name: str
+    outer_kind: str
+    outer: Any
+    inner_kind: str
+    inner: Any
+
+
+@dataclass
+class RunConfig:
+    """Everything one run needs, validated."""
+
+    controller: ControllerConfig
+    trajectory_kind: str
+    trajectory: dict
+    disturbance: dict
+    plant: PlantConfig
+    sim: SimConfig
+    seed: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def _check_number(key, value, meta):
+    if value is None:
+        if meta.get("optional"):
+            return None
+        raise ConfigError(key, value, "a number is required")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, "must be a number")
+    if meta.get("integer"):
+        if float(value) != int(value):
+            raise ConfigError(key, value, "must be a whole number")
+        value = int(value)
+    elif not math.isfinite(value):
+        raise ConfigError(key, value, "must be finite")
+    unit = f" ({meta['unit']})" if meta.get("unit") else ""
+    for op, test, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
+                           ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
+        bound = meta.get(op)
+        if bound is not None and not test(value, bound):
+            raise ConfigError(key, value, f"must be {word} {bound:g}{unit}")
+    return value if meta.get("integer") else float(value)
+
+
+def check_dataclass(cls, data, path: str):
+    """Build ``cls`` from the mapping ``data``, checking keys, types and ranges."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(path, data, f"must be a mapping of {cls.__name__} keys")
+    known = {f.name: f for f in fields(cls)}
+    for key in data:
+        if key not in known:
+            allowed = ", ".join(known) or "(none)"
+            raise ConfigError(f"{path}.{key}", data[key], f"unknown key; allowed keys in {path}: {allowed}")
+    values = {}
+    for name, f in known.items():
+        key = f"{path}.{name}"
+        if name not in data:
+            continue
+        value, meta = data[name], f.metadata
+        if "choices" in meta:
+            if value not in meta["choices"]:
+                raise ConfigError(key, value, f"allowed: {', '.join(meta['choices'])}")
+        elif "length" in meta:
+            if not isinstance(value, (list, tuple)) or len(value) != meta["length"]:
+                raise ConfigError(key, value, f"must be a list of {meta['length']} numbers")
+            value = [_check_number(f"{key}[{i}]", v, {"ge": meta.get("ge")}) for i, v in enumerate(value)]
+        elif meta:
+            value = _check_number(key, value, meta)
+        values[name] = value
+    return cls(**values)
+
+
+def _check_trajectory(data):
+    kind = data.get("kind")
+    if kind not in TRAJECTORIES:
+        raise ConfigError("trajectory.kind", kind, f"allowed: {', '.join(TRAJECTORIES)}")
+    cls = TRAJECTORIES[kind]
+    params = {k: v for k, v in data.items() if k != "kind"}
+    sig = inspect.signature(cls)
+    allowed = [p for p in sig.parameters if p != "self"]
+    for key, value in params.items():
+        if key not in allowed:
+            raise ConfigError(f"trajectory.{key}", value,
+                              f"unknown key for trajectory {kind}; allowed: {', '.join(allowed)}")
+        if isinstance(value, bool):
+            raise ConfigError(f"trajectory.{key}", value, "must not be a boolean")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"trajectory.{key}", value, "must be finite")
+    for name, p in sig.parameters.items():
+        if p.default is inspect.Parameter.empty and name not in params:
+            raise ConfigError(f"trajectory.{name}", None, f"required for trajectory {kind}")
+    try:
+        traj = cls(**params)
+    except (ValueError, TypeError, OSError) as exc:
+        raise ConfigError("trajectory", params, str(exc)) from None
+    return kind, params, traj
+
+
+def validate(cfg: dict) -> tuple[RunConfig, Any]:
+    """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
+    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "seed", "sweep", "run", "cache"}
+    for key in cfg:
+        if key not in allowed_top:
+            raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")
+    seed = cfg.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("seed", seed, "must be a whole number >= 0")
+    ctrl = cfg.get("controller") or {}
+    for part, registry in (("outer", OUTER_PARAMS), ("inner", INNER_PARAMS)):
+        if not isinstance(ctrl.get(part), dict) or ctrl[part].get("kind") not in registry:
+            value = ctrl.get(part, {}).get("kind") if isinstance(ctrl.get(part), dict) else ctrl.get(part)
+            raise ConfigError(f"controller.{part}.kind", value, f"allowed: {', '.join(registry)}")
+    for key in ctrl:
+        if key not in ("name", "outer", "inner"):
+            raise ConfigError(f"controller.{key}", ctrl[key], "unknown key; allowed keys in controller: name, outer, inner")
+    outer_kind, inner_kind = ctrl["outer"]["kind"], ctrl["inner"]["kind"]
+    outer = check_dataclass(OUTER_PARAMS[outer_kind], {k: v for k, v in ctrl["outer"].items() if k != "kind"},
+                            "controller.outer")
+    inner = check_dataclass(INNER_PARAMS[inner_kind], {k: v for k, v in ctrl["inner"].items() if k != "kind"},
+                            "controller.inner")
+    controller = ControllerConfig(str(ctrl.get("name", f"{outer_kind}+{inner_kind}")),
+                                  outer_kind, outer, inner_kind, inner)
+    traj_data = cfg.get("trajectory")
+    if not isinstance(traj_data, dict):
+        raise ConfigError("trajectory", traj_data, f"must select a trajectory; allowed: {', '.join(TRAJECTORIES)}")
+    traj_kind, traj_params, traj = _check_trajectory(traj_data)
+    dist = cfg.get("disturbance") or {}
+    if not isinstance(dist, dict):
+        raise ConfigError("disturbance", dist, "must be a mapping name -> part")
+    parts = {}
+    for name, part in dist.items():
+        if not isinstance(part, dict) or part.get("kind") not in DISTURBANCES:
+            value = part.get("kind") if isinstance(part, dict) else part
+            raise ConfigError(f"disturbance.{name}.kind", value, f"allowed: {', '.join(DISTURBANCES)}")
+        params = {k: v for k, v in part.items() if k != "kind"}
+        parts[name] = check_dataclass(DISTURBANCES[part["kind"]], params, f"disturbance.{name}")
+    plant = check_dataclass(PlantConfig, cfg.get("plant"), "plant")
+    sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")
+    if sim.duration < sim.dt:
+        raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")
+    if abs(sim.n_steps * sim.dt - sim.duration) > 1e-9 * max(1.0, sim.duration):
+        raise ConfigError("sim.duration", sim.duration, f"must be a whole number of steps sim.dt = {sim.dt:g} s")
+    extra = {k: cfg[k] for k in ("sweep", "run", "cache") if k in cfg}
+    run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, seed, extra)
+    return run, traj
+
+

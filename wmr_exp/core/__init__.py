@@ -1,0 +1,1 @@
+"""Core numerics of wmr_exp: model, controllers, simulation and metrics."""

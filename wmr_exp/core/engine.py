@@ -1,0 +1,217 @@
+"""The simulation engine (SPEC §3): zero-order-hold control at dt, RK4 plant.
+
+`simulate_kernel` is one compiled loop over control periods. At each sample t_k the
+controller reads the (noisy) measurement, computes mu_c (outer loop), mu_c' and the
+torque (inner loop); the torque is held over [t_k, t_k + dt] while the plant is
+advanced by one classical RK4 step; the surface integrals and adaptive estimates are
+advanced once per period by forward Euler. Everything time-dependent that does not
+depend on the state (reference, external disturbance, plant mass and inertia) comes
+in as arrays sampled on a half-step grid, so RK4 stages see exact values.
+"""
+
+from math import isfinite, sqrt
+
+import numpy as np
+from numba import njit
+
+from .controllers.asmc import adaptation_rate, asmc_accel
+from .controllers.classic_smc import smc_accel
+from .controllers.kanayama import kanayama_outer
+from .controllers.paper_kinematic import paper_outer
+from .controllers.velocity_loop import velocity_accel
+from .model import g_inverse, plant_rhs, sign, tracking_error
+
+COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e",
+           "v", "omega", "v_c", "omega_c", "dv_c", "domega_c", "tau_1", "tau_2",
+           "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
+STATUS_OK, STATUS_DIVERGED = 0, 1
+MU_C_DOT_EXACT, MU_C_DOT_BACKWARD = 0, 1
+# reference array columns
+REF_COLUMNS = ("x_r", "y_r", "theta_r", "v_r", "dv_r", "ddv_r", "omega_r", "domega_r")
+
+
+@njit(cache=True)
+def _outer(kind, op, x_e, y_e, th_e, v, w, ref, j):
+    v_r, dv_r, ddv_r, w_r, dw_r = ref[j, 3], ref[j, 4], ref[j, 5], ref[j, 6], ref[j, 7]
+    if kind == 0:
+        return paper_outer(x_e, y_e, th_e, v, w, v_r, dv_r, ddv_r, w_r, dw_r, op[0], op[1])
+    return kanayama_outer(x_e, y_e, th_e, v, w, v_r, dv_r, w_r, dw_r, op[0], op[1], op[2])
+
+
+@njit(cache=True)
+def _ideal_rhs(outer_kind, op, ref, j, x, y, th):
+    """Kinematics (4) with mu = mu_c exactly (the ideal inner loop)."""
+    x_e, y_e, th_e = tracking_error(x, y, th, ref[j, 0], ref[j, 1], ref[j, 2])
+    # mu = mu_c, so (7) is evaluated with v = v_c; v, omega enter (15) only via mu_c'
+    v_c, w_c, _, _ = _outer(outer_kind, op, x_e, y_e, th_e, 0.0, 0.0, ref, j)
+    return plant_rhs(th, v_c, w_c, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0)[:3], v_c, w_c
+
+
+@njit(cache=True)
+def _friction(v, w, fr):
+    """Viscous plus Coulomb friction, added to tau_d_bar (SPEC §1)."""
+    return fr[0] * v + fr[1] * sign(v), fr[2] * w + fr[3] * sign(w)
+
+
+@njit(cache=True)
+def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_true,
+                    friction, tau_max, noise, use_noise, nominal,
+                    outer_kind, op, inner_kind, ip, mu_c_dot_mode,
+                    state0, xi_init, limit, out):
+    """Run n control periods; fill out[col, k] (see COLUMNS). Returns (n_done, status).
+
+    ref: (ref_stride * n + 1, 8) reference on a grid of step dt / ref_stride;
+    d_ext, m_true, i_true: on the half-step grid (2 n + 1 samples);
+    noise: (n, 5) measurement noise on (x, y, theta, v, omega) when use_noise.
+    nominal: (m, I, b, r) of the controller's model. op / ip: loop parameters.
+    """
+    m_n, i_n, b_n, r_n = nominal[0], nominal[1], nominal[2], nominal[3]
+    x, y, th, v, w = state0[0], state0[1], state0[2], state0[3], state0[4]
+    xi0, xi1, xi2 = xi_init[0], xi_init[1], xi_init[2]
+    ideal = inner_kind == 3
+    if ideal:
+        v, w = 0.0, 0.0
+    i11 = i12 = i21 = i22 = 0.0  # surface integrals
+    ve0 = we0 = 0.0
+    v_c_prev = w_c_prev = 0.0
+    nan = np.nan
+    for k in range(n):
+        t = k * dt
+        jr = ref_stride * k
+        xm, ym, thm, vm, wm = x, y, th, v, w
+        if use_noise:
+            xm += noise[k, 0]
+            ym += noise[k, 1]
+            thm += noise[k, 2]
+            vm += noise[k, 3]
+            wm += noise[k, 4]
+        x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[jr, 0], ref[jr, 1], ref[jr, 2])
+        if ideal:
+            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, 0.0, 0.0, ref, jr)
+            vm, wm = v_c, w_c
+            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, vm, wm, ref, jr)
+            v, w = v_c, w_c
+        else:
+            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, vm, wm, ref, jr)
+        if mu_c_dot_mode == 1:
+            if k == 0:
+                dv_c, dw_c = 0.0, 0.0
+            else:
+                dv_c, dw_c = (v_c - v_c_prev) / dt, (w_c - w_c_prev) / dt
+        v_c_prev, w_c_prev = v_c, w_c
+        ve, we = v_c - vm, w_c - wm
+        s1 = s2 = nan
+        d_hat = nan
+        tau1 = tau2 = nan
+        qn = sqrt(xm * xm + ym * ym + thm * thm)
+        dqn2 = vm * vm + wm * wm
+        if inner_kind == 0:  # ASMC (18)-(23)
+            if k == 0:
+                ve0, we0 = ve, we
+            beta1, beta2, eps1, eps2 = ip[0], ip[1], ip[4], ip[5]
+            s1 = ve - ve0 + beta1 * i11 + beta2 * i21
+            s2 = we - we0 + beta1 * i12 + beta2 * i22
+            a_v, a_w, d_hat = asmc_accel(ve, we, s1, s2, dv_c, dw_c, xi0, xi1, xi2, qn, dqn2,
+                                         beta1, beta2, ip[2], ip[3], eps1, eps2, ip[6], ip[7])
+            tau1, tau2 = g_inverse(a_v, a_w, m_n, i_n, b_n, r_n)
+            # forward Euler of the integrals in (18)
+            i11 += dt * abs(ve) ** eps1 * sign(ve)
+            i12 += dt * abs(we) ** eps1 * sign(we)
+            i21 += dt * abs(ve) ** eps2 * sign(ve)
+            i22 += dt * abs(we) ** eps2 * sign(we)
+        elif inner_kind == 1:  # classic SMC
+            s1 = ve + ip[0] * i11
+            s2 = we + ip[0] * i12
+            a_v, a_w = smc_accel(ve, we, s1, s2, dv_c, dw_c, ip[0], ip[1], ip[2])
+            tau1, tau2 = g_inverse(a_v, a_w, m_n, i_n, b_n, r_n)
+            i11 += dt * ve
+            i12 += dt * we
+        elif inner_kind == 2:  # plain velocity loop
+            a_v, a_w = velocity_accel(ve, we, dv_c, dw_c, ip[0])
+            tau1, tau2 = g_inverse(a_v, a_w, m_n, i_n, b_n, r_n)
+        if not ideal:
+            if tau1 > tau_max:
+                tau1 = tau_max
+            elif tau1 < -tau_max:
+                tau1 = -tau_max
+            if tau2 > tau_max:
+                tau2 = tau_max
+            elif tau2 < -tau_max:
+                tau2 = -tau_max
+        j0 = 2 * k
+        fv, fw = _friction(v, w, friction)
+        # record sample k (true posture and errors; controller internals)
+        ex, ey, eth = tracking_error(x, y, th, ref[jr, 0], ref[jr, 1], ref[jr, 2])
+        out[0, k] = t
+        out[1, k] = x
+        out[2, k] = y
+        out[3, k] = th
+        out[4, k] = ref[jr, 0]
+        out[5, k] = ref[jr, 1]
+        out[6, k] = ref[jr, 2]
+        out[7, k] = ex
+        out[8, k] = ey
+        out[9, k] = eth
+        out[10, k] = v
+        out[11, k] = w
+        out[12, k] = v_c
+        out[13, k] = w_c
+        out[14, k] = dv_c
+        out[15, k] = dw_c
+        out[16, k] = tau1
+        out[17, k] = tau2
+        out[18, k] = s1
+        out[19, k] = s2
+        out[20, k] = xi0
+        out[21, k] = xi1
+        out[22, k] = xi2
+        out[23, k] = d_hat
+        out[24, k] = d_ext[j0, 0] + fv
+        out[25, k] = d_ext[j0, 1] + fw
+        if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
+                and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit
+                and (ideal or (isfinite(tau1) and isfinite(tau2)))):
+            return k, 1
+        # adaptive estimates, forward Euler (22) / (31)-(33)
+        if inner_kind == 0:
+            r0, r1, r2 = adaptation_rate(s1, s2, qn, dqn2, int(ip[8]), ip[9])
+            xi0 += dt * r0
+            xi1 += dt * r1
+            xi2 += dt * r2
+        # RK4 over [t_k, t_k + dt] with the torque held
+        if ideal:
+            h = ref_stride // 2
+            k1, _, _ = _ideal_rhs(outer_kind, op, ref, jr, x, y, th)
+            k2, _, _ = _ideal_rhs(outer_kind, op, ref, jr + h,
+                                  x + 0.5 * dt * k1[0], y + 0.5 * dt * k1[1], th + 0.5 * dt * k1[2])
+            k3, _, _ = _ideal_rhs(outer_kind, op, ref, jr + h,
+                                  x + 0.5 * dt * k2[0], y + 0.5 * dt * k2[1], th + 0.5 * dt * k2[2])
+            k4, _, _ = _ideal_rhs(outer_kind, op, ref, jr + ref_stride,
+                                  x + dt * k3[0], y + dt * k3[1], th + dt * k3[2])
+            x += dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+            y += dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+            th += dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+            continue
+        f0, t0 = fv + d_ext[j0, 0], fw + d_ext[j0, 1]
+        a = plant_rhs(th, v, w, tau1, tau2, m_true[j0], i_true[j0], b_true, r_true, f0, t0)
+        hx, hy, hth, hv, hw = (x + 0.5 * dt * a[0], y + 0.5 * dt * a[1], th + 0.5 * dt * a[2],
+                               v + 0.5 * dt * a[3], w + 0.5 * dt * a[4])
+        fv, fw = _friction(hv, hw, friction)
+        b2 = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
+                       fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
+        hx, hy, hth, hv, hw = (x + 0.5 * dt * b2[0], y + 0.5 * dt * b2[1], th + 0.5 * dt * b2[2],
+                               v + 0.5 * dt * b2[3], w + 0.5 * dt * b2[4])
+        fv, fw = _friction(hv, hw, friction)
+        c = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
+                      fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
+        hx, hy, hth, hv, hw = (x + dt * c[0], y + dt * c[1], th + dt * c[2],
+                               v + dt * c[3], w + dt * c[4])
+        fv, fw = _friction(hv, hw, friction)
+        d = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 2], i_true[j0 + 2], b_true, r_true,
+                      fv + d_ext[j0 + 2, 0], fw + d_ext[j0 + 2, 1])
+        x += dt / 6.0 * (a[0] + 2.0 * b2[0] + 2.0 * c[0] + d[0])
+        y += dt / 6.0 * (a[1] + 2.0 * b2[1] + 2.0 * c[1] + d[1])
+        th += dt / 6.0 * (a[2] + 2.0 * b2[2] + 2.0 * c[2] + d[2])
+        v += dt / 6.0 * (a[3] + 2.0 * b2[3] + 2.0 * c[3] + d[3])
+        w += dt / 6.0 * (a[4] + 2.0 * b2[4] + 2.0 * c[4] + d[4])
+    return n, 0

@@ -1,0 +1,63 @@
+"""From a validated run config to time series and metrics (no I/O)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controllers import INNER_KINDS, OUTER_KINDS
+from .disturbances import Scenario, apply_disturbances
+from .engine import COLUMNS, MU_C_DOT_BACKWARD, MU_C_DOT_EXACT, simulate_kernel
+from .metrics import METRIC_NAMES, run_metrics
+
+
+@dataclass
+class SimResult:
+    """Series at every control sample (keys: engine.COLUMNS), status and metrics."""
+
+    series: dict
+    status: str
+    metrics: dict
+    drawn: dict = field(default_factory=dict)
+    n_steps: int = 0
+
+
+def reference_array(traj, dt: float, n: int, stride: int) -> np.ndarray:
+    """Reference (x_r, y_r, theta_r, v_r, v_r', v_r'', omega_r, omega_r') on t = j dt / stride."""
+    t = np.arange(stride * n + 1) * (dt / stride)
+    r = traj.evaluate(t)
+    out = np.empty((t.size, 8))
+    for j, col in enumerate((r.x_r, r.y_r, r.theta_r, r.v_r, r.dv_r, r.ddv_r, r.omega_r, r.domega_r)):
+        out[:, j] = col
+    return out
+
+
+def simulate(run, traj) -> SimResult:
+    """Simulate one run (SPEC §3) and compute its metrics (SPEC §6) from full-rate signals."""
+    sim, plant, ctrl = run.sim, run.plant, run.controller
+    n, dt = sim.n_steps, sim.dt
+    ideal = ctrl.inner_kind == "ideal"
+    stride = 2 if ideal else 1
+    ref = reference_array(traj, dt, n, stride)
+    sc = Scenario.nominal(dt, n, plant.m, plant.I, plant.b, plant.r)
+    apply_disturbances(sc, run.disturbance, run.seed)
+    noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
+    xi_init = np.array(getattr(ctrl.inner, "xi_init", [0.0, 0.0, 0.0]), dtype=float)
+    out = np.empty((len(COLUMNS), n))
+    n_done, status = simulate_kernel(
+        n, dt, ref, stride, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
+        sc.friction, sc.tau_max, noise, sc.noise is not None,
+        np.array([plant.m, plant.I, plant.b, plant.r]),
+        OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array(), INNER_KINDS[ctrl.inner_kind], ctrl.inner.array(),
+        MU_C_DOT_BACKWARD if sim.mu_c_dot == "backward" else MU_C_DOT_EXACT,
+        np.array([*plant.q0, *plant.mu0], dtype=float), xi_init, sim.divergence_limit, out)
+    keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
+    series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
+    if status:
+        metrics = {name: math.nan for name in METRIC_NAMES}
+        metrics["t_diverged"] = float(series["t"][-1])
+        return SimResult(series, "diverged", metrics, sc.drawn, n)
+    metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s)
+    return SimResult(series, "ok", metrics, sc.drawn, n)
