@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -45,7 +46,6 @@ class SimConfig:
     duration: float = num(20.0, gt=0.0, unit="s")
     mu_c_dot: str = choice("exact", ("exact", "backward"))
     divergence_limit: float = num(1e4, gt=0.0)
-    log_rate_hz: float = num(50.0, ge=0.0, unit="Hz")
     tol_pos: float = num(0.02, gt=0.0, unit="m")
     tol_theta: float = num(0.02, gt=0.0, unit="rad")
     tol_s: float = num(0.01, gt=0.0)
@@ -53,6 +53,15 @@ class SimConfig:
     @property
     def n_steps(self) -> int:
         return int(round(self.duration / self.dt))
+
+
+@dataclass
+class OutputConfig:
+    """What a run writes: series precision in timeseries.parquet, the MCAP and its log rate."""
+
+    series_dtype: str = choice("float32", ("float32", "float64"))
+    mcap: bool = field(default=True, metadata=dict(boolean=True))
+    log_rate_hz: float = num(50.0, ge=0.0, unit="Hz")
 
 
 @dataclass
@@ -74,6 +83,7 @@ class RunConfig:
     disturbance: dict
     plant: PlantConfig
     sim: SimConfig
+    output: OutputConfig = field(default_factory=OutputConfig)
     seed: int = 0
     extra: dict = field(default_factory=dict)
 
@@ -117,7 +127,10 @@ def check_dataclass(cls, data, path: str):
         if name not in data:
             continue
         value, meta = data[name], f.metadata
-        if "choices" in meta:
+        if meta.get("boolean"):
+            if not isinstance(value, bool):
+                raise ConfigError(key, value, "must be true or false")
+        elif "choices" in meta:
             if value not in meta["choices"]:
                 raise ConfigError(key, value, f"allowed: {', '.join(meta['choices'])}")
         elif "length" in meta:
@@ -152,13 +165,17 @@ def _check_trajectory(data):
     try:
         traj = cls(**params)
     except (ValueError, TypeError, OSError) as exc:
-        raise ConfigError("trajectory", params, str(exc)) from None
+        text = str(exc)
+        named = [p for p in allowed if re.search(rf"\b{re.escape(p)}\b", text)]
+        key = named[0] if named else ("path" if "path" in allowed else "")
+        value = params.get(key, sig.parameters[key].default if key in sig.parameters else None)
+        raise ConfigError(f"trajectory.{key}" if key else "trajectory", value, text) from None
     return kind, params, traj
 
 
 def validate(cfg: dict) -> tuple[RunConfig, Any]:
     """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
-    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "seed", "sweep", "run", "cache"}
+    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache"}
     for key in cfg:
         if key not in allowed_top:
             raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")
@@ -196,12 +213,13 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
         parts[name] = check_dataclass(DISTURBANCES[part["kind"]], params, f"disturbance.{name}")
     plant = check_dataclass(PlantConfig, cfg.get("plant"), "plant")
     sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")
+    output = check_dataclass(OutputConfig, cfg.get("output"), "output")
     if sim.duration < sim.dt:
         raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")
     if abs(sim.n_steps * sim.dt - sim.duration) > 1e-9 * max(1.0, sim.duration):
         raise ConfigError("sim.duration", sim.duration, f"must be a whole number of steps sim.dt = {sim.dt:g} s")
     extra = {k: cfg[k] for k in ("sweep", "run", "cache") if k in cfg}
-    run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, seed, extra)
+    run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, extra)
     return run, traj
 
 

@@ -1,0 +1,34 @@
+# wmr_exp — every target sets itself up: a local .venv with the package and its test tools.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: run paper test bench sysdeps clean-outputs
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+# Debian tools used by the report tests (headless Chromium, poppler); skipped when not root.
+sysdeps:
+	@if command -v chromium >/dev/null && command -v pdftotext >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium poppler-utils >/dev/null) \
+	  || echo "sysdeps: could not install chromium/poppler-utils; the tests that need them will skip"; \
+	else echo "sysdeps: chromium/poppler-utils missing and not root; the tests that need them will skip"; fi
+
+# The main job: the paper preset run (SPEC defaults).
+run: $(STAMP)
+	$(PY) -m wmr_exp
+
+test: $(STAMP) sysdeps
+	$(PY) -m pytest -q -n 2
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench.py
+
+clean-outputs:
+	find outputs -mindepth 1 ! -name .gitkeep -exec rm -rf {} +

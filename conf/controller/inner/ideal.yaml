@@ -1,0 +1,2 @@
+# mu = mu_c exactly: the kinematic model alone (outer-loop studies).
+kind: ideal

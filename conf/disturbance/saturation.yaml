@@ -1,0 +1,3 @@
+saturation:
+  kind: saturation
+  tau_max: 2.0  # N m per wheel

@@ -1,0 +1,256 @@
+"""Composing configs, running one simulation, and writing its folder."""
+
+from __future__ import annotations
+
+import copy
+import functools
+import math
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from .config import ConfigError, RunConfig, validate
+from .core.metrics import METRIC_NAMES
+from .core.simulate import SimResult, simulate
+from .io.run_files import METRICS, PROVENANCE, TIMESERIES, write_json, write_timeseries
+from .provenance import provenance
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
+
+
+def group_options(group: str) -> list[str]:
+    """Options of a config group, from the conf/ tree."""
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
+    """Turn a Hydra/OmegaConf composition error into one ConfigError line."""
+    msg = str(exc)
+    m = re.search(r"Could not find '([^']+)'", msg) or re.search(r"Could not load '([^']+)'", msg)
+    if isinstance(exc, MissingConfigException) or m:
+        path = m.group(1) if m else ""
+        group, _, option = path.rpartition("/")
+        if group in GROUPS or (CONF_DIR / group).is_dir():
+            return ConfigError(group.replace("/", "/"), option, f"unknown option; allowed: {', '.join(group_options(group))}")
+    m = re.search(r"Could not override '([^']+)'", msg)
+    if m:
+        key = m.group(1)
+        value = next((o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0] == key), None)
+        if "To append to your config" in msg or "not in struct" in msg:
+            parent = key.rpartition(".")[0]
+            return ConfigError(key, value, f"unknown key{(' in ' + parent) if parent else ''}"
+                                           f"{_allowed_keys(parent, overrides, key)} (add a new key with '+')")
+        return ConfigError(key, value, msg.splitlines()[-1].strip())
+    m = re.search(r"Error parsing override '([^']+)'", msg)
+    if m:
+        return ConfigError(m.group(1), None, "cannot parse this override (use key=value)")
+    first = msg.strip().splitlines()[0] if msg.strip() else type(exc).__name__
+    return ConfigError("overrides", " ".join(overrides), first)
+
+
+def _allowed_keys(parent: str, overrides: list[str], bad_key: str) -> str:
+    rest = [o for o in overrides if o.split("=", 1)[0] != bad_key]
+    try:
+        cfg = _compose(rest)
+        node = OmegaConf.select(cfg, parent) if parent else cfg
+        if isinstance(node, DictConfig):
+            return "; allowed: " + ", ".join(str(k) for k in node.keys())
+    except Exception:  # noqa: BLE001 - best effort only
+        pass
+    return ""
+
+
+def _compose(overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides), return_hydra_config=return_hydra_config)
+
+
+def compose_config(overrides=(), return_hydra_config: bool = False) -> DictConfig:
+    """Compose conf/config.yaml with Hydra overrides (full Hydra); raise ConfigError on any mistake."""
+    overrides = list(overrides)
+    try:
+        return _compose(overrides, return_hydra_config)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise _explain(exc, overrides) from None
+
+
+def to_plain(cfg: DictConfig) -> dict:
+    """Resolved plain dict of the job config (without the hydra node)."""
+    data = OmegaConf.to_container(cfg, resolve=True)
+    data.pop("hydra", None)
+    return data
+
+
+_PARSER = OverridesParser.create()
+
+
+def _is_group(key: str) -> bool:
+    return "/" in key or key.startswith("hydra") or (CONF_DIR / key).is_dir()
+
+
+@functools.lru_cache(maxsize=64)
+def _compose_groups(group_overrides: tuple) -> dict:
+    return to_plain(compose_config(list(group_overrides)))
+
+
+def _walk(data: dict, key: str, create: bool):
+    parts = key.split(".")
+    node = data
+    for i, p in enumerate(parts[:-1]):
+        if not isinstance(node, dict) or p not in node:
+            if create and isinstance(node, dict):
+                node[p] = {}
+            else:
+                return None, parts[:i + 1]
+        node = node[p]
+    return node, parts
+
+
+def _keys_of(data: dict, path: list) -> str:
+    node = data
+    for p in path:
+        node = node.get(p) if isinstance(node, dict) else None
+    return ", ".join(map(str, node)) if isinstance(node, dict) else "(not a mapping)"
+
+
+def compose_plain(overrides=()) -> dict:
+    """Compose to a plain dict, fast: group choices are composed by Hydra once and cached,
+    then value overrides (key=v, +key=v, ++key=v, ~key) are applied as Hydra would."""
+    overrides = list(overrides)
+    try:
+        parsed = _PARSER.parse_overrides(overrides)
+    except HydraException as exc:
+        raise ConfigError("overrides", " ".join(overrides), str(exc).splitlines()[0]) from None
+    groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group))
+    data = copy.deepcopy(_compose_groups(groups))
+    for o in parsed:
+        key = o.key_or_group
+        if _is_group(key):
+            continue
+        if o.is_sweep_override():
+            raise ConfigError(key, o.input_line.split("=", 1)[-1], "a sweep; run() takes one value per key (sweep with -m)")
+        node, parts = _walk(data, key, create=o.is_add() or o.is_force_add())
+        leaf = parts[-1]
+        parent = ".".join(parts[:-1])
+        if node is None or not isinstance(node, dict):
+            raise ConfigError(".".join(parts), o.value(), f"no such key; allowed keys in {parent or 'the config'}: "
+                                                          f"{_keys_of(data, parts[:-1])}")
+        if o.is_delete():
+            if leaf not in node:
+                raise ConfigError(key, None, f"cannot delete: no such key; allowed keys: {', '.join(node)}")
+            del node[leaf]
+        elif o.is_force_add():
+            node[leaf] = o.value()
+        elif o.is_add():
+            if leaf in node:
+                raise ConfigError(key, o.value(), f"already set; override it without '+' (or force with '++')")
+            node[leaf] = o.value()
+        else:
+            if leaf not in node:
+                raise ConfigError(key, o.value(), f"unknown key; allowed keys in {parent or 'the config'}: "
+                                                  f"{', '.join(map(str, node))} (add a new one with '+')")
+            node[leaf] = o.value()
+    _check_missing(data, "")
+    return data
+
+
+def _check_missing(node, path):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            _check_missing(v, f"{path}.{k}" if path else str(k))
+    elif node == "???":
+        raise ConfigError(path, "???", "a value is required here")
+
+
+@dataclass
+class RunResult:
+    """One run: ``timeseries`` (DataFrame, SPEC §7 columns), ``metrics`` (dict), ``config``."""
+
+    timeseries: pd.DataFrame
+    metrics: dict
+    config_dict: dict
+    status: str
+    run_config: RunConfig
+    sim: SimResult
+
+    @property
+    def config(self) -> DictConfig:
+        """The resolved config as an OmegaConf DictConfig."""
+        return OmegaConf.create(self.config_dict)
+
+
+def execute(cfg: dict) -> tuple[RunConfig, SimResult]:
+    """Validate then simulate a composed config (plain dict)."""
+    run_cfg, traj = validate(cfg)
+    return run_cfg, simulate(run_cfg, traj)
+
+
+def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: str = "") -> dict:
+    rec = {**sim.metrics, "status": sim.status, "controller": run_cfg.controller.name,
+           "seed": run_cfg.seed, "wall_time": wall_time, "error": error}
+    rec.update({f"drawn_{k}": v for k, v in sim.drawn.items()})
+    return rec
+
+
+def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
+              overrides: list[str], wall_time: float) -> None:
+    """Write a run's folder: timeseries.parquet, provenance.json, .hydra/ (if absent), metrics.json last."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    hydra_dir = out_dir / ".hydra"
+    if not (hydra_dir / "config.yaml").exists():
+        hydra_dir.mkdir(exist_ok=True)
+        (hydra_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        (hydra_dir / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+    write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
+    write_json(out_dir / PROVENANCE, provenance(run_cfg.seed, list(overrides)))
+    write_json(out_dir / METRICS, metrics_record(run_cfg, sim, wall_time))
+
+
+def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
+                 wall_time: float) -> None:
+    """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "error.txt").write_text(trace)
+    ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
+    rec = {name: math.nan for name in METRIC_NAMES}
+    rec.update(status="failed", error=error, controller=ctrl.get("name", ""), seed=cfg.get("seed", 0),
+               wall_time=wall_time)
+    write_json(out_dir / METRICS, rec)
+
+
+def run(overrides=(), output_dir: str | None = None) -> RunResult:
+    """Run one simulation from Hydra overrides, e.g. ``run(["controller=no_adapt"])``.
+
+    Parameters
+    ----------
+    overrides : sequence of str
+        Hydra overrides on ``conf/config.yaml``.
+    output_dir : str, optional
+        If given, the run's files (SPEC §7) are written there; otherwise nothing is written.
+
+    Returns
+    -------
+    RunResult
+        ``.timeseries`` (pandas DataFrame, one row per control sample), ``.metrics``, ``.config``.
+    """
+    t0 = time.perf_counter()
+    overrides = list(overrides)
+    cfg = compose_plain(overrides)
+    run_cfg, sim = execute(cfg)
+    wall = time.perf_counter() - t0
+    if output_dir is not None:
+        write_run(Path(output_dir), cfg, run_cfg, sim, overrides, wall)
+    ts = pd.DataFrame(sim.series, copy=False)
+    return RunResult(ts, dict(sim.metrics), cfg, sim.status, run_cfg, sim)

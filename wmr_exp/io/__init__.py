@@ -1,0 +1,1 @@
+"""Input/output: writers for run artefacts (MCAP recordings, Foxglove layouts)."""

@@ -1,0 +1,660 @@
+"""Write one simulation run as an MCAP recording that opens in Foxglove as it is.
+
+Public API
+----------
+``write_run_mcap(path, ts, *, config_yaml, provenance, log_rate_hz=50.0, frame_id="world")``
+    Write the run's time series ``ts`` (one row per control sample, SI units) to ``path``.
+``foxglove_layout() -> dict``
+    A Foxglove layout (3D panel + Plot panels) for these recordings; it is also stored in
+    every MCAP as the attachment ``foxglove_layout.json``.
+``TOPICS``
+    Topic name -> schema name of everything the writer may emit.
+
+What is in the file
+-------------------
+All messages are JSON (message encoding ``json``); every schema record has schema encoding
+``jsonschema``.  Log and publish times are integer nanoseconds of *simulated* time
+(``round(t * 1e9)``), non-decreasing.  Rows are decimated to ``log_rate_hz`` (see
+:func:`decimation_indices`); the last row is always logged.
+
+======================  ========================  ==========================================
+topic                   schema                    content
+======================  ========================  ==========================================
+``/robot/pose``         foxglove.PoseInFrame      robot pose (x, y, yaw=theta) in ``frame_id``
+``/reference/pose``     foxglove.PoseInFrame      reference pose (x_ref, y_ref, theta_ref)
+``/tf``                 foxglove.FrameTransform   ``frame_id`` -> ``robot``
+``/paths``              foxglove.SceneUpdate      LINE_STRIP entities ``reference_path``
+                                                  (complete, from the first message on) and
+                                                  ``robot_path`` (grows): 11 messages at
+                                                  evenly spaced logged rows, first and last
+``/reference/path``     foxglove.PosesInFrame     the whole reference path, once, at t0
+``/errors``             wmr_exp.Errors            x_e, y_e [m], theta_e [rad],
+                                                  e_pos = hypot(x_e, y_e) [m]
+``/velocity``           wmr_exp.Velocity          v, v_c [m/s], omega, omega_c [rad/s]
+``/torque``             wmr_exp.Torque            tau_1, tau_2 [N m]
+``/sliding``            wmr_exp.Sliding           s_1, s_2
+``/adaptive``           wmr_exp.Adaptive          xi_0, xi_1, xi_2, d_hat
+``/disturbance``        wmr_exp.Disturbance       d_1 [N], d_2 [N m]
+======================  ========================  ==========================================
+
+The ``foxglove.*`` schemas are Foxglove's published JSON schemas, vendored byte for byte in
+``wmr_exp/io/foxglove_schemas/`` (see the README there) and embedded verbatim in the MCAP.
+
+Plain (``wmr_exp.*``) messages carry ``"timestamp": {"sec", "nsec"}`` (simulated time, the
+same value as the log time) and ``"t"`` (simulated time in seconds, float), then their fields.
+A non-finite value (NaN, +-inf) is written as JSON ``null`` (JSON has no NaN); the schemas allow
+``null`` for every field.  A plain topic whose fields are all missing from ``ts`` or all NaN
+(e.g. ``/sliding`` for a controller without sliding variables) is not written at all.
+Numbers are written with 10 significant digits (``%.10g``; relative error <= 5e-11) -- the
+MCAP is for viewing, ``timeseries.parquet`` keeps full precision.  Each message's MCAP
+sequence number is the index of its logged row; a path line or ``/reference/path`` holds at
+most 2000 points (evenly thinned beyond that).
+Rows whose pose (x, y, theta) is not finite are left out of ``/robot/pose``, ``/tf`` and
+``robot_path`` (and likewise for the reference topics), since the Foxglove schemas need numbers.
+
+Attachments: ``config.yaml`` (``application/yaml``, the resolved config) and
+``foxglove_layout.json`` (``application/json``).  Metadata records: ``provenance`` (the
+caller's dict, values coerced to ``str``) and ``wmr_exp`` (``format_version`` = "1" and a few
+facts about the decimation).  Attachment times are fixed (create_time 0, log_time = first
+logged time) so that the same inputs give the same bytes.
+
+The file is written to ``path + ".tmp"`` and moved onto ``path`` with :func:`os.replace`.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import os
+import struct
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from mcap.writer import Writer
+
+__all__ = [
+    "FORMAT_VERSION",
+    "TOPICS",
+    "FOXGLOVE_SCHEMA_DIR",
+    "decimation_indices",
+    "foxglove_layout",
+    "foxglove_schema_text",
+    "plain_topic_schema",
+    "write_run_mcap",
+]
+
+FORMAT_VERSION = "1"
+FOXGLOVE_SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
+
+ROBOT_FRAME = "robot"
+_PATH_MESSAGES = 10  # number of growing /paths messages (plus the first one at t0)
+_MAX_PATH_POINTS = 2000  # cap on the points of one path line / of /reference/path
+
+# plain topics: topic -> (schema title, description, [(field, source column or None, unit)])
+_PLAIN_TOPICS: dict[str, tuple[str, str, list[tuple[str, str]]]] = {
+    "/errors": (
+        "wmr_exp.Errors",
+        "Tracking errors in the robot frame and the position error norm",
+        [("x_e", "m"), ("y_e", "m"), ("theta_e", "rad"), ("e_pos", "m, hypot(x_e, y_e)")],
+    ),
+    "/velocity": (
+        "wmr_exp.Velocity",
+        "Actual (v, omega) and commanded (v_c, omega_c) velocities",
+        [("v", "m/s"), ("omega", "rad/s"), ("v_c", "m/s"), ("omega_c", "rad/s")],
+    ),
+    "/torque": (
+        "wmr_exp.Torque",
+        "Wheel torques applied by the controller",
+        [("tau_1", "N m"), ("tau_2", "N m")],
+    ),
+    "/sliding": (
+        "wmr_exp.Sliding",
+        "Sliding variables of the sliding-mode controller",
+        [("s_1", "sliding variable 1"), ("s_2", "sliding variable 2")],
+    ),
+    "/adaptive": (
+        "wmr_exp.Adaptive",
+        "Adaptive gains and disturbance-bound estimate",
+        [("xi_0", "adaptive gain"), ("xi_1", "adaptive gain"), ("xi_2", "adaptive gain"),
+         ("d_hat", "disturbance estimate")],
+    ),
+    "/disturbance": (
+        "wmr_exp.Disturbance",
+        "Disturbance applied to the plant",
+        [("d_1", "N (force)"), ("d_2", "N m (torque)")],
+    ),
+}
+
+TOPICS: dict[str, str] = {
+    "/robot/pose": "foxglove.PoseInFrame",
+    "/reference/pose": "foxglove.PoseInFrame",
+    "/tf": "foxglove.FrameTransform",
+    "/paths": "foxglove.SceneUpdate",
+    "/reference/path": "foxglove.PosesInFrame",
+    **{topic: spec[0] for topic, spec in _PLAIN_TOPICS.items()},
+}
+
+_TIME_SCHEMA = {
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+    "required": ["sec", "nsec"],
+    "description": "Simulated time of the sample (same as the MCAP log time)",
+}
+
+
+# --------------------------------------------------------------------------- schemas
+def foxglove_schema_text(name: str) -> bytes:
+    """Bytes of the vendored Foxglove JSON schema ``name`` (e.g. ``"PoseInFrame"``)."""
+    short = name.removeprefix("foxglove.")
+    return (FOXGLOVE_SCHEMA_DIR / f"{short}.json").read_bytes()
+
+
+def plain_topic_schema(topic: str) -> dict[str, Any]:
+    """JSON Schema (a dict) of one of the plain ``wmr_exp.*`` topics."""
+    title, description, fields = _PLAIN_TOPICS[topic]
+    props: dict[str, Any] = {
+        "timestamp": copy.deepcopy(_TIME_SCHEMA),
+        "t": {"type": "number", "description": "Simulated time [s]"},
+    }
+    for name, unit in fields:
+        props[name] = {"type": ["number", "null"], "description": f"{name} [{unit}]; null if not finite"}
+    return {
+        "$schema": "http://json-schema.org/draft-07/schema#",
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": props,
+        "required": ["timestamp", "t", *[n for n, _ in fields]],
+    }
+
+
+# --------------------------------------------------------------------------- layout
+_LAYOUT: dict[str, Any] = {
+    "configById": {
+        "3D!wmr3d": {
+            "followTf": ROBOT_FRAME,
+            "followMode": "follow-position",
+            "scene": {},
+            "transforms": {},
+            "topics": {
+                "/paths": {"visible": True},
+                "/robot/pose": {"visible": True},
+                "/reference/pose": {"visible": True},
+            },
+            "layers": {
+                "grid": {
+                    "visible": True,
+                    "frameLocked": True,
+                    "label": "Grid",
+                    "instanceId": "grid",
+                    "layerId": "foxglove.Grid",
+                    "frameId": "world",
+                    "size": 10,
+                    "divisions": 10,
+                    "lineWidth": 1,
+                    "color": "#248eff",
+                    "position": [0, 0, 0],
+                    "rotation": [0, 0, 0],
+                    "order": 1,
+                }
+            },
+        },
+        "Plot!wmrerrors": {
+            "title": "Tracking errors",
+            "paths": [
+                {"value": "/errors.x_e", "enabled": True, "timestampMethod": "receiveTime", "label": "x_e [m]"},
+                {"value": "/errors.y_e", "enabled": True, "timestampMethod": "receiveTime", "label": "y_e [m]"},
+                {"value": "/errors.theta_e", "enabled": True, "timestampMethod": "receiveTime",
+                 "label": "theta_e [rad]"},
+                {"value": "/errors.e_pos", "enabled": True, "timestampMethod": "receiveTime", "label": "|e_pos| [m]"},
+            ],
+            "showLegend": True,
+            "isSynced": True,
+            "xAxisVal": "timestamp",
+        },
+        "Plot!wmrtorque": {
+            "title": "Wheel torques",
+            "paths": [
+                {"value": "/torque.tau_1", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_1 [N m]"},
+                {"value": "/torque.tau_2", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_2 [N m]"},
+            ],
+            "showLegend": True,
+            "isSynced": True,
+            "xAxisVal": "timestamp",
+        },
+        "Plot!wmradaptive": {
+            "title": "Adaptive gains",
+            "paths": [
+                {"value": "/adaptive.xi_0", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_0"},
+                {"value": "/adaptive.xi_1", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_1"},
+                {"value": "/adaptive.xi_2", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_2"},
+                {"value": "/adaptive.d_hat", "enabled": True, "timestampMethod": "receiveTime", "label": "d_hat"},
+            ],
+            "showLegend": True,
+            "isSynced": True,
+            "xAxisVal": "timestamp",
+        },
+    },
+    "globalVariables": {},
+    "userNodes": {},
+    "playbackConfig": {"speed": 1.0},
+    "layout": {
+        "first": "3D!wmr3d",
+        "second": {
+            "first": "Plot!wmrerrors",
+            "second": {
+                "first": "Plot!wmrtorque",
+                "second": "Plot!wmradaptive",
+                "direction": "column",
+                "splitPercentage": 50,
+            },
+            "direction": "column",
+            "splitPercentage": 34,
+        },
+        "direction": "row",
+        "splitPercentage": 55,
+    },
+}
+
+
+def foxglove_layout() -> dict[str, Any]:
+    """A Foxglove layout for ``run.mcap`` files (a fresh copy, safe to modify).
+
+    The classic Foxglove layout JSON ("Import layout from file"): ``configById`` /
+    ``layout`` / ``globalVariables`` / ``userNodes`` / ``playbackConfig``.  A 3D panel rendered
+    relative to the ``robot`` frame (``followTf``, ``followMode = "follow-position"``) showing
+    ``/paths``, ``/robot/pose`` and ``/reference/pose``; Plot panels for ``/errors``,
+    ``/torque`` and ``/adaptive`` against receive time (= MCAP log time = simulated time).
+    """
+    return copy.deepcopy(_LAYOUT)
+
+
+# --------------------------------------------------------------------------- helpers
+def decimation_indices(t: np.ndarray, log_rate_hz: float | None) -> np.ndarray:
+    """Row indices logged for sample times ``t`` at ``log_rate_hz``.
+
+    Every ``max(1, round(1 / (dt * log_rate_hz)))``-th row from row 0, with ``dt`` the mean
+    sample step ``(t[-1] - t[0]) / (n - 1)``, and always the last row.  ``log_rate_hz`` None or
+    <= 0 means every row.
+    """
+    n = len(t)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    step = 1
+    if log_rate_hz is not None and log_rate_hz > 0 and n > 1:
+        dt = (float(t[-1]) - float(t[0])) / (n - 1)
+        if dt > 0 and math.isfinite(dt):
+            step = max(1, int(round(1.0 / (dt * float(log_rate_hz)))))
+    idx = np.arange(0, n, step, dtype=np.int64)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    return idx
+
+
+# Numbers are written with "%.10g": 10 significant digits (relative error <= 5e-11), valid JSON
+# for every finite float, and much faster than the shortest round-trip repr().
+_NUM = "%.10g"
+
+
+def _esc(s: str) -> str:
+    """``s`` made safe to put inside a %-format template."""
+    return s.replace("%", "%%")
+
+
+def _tokens(values: np.ndarray) -> list[str]:
+    """JSON number tokens of a float array (``%.10g``); non-finite values become ``null``."""
+    finite = np.isfinite(values)
+    if finite.all():
+        return [_NUM % v for v in values.tolist()]
+    return [(_NUM % v) if ok else "null" for v, ok in zip(values.tolist(), finite.tolist())]
+
+
+def _wrap(theta: np.ndarray) -> np.ndarray:
+    """Angle wrapped to [-pi, pi)."""
+    return (theta + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _quat_z(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(z, w) of the unit quaternion for a rotation by yaw ``theta`` about +z (x = y = 0).
+
+    theta is wrapped to [-pi, pi) first, so w >= 0 and yaw = 2 atan2(z, w) = wrap(theta).
+    """
+    half = 0.5 * _wrap(theta)
+    return np.sin(half), np.cos(half)
+
+
+def _column(ts: Any, name: str, idx: np.ndarray, required: bool) -> np.ndarray | None:
+    if name not in ts.columns:
+        if required:
+            raise ValueError(f"write_run_mcap: column {name!r} missing from the time series")
+        return None
+    return np.asarray(ts[name].to_numpy(dtype=np.float64, na_value=np.nan))[idx]
+
+
+def _thin(indices: Sequence[int], cap: int) -> list[int]:
+    """At most ``cap`` evenly spread entries of ``indices``, keeping the first and last."""
+    n = len(indices)
+    if n <= cap:
+        return list(indices)
+    pick = np.unique(np.linspace(0, n - 1, cap).round().astype(np.int64))
+    return [indices[i] for i in pick.tolist()]
+
+
+_POINT = '{"x":%s,"y":%s,"z":0.0}'
+_QUAT = '{"x":0.0,"y":0.0,"z":%s,"w":%s}'
+_STAMP = '{"sec":%d,"nsec":%d}'
+_ENTITY = (
+    '{"timestamp":%s,"frame_id":%s,"id":"%s","lifetime":{"sec":0,"nsec":0},"frame_locked":false,'
+    '"metadata":[{"key":"source","value":"wmr_exp"}],"arrows":[],"cubes":[],"spheres":[],"cylinders":[],'
+    '"lines":[{"type":0,"pose":{"position":{"x":0.0,"y":0.0,"z":0.0},'
+    '"orientation":{"x":0.0,"y":0.0,"z":0.0,"w":1.0}},"thickness":0.02,"scale_invariant":false,'
+    '"points":[%s],"color":%s,"colors":[],"indices":[]}],'
+    '"triangles":[],"texts":[],"models":[]}'
+)  # type 0 = LINE_STRIP; thickness in metres
+_REF_COLOR = '{"r":0.2,"g":0.6,"b":1.0,"a":1.0}'
+_ROBOT_COLOR = '{"r":1.0,"g":0.35,"b":0.1,"a":1.0}'
+
+
+# --------------------------------------------------------------------------- fast adder
+#: Use the fast equivalent of ``Writer.add_message`` when the installed mcap allows it.
+#: (tests/test_mcap.py checks that both paths give byte-identical files.)
+FAST_ADD = True
+
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
+_MESSAGE_FIXED = 2 + 4 + 8 + 8  # record body bytes before the data
+
+
+_FAST_INDEX_CLASS: Any = None
+
+
+def _fast_message_index_class(message_index: Any, record_builder: Any) -> Any:
+    """A ``MessageIndex`` subclass writing the same bytes with one pack instead of two a record."""
+    global _FAST_INDEX_CLASS
+    if _FAST_INDEX_CLASS is None:
+        from mcap.opcode import Opcode
+
+        class _FastMessageIndex(message_index):  # type: ignore[misc, valid-type]
+            def write(self, stream: Any) -> None:
+                if type(stream) is not record_builder:  # pragma: no cover - defensive
+                    return super().write(stream)
+                recs = np.asarray(self.records, dtype="<u8").reshape(-1, 2)
+                stream.start_record(Opcode.MESSAGE_INDEX)
+                stream.write(struct.pack("<HI", self.channel_id, 16 * len(recs)) + recs.tobytes())
+                stream.finish_record()
+
+        _FAST_INDEX_CLASS = _FastMessageIndex
+    return _FAST_INDEX_CLASS
+
+
+def _add_messages(writer: Writer, messages: Sequence[tuple[int, int, bytes, int]]) -> None:
+    """Add ``(channel_id, time_ns, data, sequence)`` messages (publish_time = log_time).
+
+    ``Writer.add_message`` costs ~4.5 us a message (a dataclass, six ``struct.pack`` calls and
+    two seeks a record), ~40 ms for the ~9,000 messages of a 20 s run logged at 50 Hz.  This
+    does exactly what calling it once a message would do on a chunked writer -- statistics,
+    chunk time range, message indexes, record bytes, finishing a chunk once it exceeds
+    ``chunk_size`` -- in a tight loop with one ``struct.pack`` a message.  It relies on
+    mcap-python 1.x internals and falls back to ``Writer.add_message`` when they are not as
+    expected, or when ``FAST_ADD`` is False.
+    """
+    fast = FAST_ADD
+    if fast:
+        try:
+            from mcap._chunk_builder import ChunkBuilder
+            from mcap.data_stream import RecordBuilder
+            from mcap.records import MessageIndex, Statistics
+
+            cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+            stats = writer._Writer__statistics  # type: ignore[attr-defined]
+            chunk_size = int(writer._Writer__chunk_size)  # type: ignore[attr-defined]
+            finalize = writer._Writer__finalize_chunk  # type: ignore[attr-defined]
+            index_cls = _fast_message_index_class(MessageIndex, RecordBuilder)
+            fast = (
+                type(cb) is ChunkBuilder
+                and type(cb.record_writer) is RecordBuilder
+                and type(cb.record_writer._buffer) is io.BytesIO
+                and isinstance(cb.message_indices, dict)
+                and isinstance(stats, Statistics)
+                and hasattr(stats.channel_message_counts, "default_factory")
+                and callable(finalize)
+            )
+        except Exception:
+            fast = False
+    if not fast:
+        add = writer.add_message
+        for ch, t, data, seq in messages:
+            add(ch, t, data, t, seq)
+        return
+
+    pack = _MESSAGE_HEADER.pack
+    opcode, fixed, head = _MESSAGE_OPCODE, _MESSAGE_FIXED, 9 + _MESSAGE_FIXED
+    counts = stats.channel_message_counts
+    s_count, s_start, s_end = stats.message_count, stats.message_start_time, stats.message_end_time
+    c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
+    indices = cb.message_indices
+    off = cb.record_writer._buffer.tell()
+    parts: list[bytes] = []
+    append = parts.append
+    last = len(messages) - 1
+    for k, (ch, t, data, seq) in enumerate(messages):
+        # Writer.add_message: file statistics
+        if s_count == 0 or t < s_start:
+            s_start = t
+        if t > s_end:
+            s_end = t
+        s_count += 1
+        counts[ch] += 1
+        # ChunkBuilder.add_message: chunk time range and message index
+        if c_num == 0 or t < c_start:
+            c_start = t
+        if t > c_end:
+            c_end = t
+        index = indices.get(ch)
+        if not index:
+            index = indices[ch] = index_cls(channel_id=ch, records=[])
+        index.records.append((t, off))
+        c_num += 1
+        # Message.write
+        size = len(data)
+        append(pack(opcode, fixed + size, ch, seq, t, t))
+        append(data)
+        off += head + size
+        # Writer.__maybe_finalize_chunk (and, after the last message, hand the state back)
+        full = off > chunk_size
+        if full or k == last:
+            cb.record_writer._buffer.write(b"".join(parts))
+            parts.clear()
+            cb.num_messages, cb.message_start_time, cb.message_end_time = c_num, c_start, c_end
+            stats.message_count, stats.message_start_time, stats.message_end_time = s_count, s_start, s_end
+            if full:
+                finalize()
+                cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+                c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
+                indices = cb.message_indices
+                off = cb.record_writer._buffer.tell()
+
+
+# --------------------------------------------------------------------------- writer
+def write_run_mcap(
+    path: str | os.PathLike[str],
+    ts: Any,
+    *,
+    config_yaml: str,
+    provenance: Mapping[str, str],
+    log_rate_hz: float | None = 50.0,
+    frame_id: str = "world",
+) -> None:
+    """Write the run time series ``ts`` (a pandas DataFrame) as an MCAP file at ``path``.
+
+    ``ts`` needs the columns t, x, y, theta, x_ref, y_ref, theta_ref (SI units, t finite,
+    >= 0 and non-decreasing); the other columns named in the module docstring are optional.
+    See the module docstring for the topics, schemas, attachments and metadata written.
+    Raises ValueError for a missing required column or bad times.
+    """
+    path = os.fspath(path)
+    t_all = np.asarray(_column(ts, "t", np.arange(len(ts)), required=True))
+    if t_all.size and (not np.all(np.isfinite(t_all)) or t_all[0] < 0):
+        raise ValueError("write_run_mcap: column 't' must be finite and >= 0")
+    if t_all.size > 1 and np.any(np.diff(t_all) < 0):
+        raise ValueError("write_run_mcap: column 't' must be non-decreasing")
+
+    idx = decimation_indices(t_all, log_rate_hz)
+    n = int(idx.size)
+    t = t_all[idx]
+    t_ns = np.maximum.accumulate(np.rint(t * 1e9).astype(np.int64)) if n else np.zeros(0, np.int64)
+    ns_list = t_ns.tolist()
+    sec_nsec = ((t_ns // 1_000_000_000).tolist(), (t_ns % 1_000_000_000).tolist())
+
+    # ---- Foxglove topics: pose strings built once, shared by /robot/pose, /tf and the paths
+    stamps = [_STAMP % p for p in zip(*sec_nsec)]
+    frame_json = json.dumps(frame_id)
+    robot_json = json.dumps(ROBOT_FRAME)
+
+    def pose_parts(xc: str, yc: str, thc: str) -> tuple[list[str], list[str], list[int]]:
+        px, py, pth = (_column(ts, c, idx, True) for c in (xc, yc, thc))
+        qz, qw = _quat_z(pth)
+        xs, ys, zs, ws = (_tokens(v) for v in (px, py, qz, qw))
+        pos = [_POINT % p for p in zip(xs, ys)]
+        quat = [_QUAT % q for q in zip(zs, ws)]
+        ok = np.flatnonzero(np.isfinite(px) & np.isfinite(py) & np.isfinite(pth)).tolist()
+        return pos, quat, ok
+
+    rob_pos, rob_quat, rob_ok = pose_parts("x", "y", "theta")
+    ref_pos, ref_quat, ref_ok = pose_parts("x_ref", "y_ref", "theta_ref")
+    robot_msgs: list[str | None] = [None] * n
+    tf_msgs: list[str | None] = [None] * n
+    ref_msgs: list[str | None] = [None] * n
+    pose_tmpl = '{"timestamp":%s,"frame_id":' + _esc(frame_json) + ',"pose":{"position":%s,"orientation":%s}}'
+    tf_tmpl = ('{"timestamp":%s,"parent_frame_id":' + _esc(frame_json) + ',"child_frame_id":'
+               + _esc(robot_json) + ',"translation":%s,"rotation":%s}')
+    for i in rob_ok:
+        robot_msgs[i] = pose_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
+        tf_msgs[i] = tf_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
+    for i in ref_ok:
+        ref_msgs[i] = pose_tmpl % (stamps[i], ref_pos[i], ref_quat[i])
+
+    refpath_msgs: list[str | None] = [None] * n
+    paths_msgs: list[str | None] = [None] * n
+    if n:
+        ref_sel = _thin(ref_ok, _MAX_PATH_POINTS)
+        ref_line = ",".join([ref_pos[i] for i in ref_sel])
+        poses = ",".join(['{"position":%s,"orientation":%s}' % (ref_pos[i], ref_quat[i]) for i in ref_sel])
+        refpath_msgs[0] = '{"timestamp":%s,"frame_id":%s,"poses":[%s]}' % (stamps[0], frame_json, poses)
+        rob_ok_arr = np.asarray(rob_ok, dtype=np.int64)
+        for i in sorted({0, n - 1, *np.linspace(0, n - 1, _PATH_MESSAGES + 1).round().astype(int).tolist()}):
+            upto = rob_ok[: int(np.searchsorted(rob_ok_arr, i, side="right"))]
+            rob_line = ",".join([rob_pos[j] for j in _thin(upto, _MAX_PATH_POINTS)])
+            ents = (_ENTITY % (stamps[i], frame_json, "reference_path", ref_line, _REF_COLOR) + ","
+                    + _ENTITY % (stamps[i], frame_json, "robot_path", rob_line, _ROBOT_COLOR))
+            paths_msgs[i] = '{"deletions":[],"entities":[%s]}' % ents
+
+    # ---- plain topics (omitted when every field is missing or all non-finite)
+    plain_msgs: dict[str, list[str | None]] = {}
+    cols: dict[str, np.ndarray | None] = {}
+    t_tok = _tokens(t)
+    nulls = ["null"] * n
+    for topic, (_title, _desc, fields) in _PLAIN_TOPICS.items():
+        arrays: list[np.ndarray | None] = []
+        for name, _unit in fields:
+            if name == "e_pos":
+                xe, ye = cols.get("x_e"), cols.get("y_e")
+                arr = np.hypot(xe, ye) if xe is not None and ye is not None else None
+            else:
+                arr = _column(ts, name, idx, required=False)
+            cols[name] = arr
+            arrays.append(arr)
+        if not any(a is not None and np.isfinite(a).any() for a in arrays):
+            continue
+        tmpl = '{"timestamp":%s,"t":%s,' + ",".join('"%s":%%s' % name for name, _ in fields) + "}"
+        toks = [_tokens(a) if a is not None else nulls for a in arrays]
+        plain_msgs[topic] = [tmpl % row for row in zip(stamps, t_tok, *toks)]
+
+    tmp = path + ".tmp"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    try:
+        with open(tmp, "wb") as fh:
+            writer = Writer(fh)
+            writer.start(profile="", library=_library_string())
+
+            def schema(name: str, data: bytes) -> int:
+                return writer.register_schema(name=name, encoding="jsonschema", data=data)
+
+            def channel(topic: str, sid: int) -> int:
+                return writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+
+            pose_sid = schema("foxglove.PoseInFrame", foxglove_schema_text("PoseInFrame"))
+            tf_sid = schema("foxglove.FrameTransform", foxglove_schema_text("FrameTransform"))
+            scene_sid = schema("foxglove.SceneUpdate", foxglove_schema_text("SceneUpdate"))
+            poses_sid = schema("foxglove.PosesInFrame", foxglove_schema_text("PosesInFrame"))
+            channels = [
+                channel("/robot/pose", pose_sid),
+                channel("/reference/pose", pose_sid),
+                channel("/tf", tf_sid),
+                channel("/paths", scene_sid),
+                channel("/reference/path", poses_sid),
+            ]
+            per_row = [robot_msgs, ref_msgs, tf_msgs, paths_msgs, refpath_msgs]
+            for topic, msgs in plain_msgs.items():
+                sch = plain_topic_schema(topic)
+                channels.append(channel(topic, schema(sch["title"], json.dumps(sch, indent=2).encode())))
+                per_row.append(msgs)
+
+            # messages in time order; sequence = index of the logged row
+            messages = [
+                (ch, ns, m.encode(), i)
+                for i, ns, row in zip(range(n), ns_list, zip(*per_row))
+                for ch, m in zip(channels, row)
+                if m is not None
+            ]
+            _add_messages(writer, messages)
+
+            first_ns = ns_list[0] if n else 0
+            writer.add_attachment(
+                create_time=0, log_time=first_ns, name="config.yaml",
+                media_type="application/yaml", data=config_yaml.encode("utf-8"),
+            )
+            writer.add_attachment(
+                create_time=0, log_time=first_ns, name="foxglove_layout.json",
+                media_type="application/json", data=json.dumps(_LAYOUT, indent=2).encode("utf-8"),
+            )
+            writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
+            writer.add_metadata(
+                "wmr_exp",
+                {
+                    "format_version": FORMAT_VERSION,
+                    "time": "log_time = publish_time = round(t * 1e9) ns of simulated time",
+                    "frame_id": frame_id,
+                    "robot_frame_id": ROBOT_FRAME,
+                    "log_rate_hz": "all" if not log_rate_hz or log_rate_hz <= 0 else repr(float(log_rate_hz)),
+                    "rows_in": str(len(t_all)),
+                    "rows_logged": str(n),
+                    "omitted_topics": ",".join(tp for tp in _PLAIN_TOPICS if tp not in plain_msgs),
+                },
+            )
+            writer.finish()
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _library_string() -> str:
+    try:
+        from importlib.metadata import version
+
+        mcap_version = version("mcap")
+    except Exception:  # pragma: no cover - metadata missing
+        mcap_version = "unknown"
+    return f"wmr_exp mcap_writer (format {FORMAT_VERSION}); mcap-python {mcap_version}"
