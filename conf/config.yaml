@@ -12,13 +12,26 @@ seed: 0
 output:
   series_dtype: float32   # timeseries.parquet precision (float64 for bit-exact series; metrics always use float64)
   mcap: true              # write run.mcap for Foxglove
-  log_rate_hz: 50.0       # MCAP log rate; 0 = every control sample
+  log_rate_hz: 10.0       # MCAP log rate (viewing; full-rate data is in timeseries.parquet); 0 = every sample
+
+cache:
+  force: false            # true: redo every run of a sweep instead of reusing finished ones
 
 hydra:
   job:
+    name: wmr_exp
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [sweep, cache.force, hydra.sweep.dir]
+  help:
+    app_name: wmr_exp
   run:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${controller.name}
   sweep:
-    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
+    # a readable, deterministic folder per run: re-running the command resumes the sweep
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}
+  callbacks:
+    wmr_exp_sweep:
+      _target_: wmr_exp.sweep.callback.SweepCallback

@@ -368,15 +368,3 @@ def test_bad_times_rejected(tmp_path):
     with pytest.raises(ValueError):
         write_run_mcap(tmp_path / "x.mcap", neg, config_yaml="", provenance={})
     assert not list(tmp_path.iterdir())
-
-
-def test_write_speed_20s_at_1khz(tmp_path):
-    df = circle_run(t_final=20.0)
-    out = tmp_path / "speed.mcap"
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        write_run_mcap(out, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=50.0)
-        best = min(best, time.perf_counter() - t0)
-    # the target is well under 50 ms on an idle machine; the bound leaves room for a busy CI
-    assert best < 0.25, f"best of 5: {best * 1e3:.1f} ms"

@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
@@ -21,10 +22,14 @@ from omegaconf.errors import OmegaConfBaseException
 from .config import ConfigError, RunConfig, validate
 from .core.metrics import METRIC_NAMES
 from .core.simulate import SimResult, simulate
-from .io.run_files import METRICS, PROVENANCE, TIMESERIES, write_json, write_timeseries
+from .identity import code_hash, run_id
+from .io.run_files import LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, write_json, write_timeseries
 from .provenance import provenance
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+if not OmegaConf.has_resolver("wmr_conf"):
+    # ${wmr_conf:} is the conf/ folder, for data files shipped with the configs
+    OmegaConf.register_new_resolver("wmr_conf", lambda: str(CONF_DIR))
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
 
 
@@ -71,8 +76,17 @@ def _allowed_keys(parent: str, overrides: list[str], bad_key: str) -> str:
 
 
 def _compose(overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides), return_hydra_config=return_hydra_config)
+    gh = GlobalHydra.instance()
+    saved = gh.hydra if gh.is_initialized() else None  # e.g. called from inside a Hydra app
+    if saved is not None:
+        gh.clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return compose("config", overrides=list(overrides), return_hydra_config=return_hydra_config)
+    finally:
+        if saved is not None:
+            gh.clear()
+            gh.initialize(saved)
 
 
 def compose_config(overrides=(), return_hydra_config: bool = False) -> DictConfig:
@@ -196,15 +210,16 @@ def execute(cfg: dict) -> tuple[RunConfig, SimResult]:
 
 
 def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: str = "") -> dict:
-    rec = {**sim.metrics, "status": sim.status, "controller": run_cfg.controller.name,
+    rec = {**sim.metrics, "status": sim.status, "controller_name": run_cfg.controller.name,
            "seed": run_cfg.seed, "wall_time": wall_time, "error": error}
     rec.update({f"drawn_{k}": v for k, v in sim.drawn.items()})
     return rec
 
 
 def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
-              overrides: list[str], wall_time: float) -> None:
-    """Write a run's folder: timeseries.parquet, provenance.json, .hydra/ (if absent), metrics.json last."""
+              overrides: list[str], wall_time: float, rid: str | None = None) -> None:
+    """Write a run's folder: .hydra/ (if absent), timeseries.parquet, run.mcap, provenance.json,
+    and metrics.json last: its presence marks the run complete."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     hydra_dir = out_dir / ".hydra"
@@ -212,21 +227,30 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
         hydra_dir.mkdir(exist_ok=True)
         (hydra_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
         (hydra_dir / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+    rid = rid or run_id(cfg)
+    prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
-    write_json(out_dir / PROVENANCE, provenance(run_cfg.seed, list(overrides)))
-    write_json(out_dir / METRICS, metrics_record(run_cfg, sim, wall_time))
+    if run_cfg.output.mcap:
+        from .io.mcap_writer import foxglove_layout, write_run_mcap
+
+        write_run_mcap(out_dir / MCAP, pd.DataFrame(sim.series, copy=False),
+                       config_yaml=yaml.safe_dump(cfg, sort_keys=False), provenance=prov,
+                       log_rate_hz=run_cfg.output.log_rate_hz)
+        write_json(out_dir / LAYOUT, foxglove_layout())
+    write_json(out_dir / PROVENANCE, prov)
+    write_json(out_dir / METRICS, {**metrics_record(run_cfg, sim, wall_time), "run_id": rid})
 
 
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
-                 wall_time: float) -> None:
+                 wall_time: float, rid: str = "") -> None:
     """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "error.txt").write_text(trace)
     ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
     rec = {name: math.nan for name in METRIC_NAMES}
-    rec.update(status="failed", error=error, controller=ctrl.get("name", ""), seed=cfg.get("seed", 0),
-               wall_time=wall_time)
+    rec.update(status="failed", error=error, controller_name=ctrl.get("name", ""), seed=cfg.get("seed", 0),
+               wall_time=wall_time, run_id=rid)
     write_json(out_dir / METRICS, rec)
 
 

@@ -6,6 +6,8 @@ command at once with one line naming the key, the value and what is allowed.
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 import time
 import traceback
@@ -13,10 +15,14 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from .app import CONF_DIR, compose_plain, execute, to_plain, write_failed, write_run
 from .config import ConfigError, validate
+from .identity import run_id
+from .io.run_files import METRICS
+from .sweep import progress
 from .sweep_plan import plan_jobs
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
@@ -45,22 +51,52 @@ def prevalidate(argv: list[str]) -> int:
     return 0
 
 
+def _finished(out_dir: Path, rid: str) -> str | None:
+    """Status of a complete earlier run with the same identity, else None."""
+    try:
+        rec = json.loads((out_dir / METRICS).read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("run_id") == rid and rec.get("status") in ("ok", "diverged"):
+        return rec["status"]
+    return None
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def task(cfg: DictConfig) -> dict:
-    """One Hydra job: simulate and write the run folder; never raise for a failed run."""
+    """One Hydra job: simulate and write the run folder; never raise for a failed run.
+
+    In a multirun a finished run with the same identity (config and code hash) is reused
+    unless ``cache.force=true``.
+    """
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
+    multirun = hc.mode == RunMode.MULTIRUN
     data = to_plain(cfg)
+    rid = run_id(data)
     t0 = time.perf_counter()
-    try:
-        run_cfg, sim = execute(data)
-    except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-        write_failed(out_dir, data, overrides, f"{type(exc).__name__}: {exc}", traceback.format_exc(),
-                     time.perf_counter() - t0)
-        return {"status": "failed"}
-    write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0)
-    return {"status": sim.status}
+    status = None
+    if multirun and not data.get("cache", {}).get("force", False):
+        status = _finished(out_dir, rid)
+    reused = status is not None
+    if not reused:
+        try:
+            run_cfg, sim = execute(data)
+            write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
+            status = sim.status
+        except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+            write_failed(out_dir, data, overrides, f"{type(exc).__name__}: {exc}", traceback.format_exc(),
+                         time.perf_counter() - t0, rid)
+            status = "failed"
+    if multirun:
+        sweep_dir = Path(hc.sweep.dir).resolve()
+        name = os.path.relpath(out_dir.resolve(), sweep_dir)
+        try:
+            progress.record(sweep_dir, name, status, time.perf_counter() - t0, reused)
+        except OSError:
+            pass  # progress is a convenience; the run's files are what count
+    return {"status": status, "reused": reused}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -61,7 +61,7 @@ class OutputConfig:
 
     series_dtype: str = choice("float32", ("float32", "float64"))
     mcap: bool = field(default=True, metadata=dict(boolean=True))
-    log_rate_hz: float = num(50.0, ge=0.0, unit="Hz")
+    log_rate_hz: float = num(10.0, ge=0.0, unit="Hz")
 
 
 @dataclass

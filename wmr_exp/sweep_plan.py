@@ -21,7 +21,12 @@ def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     parsed = _PARSER.parse_overrides(list(overrides))
     base = [o.input_line for o in parsed if not o.is_sweep_override()]
     hcfg = compose_config(base, return_hydra_config=True)
-    params = hcfg.hydra.sweeper.get("params") or {}
+    return expand(hcfg.hydra.sweeper.get("params") or {}, overrides), hcfg
+
+
+def expand(params: dict, overrides: list[str]) -> list[list[str]]:
+    """Cartesian product of the sweep file's ``params`` and the command-line overrides."""
+    parsed = _PARSER.parse_overrides(list(overrides))
     cli_keys = {o.get_key_element() for o in parsed}
     lines = [f"{k}={v}" for k, v in params.items() if k not in cli_keys] + list(overrides)
     axes = []
@@ -31,4 +36,4 @@ def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
             axes.append([f"{key}={v}" for v in o.sweep_string_iterator()])
         else:
             axes.append([o.input_line])
-    return [list(job) for job in itertools.product(*axes)], hcfg
+    return [list(job) for job in itertools.product(*axes)]

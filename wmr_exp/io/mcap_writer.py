@@ -25,7 +25,7 @@ topic                   schema                    content
 ``/tf``                 foxglove.FrameTransform   ``frame_id`` -> ``robot``
 ``/paths``              foxglove.SceneUpdate      LINE_STRIP entities ``reference_path``
                                                   (complete, from the first message on) and
-                                                  ``robot_path`` (grows): 11 messages at
+                                                  ``robot_path`` (grows): 5 messages at
                                                   evenly spaced logged rows, first and last
 ``/reference/path``     foxglove.PosesInFrame     the whole reference path, once, at t0
 ``/errors``             wmr_exp.Errors            x_e, y_e [m], theta_e [rad],
@@ -48,7 +48,7 @@ A non-finite value (NaN, +-inf) is written as JSON ``null`` (JSON has no NaN); t
 Numbers are written with 10 significant digits (``%.10g``; relative error <= 5e-11) -- the
 MCAP is for viewing, ``timeseries.parquet`` keeps full precision.  Each message's MCAP
 sequence number is the index of its logged row; a path line or ``/reference/path`` holds at
-most 2000 points (evenly thinned beyond that).
+most 600 points (evenly thinned beyond that).
 Rows whose pose (x, y, theta) is not finite are left out of ``/robot/pose``, ``/tf`` and
 ``robot_path`` (and likewise for the reference topics), since the Foxglove schemas need numbers.
 
@@ -91,8 +91,8 @@ FORMAT_VERSION = "1"
 FOXGLOVE_SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
 
 ROBOT_FRAME = "robot"
-_PATH_MESSAGES = 10  # number of growing /paths messages (plus the first one at t0)
-_MAX_PATH_POINTS = 2000  # cap on the points of one path line / of /reference/path
+_PATH_MESSAGES = 4  # number of growing /paths messages (plus the first one at t0)
+_MAX_PATH_POINTS = 600  # cap on the points of one path line / of /reference/path
 
 # plain topics: topic -> (schema title, description, [(field, source column or None, unit)])
 _PLAIN_TOPICS: dict[str, tuple[str, str, list[tuple[str, str]]]] = {
@@ -402,7 +402,8 @@ def _add_messages(writer: Writer, messages: Sequence[tuple[int, int, bytes, int]
     two seeks a record), ~40 ms for the ~9,000 messages of a 20 s run logged at 50 Hz.  This
     does exactly what calling it once a message would do on a chunked writer -- statistics,
     chunk time range, message indexes, record bytes, finishing a chunk once it exceeds
-    ``chunk_size`` -- in a tight loop with one ``struct.pack`` a message.  It relies on
+    ``chunk_size`` -- in a tight loop with one ``struct.pack`` a message; its message-index
+    records write the same bytes with one pack instead of two an entry.  It relies on
     mcap-python 1.x internals and falls back to ``Writer.add_message`` when they are not as
     expected, or when ``FAST_ADD`` is False.
     """
@@ -444,8 +445,14 @@ def _add_messages(writer: Writer, messages: Sequence[tuple[int, int, bytes, int]
     off = cb.record_writer._buffer.tell()
     parts: list[bytes] = []
     append = parts.append
-    last = len(messages) - 1
-    for k, (ch, t, data, seq) in enumerate(messages):
+
+    def hand_back() -> None:  # write the pending records and the counters back into mcap
+        cb.record_writer._buffer.write(b"".join(parts))
+        parts.clear()
+        cb.num_messages, cb.message_start_time, cb.message_end_time = c_num, c_start, c_end
+        stats.message_count, stats.message_start_time, stats.message_end_time = s_count, s_start, s_end
+
+    for ch, t, data, seq in messages:
         # Writer.add_message: file statistics
         if s_count == 0 or t < s_start:
             s_start = t
@@ -468,19 +475,15 @@ def _add_messages(writer: Writer, messages: Sequence[tuple[int, int, bytes, int]
         append(pack(opcode, fixed + size, ch, seq, t, t))
         append(data)
         off += head + size
-        # Writer.__maybe_finalize_chunk (and, after the last message, hand the state back)
-        full = off > chunk_size
-        if full or k == last:
-            cb.record_writer._buffer.write(b"".join(parts))
-            parts.clear()
-            cb.num_messages, cb.message_start_time, cb.message_end_time = c_num, c_start, c_end
-            stats.message_count, stats.message_start_time, stats.message_end_time = s_count, s_start, s_end
-            if full:
-                finalize()
-                cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
-                c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
-                indices = cb.message_indices
-                off = cb.record_writer._buffer.tell()
+        # Writer.__maybe_finalize_chunk
+        if off > chunk_size:
+            hand_back()
+            finalize()
+            cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+            c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
+            indices = cb.message_indices
+            off = cb.record_writer._buffer.tell()
+    hand_back()
 
 
 # --------------------------------------------------------------------------- writer
@@ -560,7 +563,7 @@ def write_run_mcap(
     # ---- plain topics (omitted when every field is missing or all non-finite)
     plain_msgs: dict[str, list[str | None]] = {}
     cols: dict[str, np.ndarray | None] = {}
-    t_tok = _tokens(t)
+    prefix = ['{"timestamp":%s,"t":%s,' % p for p in zip(stamps, _tokens(t))]
     nulls = ["null"] * n
     for topic, (_title, _desc, fields) in _PLAIN_TOPICS.items():
         arrays: list[np.ndarray | None] = []
@@ -574,9 +577,9 @@ def write_run_mcap(
             arrays.append(arr)
         if not any(a is not None and np.isfinite(a).any() for a in arrays):
             continue
-        tmpl = '{"timestamp":%s,"t":%s,' + ",".join('"%s":%%s' % name for name, _ in fields) + "}"
+        tmpl = "%s" + ",".join('"%s":%%s' % name for name, _ in fields) + "}"
         toks = [_tokens(a) if a is not None else nulls for a in arrays]
-        plain_msgs[topic] = [tmpl % row for row in zip(stamps, t_tok, *toks)]
+        plain_msgs[topic] = [tmpl % row for row in zip(prefix, *toks)]
 
     tmp = path + ".tmp"
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)

@@ -12,6 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 TIMESERIES, METRICS, PROVENANCE = "timeseries.parquet", "metrics.json", "provenance.json"
+MCAP, LAYOUT = "run.mcap", "foxglove_layout.json"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -40,7 +41,8 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
                       for k, v in series.items()})
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp, compression="zstd", use_byte_stream_split=True, use_dictionary=False)
+    pq.write_table(table, tmp, compression="zstd", compression_level=6, use_byte_stream_split=True,
+                   use_dictionary=False)
     os.replace(tmp, path)
 
 

@@ -1,0 +1,15 @@
+# @package _global_
+# Every controller preset on every trajectory (the CSV one uses the shipped waypoints).
+defaults:
+  - override /hydra/launcher: joblib
+sweep:
+  name: trajectory
+  report: true
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: outputs/sweeps/${sweep.name}
+  sweeper:
+    params:
+      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      trajectory: circle,figure_eight,line,sinusoid,csv_example

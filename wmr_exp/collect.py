@@ -1,0 +1,102 @@
+"""``python -m wmr_exp.collect DIR``: (re)build a sweep's ``metrics.parquet`` from its run folders.
+
+Reads only what the runs wrote (``metrics.json`` and ``.hydra/overrides.yaml``), so it works
+for every launcher and for sweeps that were interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from .core.metrics import METRIC_NAMES
+
+SUMMARY = "metrics.parquet"
+LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
+
+
+def run_dirs(sweep_dir: Path) -> list[Path]:
+    """Folders below ``sweep_dir`` holding a finished run (``metrics.json``), sorted."""
+    sweep_dir = Path(sweep_dir)
+    return sorted(p.parent for p in sweep_dir.rglob("metrics.json") if ".hydra" not in p.parts)
+
+
+def override_columns(run_dir: Path) -> dict:
+    """The run's Hydra overrides as columns (``+``/``~`` prefixes dropped; values as strings)."""
+    path = run_dir / ".hydra" / "overrides.yaml"
+    cols = {}
+    if path.exists():
+        for item in yaml.safe_load(path.read_text()) or []:
+            key, _, value = str(item).partition("=")
+            key = key.lstrip("+~")
+            if key.startswith("hydra") or key in ("sweep", "cache.force"):
+                continue
+            cols[key] = value
+    return cols
+
+
+def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
+    """One row per run: overrides, metrics, status, error, wall time, run folder."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
+    rows, override_keys = [], []
+    for rd in run_dirs(sweep_dir):
+        try:
+            rec = json.loads((rd / "metrics.json").read_text())
+        except (OSError, ValueError) as exc:
+            rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
+        ov = override_columns(rd)
+        for k in ov:
+            if k not in override_keys:
+                override_keys.append(k)
+        rows.append({**rec, **ov, "run_dir": str(rd.relative_to(sweep_dir))})
+    columns = [*LEAD[:1], *override_keys, *(c for c in LEAD[1:] if c not in override_keys), *METRIC_NAMES]
+    df = pd.DataFrame(rows)
+    for c in columns:
+        if c not in df:
+            df[c] = pd.NA if c in override_keys or c in ("error", "run_id", "controller_name") else float("nan")
+    extra = [c for c in df.columns if c not in columns]
+    df = df[columns + sorted(extra)]
+    for c in [*METRIC_NAMES, "wall_time"]:
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    for c in dict.fromkeys(["error", "run_id", "controller_name", "status", *override_keys]):
+        if c != "seed":
+            df[c] = df[c].astype("string")
+    df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
+    df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
+    if write:
+        tmp = sweep_dir / (SUMMARY + ".tmp")
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, sweep_dir / SUMMARY)
+    return df
+
+
+def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
+    counts = df["status"].value_counts()
+    return (f"{name}: {len(df)} runs: {int(counts.get('ok', 0))} ok, {int(counts.get('diverged', 0))} diverged, "
+            f"{int(counts.get('failed', 0))} failed")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m wmr_exp.collect", description=__doc__.splitlines()[0])
+    ap.add_argument("sweep_dir", type=Path)
+    args = ap.parse_args(argv)
+    try:
+        df = collect(args.sweep_dir)
+    except FileNotFoundError as exc:
+        print(f"wmr_exp.collect: {exc}", file=sys.stderr)
+        return 2
+    print(summary_line(df, str(args.sweep_dir)))
+    print(f"wrote {args.sweep_dir / SUMMARY}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Hydra callback: progress while a multirun runs, then metrics.parquet, a summary and the report.
+
+Registered in ``conf/config.yaml`` under ``hydra.callbacks``; it runs in the launching
+process for every launcher. The jobs themselves never raise for a failed run (see
+:func:`wmr_exp.cli.task`), so Hydra always reaches ``on_multirun_end``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+from ..collect import collect, summary_line
+from .progress import Progress
+
+STATE: dict = {}
+
+
+def warm_compiled_core() -> None:
+    """Compile (or load) the Numba engine once here, so workers load it from the cache."""
+    from ..config import validate
+    from ..core.simulate import simulate
+
+    simulate(*validate({"controller": {"outer": {"kind": "paper"}, "inner": {"kind": "asmc"}},
+                        "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
+
+
+def finish(sweep_dir: Path, name: str, report: bool) -> int:
+    """Aggregate, print the summary, render the report. Returns the exit status."""
+    progress = STATE.pop("progress", None)
+    if progress is not None:
+        progress.stop()
+    df = collect(sweep_dir)
+    n_ok = int((df["status"] != "failed").sum())
+    reused = progress.reused if progress is not None else 0
+    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / 'metrics.parquet'}", flush=True)
+    if report and len(df):
+        try:
+            from ..report import render_report
+
+            out = render_report(sweep_dir)
+            print(f"wmr_exp: report -> {out['html']} and {out['pdf']}", flush=True)
+        except ImportError:
+            pass
+        except Exception as exc:  # noqa: BLE001 - the runs are safe on disk; say what failed
+            print(f"wmr_exp: report failed: {type(exc).__name__}: {exc} "
+                  f"(re-render with: python -m wmr_exp.report {sweep_dir})", file=sys.stderr)
+    STATE.clear()
+    return 0 if (n_ok or not len(df)) else 1
+
+
+class SweepCallback(Callback):
+    def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
+        from ..sweep_plan import expand
+
+        sweep_dir = Path(config.hydra.sweep.dir)
+        params = OmegaConf.to_container(config.hydra.sweeper.get("params") or {})
+        jobs = expand(params, list(config.hydra.overrides.task))
+        name = str(config.get("sweep", {}).get("name", sweep_dir.name))
+        warm_compiled_core()
+        STATE.update(sweep_dir=sweep_dir, name=name, total=len(jobs),
+                     report=bool(config.get("sweep", {}).get("report", True)))
+        STATE["progress"] = Progress(sweep_dir, len(jobs), name).start()
+
+    def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        if "sweep_dir" in STATE:
+            try:
+                code = finish(STATE["sweep_dir"], STATE["name"], STATE["report"])
+            except Exception as exc:  # noqa: BLE001 - Hydra would turn it into a warning
+                print(f"wmr_exp: aggregating {STATE.get('sweep_dir')} failed: {type(exc).__name__}: {exc} "
+                      f"(the runs are on disk; retry with python -m wmr_exp.collect DIR)", file=sys.stderr)
+                sys.exit(1)
+            if code:
+                print("wmr_exp: every run failed", file=sys.stderr)
+                sys.exit(code)
