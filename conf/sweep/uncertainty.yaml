@@ -1,13 +1,15 @@
 # @package _global_
-# Levels of parameter mismatch (true m and I within +-bound, r within +-5 %), 5 seeds.
+# Levels of parameter mismatch: true m and I scaled within +-bound (the same bound for
+# both), r within +-5 %, drawn per seed; 5 controllers x 3 levels x 5 seeds.
 defaults:
+  - override /disturbance: param_mismatch
   - override /hydra/launcher: joblib
 sweep:
   name: uncertainty
   report: true
 disturbance:
   param_mismatch:
-    kind: param_mismatch
+    bound_I: ${disturbance.param_mismatch.bound_m}
 hydra:
   mode: MULTIRUN
   sweep:
@@ -15,6 +17,5 @@ hydra:
   sweeper:
     params:
       controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
-      disturbance: param_mismatch
-      +level: 0.1,0.3,0.5
+      disturbance.param_mismatch.bound_m: 0.1,0.3,0.5
       seed: 0,1,2,3,4

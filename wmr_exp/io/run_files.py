@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 TIMESERIES, METRICS, PROVENANCE = "timeseries.parquet", "metrics.json", "provenance.json"
-MCAP, LAYOUT = "run.mcap", "foxglove_layout.json"
+MCAP, LAYOUT, CONFIG = "run.mcap", "foxglove_layout.json", "config.yaml"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
