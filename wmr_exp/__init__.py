@@ -1,3 +1,15 @@
 """wmr_exp: experiments and reports for Ye & Wang (2020), adaptive sliding-mode control of a WMR."""
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # wmr_exp.run is loaded on first use, so that importing wmr_exp.core stays light
+    if name in ("run", "RunResult"):
+        from . import app
+
+        return getattr(app, name)
+    raise AttributeError(f"module 'wmr_exp' has no attribute {name!r}")
+
+
+__all__ = ["run", "RunResult", "__version__"]

@@ -134,7 +134,9 @@ def _keys_of(data: dict, path: list) -> str:
     node = data
     for p in path:
         node = node.get(p) if isinstance(node, dict) else None
-    return ", ".join(map(str, node)) if isinstance(node, dict) else "(not a mapping)"
+    if isinstance(node, dict):
+        return ", ".join(map(str, node)) or "(none)"
+    return "(not a mapping)"
 
 
 def compose_plain(overrides=()) -> dict:
@@ -156,9 +158,11 @@ def compose_plain(overrides=()) -> dict:
         node, parts = _walk(data, key, create=o.is_add() or o.is_force_add())
         leaf = parts[-1]
         parent = ".".join(parts[:-1])
+        hint = "; select parts with disturbance=NAME or 'disturbance=[a,b]'" if key.startswith("disturbance.") else ""
         if node is None or not isinstance(node, dict):
-            raise ConfigError(".".join(parts), o.value(), f"no such key; allowed keys in {parent or 'the config'}: "
-                                                          f"{_keys_of(data, parts[:-1])}")
+            where = ".".join(parts[:-1])
+            raise ConfigError(key, o.value(), f"no such key; allowed keys in {where or 'the config'}: "
+                                                          f"{_keys_of(data, parts[:-1])}{hint}")
         if o.is_delete():
             if leaf not in node:
                 raise ConfigError(key, None, f"cannot delete: no such key; allowed keys: {', '.join(node)}")
@@ -172,7 +176,7 @@ def compose_plain(overrides=()) -> dict:
         else:
             if leaf not in node:
                 raise ConfigError(key, o.value(), f"unknown key; allowed keys in {parent or 'the config'}: "
-                                                  f"{', '.join(map(str, node))} (add a new one with '+')")
+                                                  f"{', '.join(map(str, node)) or '(none)'}{hint} (add a new one with '+')")
             node[leaf] = o.value()
     _check_missing(data, "")
     return data
@@ -183,7 +187,8 @@ def _check_missing(node, path):
         for k, v in node.items():
             _check_missing(v, f"{path}.{k}" if path else str(k))
     elif node == "???":
-        raise ConfigError(path, "???", "a value is required here")
+        hint = " (a CSV of waypoints with columns t,x,y)" if path == "trajectory.path" else ""
+        raise ConfigError(path, "???", f"a value is required here{hint}: set {path}=...")
 
 
 @dataclass

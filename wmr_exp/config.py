@@ -95,12 +95,12 @@ def _check_number(key, value, meta):
         raise ConfigError(key, value, "a number is required")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, value, "must be a number")
+    if not math.isfinite(value):
+        raise ConfigError(key, value, "must be finite")
     if meta.get("integer"):
         if float(value) != int(value):
             raise ConfigError(key, value, "must be a whole number")
         value = int(value)
-    elif not math.isfinite(value):
-        raise ConfigError(key, value, "must be finite")
     unit = f" ({meta['unit']})" if meta.get("unit") else ""
     for op, test, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
                            ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
@@ -213,6 +213,11 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
         parts[name] = check_dataclass(DISTURBANCES[part["kind"]], params, f"disturbance.{name}")
     plant = check_dataclass(PlantConfig, cfg.get("plant"), "plant")
     sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")
+    for name, part in parts.items():
+        problem = part.check(sim.dt) if hasattr(part, "check") else None
+        if problem:
+            key, allowed = problem
+            raise ConfigError(f"disturbance.{name}.{key}", getattr(part, key), allowed)
     output = check_dataclass(OutputConfig, cfg.get("output"), "output")
     if sim.duration < sim.dt:
         raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")

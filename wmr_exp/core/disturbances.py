@@ -101,10 +101,14 @@ class RandomNoise:
     cutoff_hz: float = num(5.0, gt=0.0, unit="Hz")
     order: int = num(4, ge=1, le=10, integer=True)
 
+    def check(self, dt: float):
+        """(key, what is allowed) when the cutoff is not below the half-step grid's Nyquist rate."""
+        if self.cutoff_hz >= 1.0 / dt:
+            return "cutoff_hz", f"must be < {1.0 / dt:g} Hz (the Nyquist rate of the dt/2 grid)"
+        return None
+
     def apply(self, sc: Scenario, rng) -> None:
         fs = 2.0 / sc.dt
-        if self.cutoff_hz >= fs / 2:
-            raise ValueError(f"cutoff_hz = {self.cutoff_hz}: must be below {fs / 2:g} Hz (half the grid rate)")
         sos = signal.butter(self.order, self.cutoff_hz, fs=fs, output="sos")
         band = signal.sosfiltfilt(sos, rng.standard_normal((sc.t_half.size, 2)), axis=0)
         band /= np.maximum(band.std(axis=0), 1e-300)
