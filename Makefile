@@ -20,9 +20,13 @@ sysdeps:
 	  || echo "sysdeps: could not install chromium/poppler-utils; the tests that need them will skip"; \
 	else echo "sysdeps: chromium/poppler-utils missing and not root; the tests that need them will skip"; fi
 
-# The main job: the paper preset run (SPEC defaults).
+# The main job: the default disturbance sweep (joblib on all cores), its metrics.parquet
+# and its report, in outputs/sweeps/disturbance. Re-running reuses finished runs.
 run: $(STAMP)
-	$(PY) -m wmr_exp
+	$(PY) -m wmr_exp +sweep=disturbance
+
+paper: $(STAMP)
+	$(PY) -m wmr_exp.pipeline paper
 
 test: $(STAMP) sysdeps
 	$(PY) -m pytest -q -n 2

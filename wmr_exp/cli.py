@@ -23,7 +23,7 @@ from .config import ConfigError, validate
 from .identity import run_id
 from .io.run_files import METRICS
 from .sweep import progress
-from .sweep_plan import plan_jobs
+from .sweep_plan import plan_jobs, sweep_params, validation_jobs
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
@@ -37,7 +37,8 @@ def prevalidate(argv: list[str]) -> int:
     """Validate every job of this command; print the first error and return 2, else 0."""
     overrides = _overrides(argv)
     try:
-        jobs, _ = plan_jobs(overrides)
+        _, hcfg = plan_jobs(overrides)
+        jobs = validation_jobs(sweep_params(hcfg), overrides)
         seen = set()
         for job in jobs:
             job_values = tuple(o for o in job if not o.startswith(("hydra", "+sweep", "sweep")))

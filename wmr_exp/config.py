@@ -214,7 +214,7 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     plant = check_dataclass(PlantConfig, cfg.get("plant"), "plant")
     sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")
     for name, part in parts.items():
-        problem = part.check(sim.dt) if hasattr(part, "check") else None
+        problem = part.check(sim.dt, sim.duration) if hasattr(part, "check") else None
         if problem:
             key, allowed = problem
             raise ConfigError(f"disturbance.{name}.{key}", getattr(part, key), allowed)

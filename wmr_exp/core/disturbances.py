@@ -101,10 +101,14 @@ class RandomNoise:
     cutoff_hz: float = num(5.0, gt=0.0, unit="Hz")
     order: int = num(4, ge=1, le=10, integer=True)
 
-    def check(self, dt: float):
-        """(key, what is allowed) when the cutoff is not below the half-step grid's Nyquist rate."""
+    def check(self, dt: float, duration: float):
+        """(key, what is allowed) when the cutoff is not below the half-step grid's Nyquist rate,
+        or the horizon is too short for the zero-phase filter's padding."""
         if self.cutoff_hz >= 1.0 / dt:
             return "cutoff_hz", f"must be < {1.0 / dt:g} Hz (the Nyquist rate of the dt/2 grid)"
+        need = 3 * (2 * ((self.order + 1) // 2) + 1) + 1  # scipy's sosfiltfilt default padlen + 1
+        if 2 * round(duration / dt) + 1 <= need:
+            return "order", f"needs sim.duration > {need * dt / 2:g} s for a zero-phase filter of this order"
         return None
 
     def apply(self, sc: Scenario, rng) -> None:

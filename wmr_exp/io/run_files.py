@@ -41,7 +41,7 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
                       for k, v in series.items()})
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp, compression="zstd", compression_level=6, use_byte_stream_split=True,
+    pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
                    use_dictionary=False)
     os.replace(tmp, path)
 

@@ -1,0 +1,211 @@
+"""wmr_exp speed benchmark: prints figures and ratios measured in this run, on this machine.
+
+    python benchmarks/bench.py            # everything (a few minutes on 2 cores)
+    python benchmarks/bench.py --quick    # engine, baseline, run(), per-run split only
+
+Targets (issues 2-4): engine <= 0.8 us/step and >= 100x the plain numpy baseline; cold
+compile <= 2 s (cached after); wmr_exp.run on a 200 s horizon at the same speed end to end;
+default disturbance sweep <= 60 s with joblib on 2 cores; outputs <= 1 MB per run; sweep
+cost linear in the number of runs; a 1,000-run report in <= 30 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+PY = sys.executable
+
+
+def best_of(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def load_baseline():
+    spec = importlib.util.spec_from_file_location("baseline_numpy", ROOT / "benchmarks" / "baseline_numpy.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def compile_times() -> tuple[float, float]:
+    """Cold compile (empty Numba cache) and cached load, each in a fresh process."""
+    code = ("import time; from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
+            "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
+            " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.01}});"
+            "t = time.perf_counter(); simulate(*r); print(time.perf_counter() - t)")
+    cache = tempfile.mkdtemp(prefix="numba-cache-")
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    cold = float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
+    warm = float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
+    shutil.rmtree(cache, ignore_errors=True)
+    return cold, warm
+
+
+def engine_section() -> float:
+    from wmr_exp.app import compose_plain
+    from wmr_exp.config import validate
+    from wmr_exp.core import simulate as S
+
+    run_cfg, traj = validate(compose_plain([]))
+    S.simulate(run_cfg, traj)  # load the compiled kernel
+    n = run_cfg.sim.n_steps
+    t_kernel = {}
+    kernel = S.simulate_kernel
+
+    def timed_kernel(*args):
+        t0 = time.perf_counter()
+        out = kernel(*args)
+        t_kernel["t"] = min(t_kernel.get("t", 1e9), time.perf_counter() - t0)
+        return out
+
+    S.simulate_kernel = timed_kernel
+    try:
+        t_sim = best_of(lambda: S.simulate(run_cfg, traj), 7)
+    finally:
+        S.simulate_kernel = kernel
+    us_kernel = t_kernel["t"] / n * 1e6
+    print(f"engine   paper preset, 20 s at 1 kHz ({n} steps): kernel {us_kernel:.3f} us/step "
+          f"(target <= 0.8); simulate() incl. reference and metrics {t_sim / n * 1e6:.3f} us/step")
+    return us_kernel
+
+
+def baseline_section(us_engine: float) -> None:
+    base = load_baseline()
+    duration = 2.0
+    t = best_of(lambda: base.simulate_baseline(duration=duration), 3)
+    us = t / (duration / 1e-3) * 1e6
+    print(f"baseline plain per-step numpy (benchmarks/baseline_numpy.py), {duration:g} s: {us:.1f} us/step")
+    print(f"ratio    baseline / engine = {us / us_engine:.0f}x (target >= 100x)")
+
+
+def run_section() -> None:
+    import wmr_exp
+
+    for overrides, label in ((["controller=paper_deadzone", "sim.duration=200"], "paper_deadzone 200 s"),
+                             (["controller=paper", "sim.duration=200"], "paper 200 s (diverges at ~33 s)"),
+                             ([], "paper 20 s")):
+        wmr_exp.run(overrides)
+        timing = {}
+
+        def once():
+            t0 = time.perf_counter()
+            r = wmr_exp.run(overrides)
+            timing["steps"] = len(r.timeseries)
+            timing["status"] = r.status
+            return time.perf_counter() - t0
+
+        t = best_of(once, 5)
+        print(f"run()    {label}: {t * 1e3:.1f} ms for {timing['steps']} steps = "
+              f"{t / timing['steps'] * 1e6:.3f} us/step end to end ({timing['status']}; composition, "
+              f"simulation, metrics and DataFrame included)")
+
+
+def split_section() -> None:
+    import pandas as pd
+    import yaml
+
+    from wmr_exp.app import compose_config, compose_plain, to_plain
+    from wmr_exp.config import validate
+    from wmr_exp.core.simulate import simulate
+    from wmr_exp.io.mcap_writer import write_run_mcap
+    from wmr_exp.io.run_files import write_timeseries
+
+    ov = ["controller=paper", "disturbance=random", "seed=1"]
+    t_hydra = best_of(lambda: to_plain(compose_config(ov)), 5)
+    cfg = compose_plain(ov)
+    run_cfg, traj = validate(cfg)
+    holder = {}
+    t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 5)
+    sim = holder["sim"]
+    with tempfile.TemporaryDirectory() as d:
+        df = pd.DataFrame(sim.series, copy=False)
+        t_mcap = best_of(lambda: write_run_mcap(Path(d) / "run.mcap", df, config_yaml=yaml.safe_dump(cfg),
+                                                provenance={}, log_rate_hz=run_cfg.output.log_rate_hz), 5)
+        t_pq = best_of(lambda: write_timeseries(Path(d) / "ts.parquet", sim.series), 5)
+    print(f"per run  Hydra composition {t_hydra * 1e3:.1f} ms (a multirun job composes twice: sweeper check "
+          f"and launcher), simulation+metrics {t_sim * 1e3:.1f} ms, MCAP {t_mcap * 1e3:.1f} ms, "
+          f"parquet {t_pq * 1e3:.1f} ms")
+    print(f"         writing / simulation = {(t_mcap + t_pq) / t_sim:.2f}; "
+          f"(Hydra x2 + writing) / simulation = {(2 * t_hydra + t_mcap + t_pq) / t_sim:.2f} (target <= 2)")
+
+
+def sweep(args: list[str], sweep_dir: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([PY, "-m", "wmr_exp", *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
+                   cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def dir_bytes(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def sweep_section(tmp: Path) -> Path:
+    d = tmp / "disturbance"
+    t = sweep(["+sweep=disturbance"], d)
+    runs = len(list(d.rglob("metrics.json")))
+    t_reuse = sweep(["+sweep=disturbance"], d)
+    size = dir_bytes(d) / runs / 1e6
+    print(f"sweep    default disturbance sweep, joblib on {os.cpu_count()} cores: {runs} runs in {t:.1f} s "
+          f"(target <= 60 s); re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
+    for n_seeds, label in ((1, "1x"), (4, "4x"), (16, "16x")):
+        seeds = ",".join(str(s) for s in range(n_seeds))
+        dd = tmp / f"scale{n_seeds}"
+        ts = sweep(["-m", "controller=paper,classic_smc", "disturbance=random", f"seed={seeds}",
+                    "hydra/launcher=joblib"], dd)
+        print(f"scaling  {label:>3}: {2 * n_seeds:3d} runs in {ts:6.1f} s = {ts / (2 * n_seeds):.3f} s per run")
+    return d
+
+
+def report_section(sweep_dir: Path) -> None:
+    try:
+        from wmr_exp.report import render_report
+    except ImportError:
+        print("report   (wmr_exp.report not available)")
+        return
+    t = best_of(lambda: render_report(sweep_dir), 1)
+    print(f"report   {sweep_dir.name} sweep ({len(list(sweep_dir.rglob('metrics.json')))} runs): {t:.1f} s")
+    try:
+        from wmr_exp.report.bench import synthetic_sweep  # optional helper for the 1,000-run case
+    except ImportError:
+        return
+    big = synthetic_sweep(sweep_dir, 1000)
+    t = best_of(lambda: render_report(big), 1)
+    print(f"report   1,000-run sweep: {t:.1f} s (target <= 30 s)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="skip the sweeps and the report")
+    args = ap.parse_args()
+    cold, warm = compile_times()
+    print(f"compile  Numba engine: cold {cold:.2f} s (target <= 2 s), cached {warm:.2f} s")
+    us = engine_section()
+    baseline_section(us)
+    run_section()
+    split_section()
+    if not args.quick:
+        with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
+            d = sweep_section(Path(tmp))
+            report_section(d)
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    main()

@@ -1,0 +1,286 @@
+"""Reading a sweep folder: ``metrics.parquet``, the runs' configs, provenance and series.
+
+Only files the sweep wrote are read. A missing, empty or corrupt *sweep-level* file raises
+:class:`ReportInputError` whose message is one line naming the file; a run whose own
+files cannot be read is recorded (``Sweep.problems``) and shown in the report instead.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from ..core.metrics import METRIC_NAMES
+
+try:  # the C loader is ~10x faster; the pure-Python one gives the same result
+    _YamlLoader = yaml.CSafeLoader
+except AttributeError:  # pragma: no cover - depends on how PyYAML was built
+    _YamlLoader = yaml.SafeLoader
+
+METRICS_FILE = "metrics.parquet"
+SERIES_FILE = "timeseries.parquet"
+REQUIRED = ("run_dir", "status")
+#: Columns collect() writes that are not overrides.
+NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "t_diverged",
+                *METRIC_NAMES}
+#: Series the figures use.
+SERIES_COLUMNS = ("t", "x", "y", "x_ref", "y_ref", "x_e", "y_e", "theta_e", "v", "omega", "v_c", "omega_c",
+                  "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
+
+
+class ReportInputError(ValueError):
+    """Bad input to the report; ``str(exc)`` is one line naming the file."""
+
+
+@dataclass
+class Sweep:
+    """A sweep's table and what the report needs to know about its layout."""
+
+    root: Path
+    name: str
+    df: pd.DataFrame                    # metrics.parquet, with a "controller_label" and "scenario" column
+    override_keys: list[str]            # every override column, as collect() wrote them
+    scenario_keys: list[str]            # swept keys other than controller and seed (> 1 value)
+    fixed: dict[str, str]               # override keys with a single value in the whole sweep
+    controllers: list[str]              # controller labels, in the sweep's declared order
+    scenarios: list[str]                # scenario labels, in the sweep's declared order
+    seeds: list[int]
+    declared: dict[str, list[str]] = field(default_factory=dict)  # key -> values as the sweep listed them
+    problems: list[dict] = field(default_factory=list)  # unreadable run files: {run_dir, file, reason}
+
+    def problem(self, run_dir: str, file: str, reason: str) -> None:
+        item = {"run_dir": run_dir, "file": file, "reason": one_line(reason)}
+        if item not in self.problems:
+            self.problems.append(item)
+
+
+def one_line(text: str, limit: int = 300) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _natural_key(value: str):
+    try:
+        return (0, float(value), "")
+    except (TypeError, ValueError):
+        return (1, 0.0, str(value))
+
+
+def read_metrics(root: Path) -> pd.DataFrame:
+    """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
+    if not root.exists():
+        raise ReportInputError(f"{root}: no such sweep folder")
+    if not root.is_dir():
+        raise ReportInputError(f"{root}: not a folder (give the sweep folder that holds {METRICS_FILE})")
+    path = root / METRICS_FILE
+    if not path.exists():
+        raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.collect {root})")
+    if path.stat().st_size == 0:
+        raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.collect {root})")
+    try:
+        df = pq.read_table(path).to_pandas()
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    missing = [c for c in REQUIRED if c not in df.columns]
+    if missing:
+        raise ReportInputError(f"{path}: missing column(s) {', '.join(missing)}")
+    if not len(df):
+        raise ReportInputError(f"{path}: no runs in it")
+    return df
+
+
+def _override_keys(df: pd.DataFrame) -> list[str]:
+    cols = list(df.columns)
+    if "run_id" in cols:  # collect() writes run_dir, the overrides, then run_id, status, ...
+        keys = cols[1: cols.index("run_id")]
+    else:
+        keys = [c for c in cols if c not in NON_OVERRIDE and not c.startswith("drawn_")
+                and not pd.api.types.is_float_dtype(df[c])]
+    if "seed" in df.columns and "seed" not in keys:
+        keys.append("seed")
+    return [k for k in keys if k != "run_dir"]
+
+
+def _declared_order(root: Path) -> dict[str, list[str]]:
+    """The values of each swept key in the order the sweep listed them (multirun.yaml)."""
+    path = root / "multirun.yaml"
+    try:
+        cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
+    except (OSError, yaml.YAMLError):
+        return {}
+    hydra = cfg.get("hydra", {}) if isinstance(cfg, dict) else {}
+    items = []
+    params = ((hydra.get("sweeper") or {}).get("params") or {})
+    if isinstance(params, dict):
+        items += [(str(k), str(v)) for k, v in params.items()]
+    task = ((hydra.get("overrides") or {}).get("task") or [])
+    for o in task if isinstance(task, list) else []:
+        key, sep, value = str(o).partition("=")
+        if sep:
+            items.append((key, value))
+    order: dict[str, list[str]] = {}
+    for key, value in items:
+        key = key.lstrip("+~")
+        if re.match(r"^\w+\(", value):  # range(...), choice(...): no literal order
+            continue
+        order[key] = [v.strip() for v in value.strip("[]").split(",") if v.strip()]
+    return order
+
+
+def _ordered(values, declared: list[str] | None) -> list[str]:
+    values = list(dict.fromkeys(values))
+    rank = {v: i for i, v in enumerate(declared or [])}
+    return sorted(values, key=lambda v: (rank.get(v, len(rank)), _natural_key(v)))
+
+
+def _as_str(series: pd.Series) -> pd.Series:
+    return series.astype("string").fillna("?").astype(str)
+
+
+def load_sweep(root: Path) -> Sweep:
+    root = Path(root)
+    df = read_metrics(root)
+    df = df.copy()
+    df["run_dir"] = _as_str(df["run_dir"])
+    df["status"] = _as_str(df["status"])
+    for c in METRIC_NAMES:
+        if c in df:
+            df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        else:
+            df[c] = np.nan
+    if "seed" in df:
+        df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
+    else:
+        df["seed"] = pd.array([0] * len(df), dtype="Int64")
+    if "error" not in df:
+        df["error"] = ""
+    df["error"] = df["error"].astype("string").fillna("").astype(str)
+    keys = _override_keys(df)
+    declared = _declared_order(root)
+    for k in keys:
+        if k != "seed":
+            df[k] = _as_str(df[k])
+    swept = [k for k in keys if k != "seed" and not k.startswith(("sweep", "hydra"))]
+    fixed = {k: str(df[k].iloc[0]) for k in swept if df[k].nunique(dropna=False) == 1}
+    varying = [k for k in swept if k not in fixed]
+    ctrl_keys = [k for k in varying if k == "controller" or k.startswith(("controller.", "controller/"))]
+    scenario_keys = [k for k in varying if k not in ctrl_keys]
+
+    if "controller" in df.columns:
+        label = _as_str(df["controller"])
+    elif "controller_name" in df.columns:
+        label = _as_str(df["controller_name"])
+    else:
+        label = pd.Series(["?"] * len(df), index=df.index)
+    for k in (k for k in ctrl_keys if k != "controller"):
+        label = label + " [" + k.split(".")[-1].split("/")[-1] + "=" + df[k] + "]"
+    df["controller_label"] = label
+    if len(scenario_keys) == 1:
+        df["scenario"] = df[scenario_keys[0]]
+    elif scenario_keys:
+        df["scenario"] = [", ".join(f"{k}={v}" for k, v in zip(scenario_keys, vals))
+                          for vals in zip(*(df[k] for k in scenario_keys))]
+    else:
+        df["scenario"] = "all runs"
+
+    controllers = _ordered(df["controller_label"], declared.get("controller"))
+    if "paper" in controllers:  # the reference first
+        controllers.remove("paper")
+        controllers.insert(0, "paper")
+    if scenario_keys:
+        # declared order of each key, lexicographically over the keys
+        ranks = {}
+        for k in scenario_keys:
+            vals = _ordered(df[k], declared.get(k))
+            ranks[k] = {v: i for i, v in enumerate(vals)}
+        first = df.drop_duplicates("scenario")
+        order = sorted(first.index, key=lambda i: tuple(ranks[k][df.at[i, k]] for k in scenario_keys))
+        scenarios = [df.at[i, "scenario"] for i in order]
+    else:
+        scenarios = ["all runs"]
+    seeds = sorted(int(s) for s in df["seed"].dropna().unique())
+    name = sweep_name(root, df)
+    df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
+    return Sweep(root=root, name=name, df=df, override_keys=keys, scenario_keys=scenario_keys, fixed=fixed,
+                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared)
+
+
+def read_yaml(path: Path):
+    return yaml.load(path.read_text(), Loader=_YamlLoader)
+
+
+def run_config(root: Path, run_dir: str) -> dict | None:
+    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``)."""
+    for rel in ("config.yaml", ".hydra/config.yaml"):
+        path = root / run_dir / rel
+        if path.exists():
+            try:
+                cfg = read_yaml(path)
+                return cfg if isinstance(cfg, dict) else None
+            except (OSError, yaml.YAMLError):
+                continue
+    return None
+
+
+def sweep_name(root: Path, df: pd.DataFrame) -> str:
+    """``sweep.name`` from the first run's config that has one, else the folder's name."""
+    for run_dir in df["run_dir"].head(3):
+        cfg = run_config(root, run_dir) or {}
+        sweep = cfg.get("sweep")
+        if isinstance(sweep, dict) and sweep.get("name"):
+            return str(sweep["name"])
+    return root.resolve().name
+
+
+def run_provenance(root: Path, run_dir: str) -> dict | None:
+    path = root / run_dir / "provenance.json"
+    try:
+        data = json.loads(path.read_text())
+        return data if isinstance(data, dict) else None
+    except (OSError, ValueError):
+        return None
+
+
+def read_series(sweep: Sweep, run_dir: str) -> pd.DataFrame | None:
+    """The run's series (the columns the figures need), or None with the reason recorded."""
+    path = sweep.root / run_dir / SERIES_FILE
+    rel = f"{run_dir}/{SERIES_FILE}"
+    if not path.exists():
+        sweep.problem(run_dir, rel, "missing")
+        return None
+    if path.stat().st_size == 0:
+        sweep.problem(run_dir, rel, "empty file")
+        return None
+    try:
+        schema = pq.read_schema(path)
+        cols = [c for c in SERIES_COLUMNS if c in schema.names]
+        if "t" not in cols:
+            sweep.problem(run_dir, rel, "no column t")
+            return None
+        df = pq.read_table(path, columns=cols).to_pandas()
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        sweep.problem(run_dir, rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})")
+        return None
+    for c in SERIES_COLUMNS:
+        if c not in df:
+            df[c] = np.nan
+    if not len(df):
+        sweep.problem(run_dir, rel, "no rows")
+        return None
+    return df.astype("float64")
+
+
+def finite(x) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
