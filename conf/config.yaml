@@ -14,6 +14,10 @@ output:
   mcap: true              # write run.mcap for Foxglove
   log_rate_hz: 10.0       # MCAP log rate (viewing; full-rate data is in timeseries.parquet); 0 = every sample
 
+sweep:
+  name: null              # set by conf/sweep/NAME.yaml (python -m wmr_exp +sweep=NAME)
+  report: true            # render report.html / report.pdf when a multirun ends
+
 cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones
 
@@ -23,7 +27,7 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, cache.force, hydra.sweep.dir]
+        exclude_keys: [sweep, sweep.report, sweep.name, cache.force, hydra.sweep.dir]
   help:
     app_name: wmr_exp
   run:

@@ -35,7 +35,7 @@ def override_columns(run_dir: Path) -> dict:
         for item in yaml.safe_load(path.read_text()) or []:
             key, _, value = str(item).partition("=")
             key = key.lstrip("+~")
-            if key.startswith("hydra") or key in ("sweep", "cache.force"):
+            if key.startswith(("hydra", "sweep")) or key == "cache.force":
                 continue
             cols[key] = value
     return cols

@@ -12,11 +12,19 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 NOT_IDENTITY = ("sweep", "cache")
 
 
+# the code that decides what a run computes and writes (not reports, archives, progress)
+RUN_CODE = ("core", "io", "config.py", "app.py", "identity.py")
+
+
 @functools.lru_cache(maxsize=1)
 def code_hash() -> str:
-    """SHA-256 over the package's Python sources (path and bytes), so any edit counts."""
+    """SHA-256 over the run-producing sources (path and bytes), so any edit there counts."""
     h = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+    files = []
+    for part in RUN_CODE:
+        p = PACKAGE_DIR / part
+        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
+    for path in files:
         h.update(str(path.relative_to(PACKAGE_DIR)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()

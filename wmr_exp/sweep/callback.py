@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from ..collect import collect, summary_line
 from .progress import Progress
@@ -54,12 +54,11 @@ def finish(sweep_dir: Path, name: str, report: bool) -> int:
 
 class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from ..sweep_plan import expand
+        from ..sweep_plan import expand, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        params = OmegaConf.to_container(config.hydra.sweeper.get("params") or {})
-        jobs = expand(params, list(config.hydra.overrides.task))
-        name = str(config.get("sweep", {}).get("name", sweep_dir.name))
+        jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
+        name = str(config.get("sweep", {}).get("name") or sweep_dir.name)
         warm_compiled_core()
         STATE.update(sweep_dir=sweep_dir, name=name, total=len(jobs),
                      report=bool(config.get("sweep", {}).get("report", True)))

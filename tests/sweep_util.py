@@ -1,0 +1,29 @@
+"""Helpers for tests that drive the real CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def cli(*args, cwd=ROOT, env=None, timeout=300, check=False):
+    """Run ``python -m wmr_exp ARGS``; return the CompletedProcess (text)."""
+    proc = subprocess.run([sys.executable, "-m", "wmr_exp", *map(str, args)], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env={**os.environ, **(env or {})})
+    if check and proc.returncode != 0:
+        raise AssertionError(f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}")
+    return proc
+
+
+def metrics_files(sweep_dir: Path) -> dict[str, Path]:
+    return {str(p.parent.relative_to(sweep_dir)): p for p in Path(sweep_dir).rglob("metrics.json")
+            if ".hydra" not in p.parts}
+
+
+def read_json(path: Path) -> dict:
+    return json.loads(Path(path).read_text())

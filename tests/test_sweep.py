@@ -1,0 +1,275 @@
+"""Sweeps through the real CLI: folder layout, metrics.parquet, reuse, failures, launchers."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sweep_util import ROOT, cli, metrics_files, read_json
+from wmr_exp.core.engine import COLUMNS
+from wmr_exp.core.metrics import METRIC_NAMES
+from wmr_exp.sweep.progress import Progress, record
+
+SPEC_COLUMNS = ["t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e", "v", "omega",
+                "v_c", "omega_c", "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_1", "d_2"]
+BASIC = ["hydra/launcher=basic", "sweep.report=false"]
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    d = tmp_path_factory.mktemp("small") / "sweep"
+    proc = cli("-m", "controller=paper,kanayama_only", "disturbance=none,step", "seed=0", "sim.duration=6",
+               f"hydra.sweep.dir={d}", *BASIC, check=True)
+    return d, proc
+
+
+def test_sweep_writes_a_folder_per_run_and_metrics_parquet(small_sweep):
+    d, proc = small_sweep
+    runs = metrics_files(d)
+    # Hydra's override_dirname: every task override, sorted; sweep/report/cache keys left out
+    assert sorted(runs) == sorted(f"controller={c},disturbance={x},seed=0,sim.duration=6"
+                                  for c in ("paper", "kanayama_only") for x in ("none", "step"))
+    df = pd.read_parquet(d / "metrics.parquet")
+    assert len(df) == 4 and sorted(df["run_dir"]) == sorted(runs)
+    assert {"controller", "disturbance", "seed", "status", "error", "wall_time", "run_id", *METRIC_NAMES} <= set(df)
+    for _, row in df.iterrows():
+        rec = read_json(d / row["run_dir"] / "metrics.json")
+        assert row["controller"] == row["run_dir"].split(",")[0].split("=")[1]
+        for m in METRIC_NAMES:
+            a, b = row[m], rec[m]
+            assert (math.isnan(a) and math.isnan(b)) or a == b, m
+        assert row["status"] == rec["status"] == "ok"
+    assert "4 runs: 4 ok, 0 diverged, 0 failed" in proc.stdout
+
+
+def test_run_folder_contents(small_sweep):
+    d, _ = small_sweep
+    rd = d / "controller=paper,disturbance=step,seed=0,sim.duration=6"
+    for name in ("timeseries.parquet", "metrics.json", "provenance.json", "config.yaml", "run.mcap",
+                 ".hydra/config.yaml", ".hydra/overrides.yaml"):
+        assert (rd / name).is_file(), name
+    ts = pd.read_parquet(rd / "timeseries.parquet")
+    assert list(ts.columns) == list(COLUMNS) and set(SPEC_COLUMNS) <= set(ts.columns)
+    assert len(ts) == 6000 and np.allclose(np.diff(ts["t"]), 1e-3)
+    # the step disturbance of conf/disturbance/step.yaml: F = 2 N, T = 1 N m from t0 = 5 s
+    assert np.all(ts.loc[ts.t < 5.0, ["d_1", "d_2"]].to_numpy() == 0.0)
+    assert np.allclose(ts.loc[ts.t >= 5.0, ["d_1", "d_2"]].to_numpy(), [2.0, 1.0])
+    prov = read_json(rd / "provenance.json")
+    for key in ("git_commit", "git_dirty", "python", "host", "seed", "overrides", "command", "run_id",
+                "version_numpy", "version_numba", "code_hash"):
+        assert key in prov
+    assert prov["run_id"] == read_json(rd / "metrics.json")["run_id"]
+
+
+def test_duckdb_and_polars_read_metrics_parquet(small_sweep):
+    duckdb = pytest.importorskip("duckdb")
+    pl = pytest.importorskip("polars")
+    d, _ = small_sweep
+    path = str(d / "metrics.parquet")
+    df = pd.read_parquet(path)
+    q = duckdb.sql(f"SELECT controller, avg(iae_pos) AS m, count(*) AS n FROM '{path}' "
+                   "GROUP BY controller ORDER BY controller").fetchall()
+    expect = df.groupby("controller")["iae_pos"].agg(["mean", "count"]).sort_index()
+    assert [(c, n) for c, _, n in q] == [(c, int(n)) for c, n in expect["count"].items()]
+    assert np.allclose([m for _, m, _ in q], expect["mean"].to_numpy())
+    pdf = pl.read_parquet(path)
+    assert pdf.height == 4 and np.allclose(pdf["iae_pos"].to_numpy(), df["iae_pos"].to_numpy())
+
+
+def test_rerun_reuses_finished_runs_and_force_redoes(tmp_path):
+    d = tmp_path / "s"
+    args = ["-m", "controller=paper,classic_smc", "seed=0", "sim.duration=2", f"hydra.sweep.dir={d}", *BASIC]
+    cli(*args, check=True)
+    before = {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()}
+    again = cli(*args, check=True)
+    assert "2 reused" in again.stdout
+    assert {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()} == before
+    forced = cli(*args, "cache.force=true", check=True)
+    assert "0 reused" in forced.stdout
+    after = {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()}
+    assert set(after) == set(before) and all(after[k] > before[k] for k in before)
+    # a changed value gives a different identity: the run is redone, not reused
+    changed = cli("-m", "controller=paper,classic_smc", "seed=0", "sim.duration=2", "plant.m=4.5",
+                  f"hydra.sweep.dir={tmp_path / 'c'}", *BASIC, check=True)
+    ids = {read_json(p)["run_id"] for p in metrics_files(tmp_path / "c").values()}
+    assert ids.isdisjoint({read_json(p)["run_id"] for p in metrics_files(d).values()})
+    assert "0 reused" in changed.stdout
+
+
+def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
+    d = tmp_path / "s"
+    args = ["-m", "controller=paper,classic_smc,kanayama_only", "seed=0", "sim.duration=40",
+            f"hydra.sweep.dir={d}", *BASIC]
+    # make one run fail inside the job: its series file cannot be written (a folder is in the way)
+    blocker = d / "controller=classic_smc,seed=0,sim.duration=40" / "timeseries.parquet.tmp"
+    blocker.mkdir(parents=True)
+    proc = cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    df = pd.read_parquet(d / "metrics.parquet").set_index("controller")
+    assert df.loc["paper", "status"] == "diverged"  # plain adaptation blows up at ~33 s (README)
+    assert 30.0 < df.loc["paper", "t_diverged"] < 40.0 and math.isnan(df.loc["paper", "iae_pos"])
+    assert df.loc["classic_smc", "status"] == "failed"
+    assert "IsADirectoryError" in df.loc["classic_smc", "error"]
+    assert (blocker.parent / "error.txt").is_file()
+    assert df.loc["kanayama_only", "status"] == "ok" and math.isfinite(df.loc["kanayama_only", "iae_pos"])
+    assert "3 runs: 1 ok, 1 diverged, 1 failed" in proc.stdout
+    # re-run: the failed run is tried again, the finished ones are reused
+    blocker.rmdir()
+    again = cli(*args)
+    assert again.returncode == 0 and "2 reused" in again.stdout
+    df2 = pd.read_parquet(d / "metrics.parquet").set_index("controller")
+    assert df2.loc["classic_smc", "status"] == "ok"
+
+
+def test_every_run_failed_exits_nonzero(tmp_path):
+    d = tmp_path / "s"
+    for c in ("paper", "no_adapt"):
+        (d / f"controller={c},sim.duration=1" / "timeseries.parquet.tmp").mkdir(parents=True)
+    proc = cli("-m", "controller=paper,no_adapt", "sim.duration=1", f"hydra.sweep.dir={d}", *BASIC)
+    assert proc.returncode != 0
+    assert "2 runs: 0 ok, 0 diverged, 2 failed" in proc.stdout
+    assert "every run failed" in proc.stderr
+
+
+def test_invalid_sweep_value_stops_before_any_run(tmp_path):
+    d = tmp_path / "s"
+    proc = cli("-m", "controller=paper,no_adapt", "plant.m=1,-2", f"hydra.sweep.dir={d}", *BASIC)
+    assert proc.returncode == 2
+    assert "config error: plant.m = -2: must be > 0" in proc.stderr and "Traceback" not in proc.stderr
+    assert not d.exists()
+
+
+def test_sigkill_mid_sweep_then_resume(tmp_path):
+    d = tmp_path / "s"
+    args = [sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt,classic_smc,kanayama_only",
+            "seed=0,1,2", "sim.duration=20", f"hydra.sweep.dir={d}", *BASIC]
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    progress = d / ".progress.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if progress.exists() and len(progress.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = metrics_files(d)
+    assert 4 <= len(finished) < 12
+    for k, p in finished.items():  # whatever is marked finished is complete and readable
+        rec = read_json(p)
+        assert rec["status"] == "ok"
+        assert len(pd.read_parquet(p.parent / "timeseries.parquet")) == 20000
+    before = {k: p.stat().st_mtime_ns for k, p in finished.items()}
+    again = cli(*args[3:], check=True)
+    df = pd.read_parquet(d / "metrics.parquet")
+    assert len(df) == 12 and df["run_dir"].is_unique and set(df["status"]) == {"ok"}
+    assert f"{len(finished)} reused" in again.stdout
+    assert {k: metrics_files(d)[k].stat().st_mtime_ns for k in before} == before
+
+
+def test_collect_rebuilds_metrics_parquet(small_sweep, tmp_path):
+    d, _ = small_sweep
+    original = pd.read_parquet(d / "metrics.parquet")
+    (d / "metrics.parquet").unlink()
+    proc = subprocess.run([sys.executable, "-m", "wmr_exp.collect", str(d)], capture_output=True, text=True)
+    assert proc.returncode == 0 and "4 runs" in proc.stdout
+    pd.testing.assert_frame_equal(pd.read_parquet(d / "metrics.parquet"), original)
+    bad = subprocess.run([sys.executable, "-m", "wmr_exp.collect", str(tmp_path / "nope")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "no such sweep folder" in bad.stderr
+
+
+def test_progress_lines_when_not_a_terminal(small_sweep):
+    _, proc = small_sweep
+    lines = [ln for ln in proc.stderr.splitlines() if "] [" in ln and "/4]" in ln]
+    assert [ln.split("] [")[1].split("]")[0] for ln in lines] == ["1/4", "2/4", "3/4", "4/4"]
+
+
+def test_live_progress_line_on_a_terminal(tmp_path):
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    out = Tty()
+    p = Progress(tmp_path, total=3, name="demo", stream=out, interval=10).start()
+    record(tmp_path, "a", "ok", 0.1, False)
+    record(tmp_path, "b", "failed", 0.1, False)
+    p.poll()
+    assert "\r" in out.getvalue() and "2/3 done, 1 failed" in out.getvalue() and "ETA" in out.getvalue()
+    record(tmp_path, "c", "ok", 0.0, True)
+    p.stop()
+    assert "3/3 done, 1 failed, 0 diverged, 1 reused" in out.getvalue()
+
+
+def test_joblib_launcher_and_compiled_core_loaded_not_recompiled(tmp_path):
+    d = tmp_path / "s"
+    cache = tmp_path / "numba-cache"  # cold: nothing compiled yet
+    proc = cli("-m", "controller=paper,no_adapt,classic_smc,kanayama_only", "sim.duration=2",
+               f"hydra.sweep.dir={d}", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sweep.report=false",
+               env={"NUMBA_DEBUG_CACHE": "1", "NUMBA_CACHE_DIR": str(cache)}, check=True)
+    assert len(pd.read_parquet(d / "metrics.parquet")) == 4
+    lines = (proc.stdout + proc.stderr).splitlines()
+    saved = [ln for ln in lines if "data saved" in ln and "simulate_kernel" in ln]
+    loaded = [ln for ln in lines if "data loaded" in ln and "simulate_kernel" in ln]
+    # compiled once, by the launching process; the workers load it from the cache
+    assert len(saved) == 1, saved
+    assert len(loaded) >= 1, lines[-20:]
+
+
+def test_submitit_local_launcher(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    d = tmp_path / "s"
+    cli("-m", "controller=paper,kanayama_only", "sim.duration=2", f"hydra.sweep.dir={d}",
+        "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5", "sweep.report=false", check=True,
+        timeout=600)
+    df = pd.read_parquet(d / "metrics.parquet")
+    assert len(df) == 2 and set(df["status"]) == {"ok"}
+
+
+def test_ray_launcher(tmp_path):
+    pytest.importorskip("ray", reason="Ray is optional: pip install 'wmr_exp[ray]'")
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher")
+    d = tmp_path / "s"
+    cli("-m", "controller=paper,kanayama_only", "sim.duration=2", f"hydra.sweep.dir={d}",
+        "hydra/launcher=ray", "sweep.report=false", check=True, timeout=600)
+    assert len(pd.read_parquet(d / "metrics.parquet")) == 2
+
+
+def test_real_run_mcap_validates_against_its_schemas(small_sweep):
+    jsonschema = pytest.importorskip("jsonschema")
+    from mcap.reader import make_reader
+
+    d, _ = small_sweep
+    rd = d / "controller=paper,disturbance=step,seed=0,sim.duration=6"
+    vendored = ROOT / "wmr_exp" / "io" / "foxglove_schemas"
+    ts = pd.read_parquet(rd / "timeseries.parquet")
+    with open(rd / "run.mcap", "rb") as fh:
+        reader = make_reader(fh)
+        topics, times = {}, {}
+        for schema, channel, message in reader.iter_messages():
+            if schema.name.startswith("foxglove."):
+                assert schema.data == (vendored / f"{schema.name.split('.', 1)[1]}.json").read_bytes()
+            jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            topics[channel.topic] = schema.name
+            times.setdefault(channel.topic, []).append(message.log_time)
+        fh.seek(0)
+        meta = {m.name: dict(m.metadata) for m in make_reader(fh).iter_metadata()}
+    assert topics["/robot/pose"] == "foxglove.PoseInFrame" and topics["/tf"] == "foxglove.FrameTransform"
+    assert topics["/paths"] == "foxglove.SceneUpdate"
+    assert {"/errors", "/velocity", "/torque", "/sliding", "/adaptive", "/disturbance"} <= set(topics)
+    pose_t = np.array(times["/robot/pose"])
+    assert pose_t[0] == 0 and pose_t[-1] == round(ts["t"].iloc[-1] * 1e9)
+    assert np.all(np.diff(pose_t) > 0)
+    assert np.allclose(np.diff(pose_t)[:-1], 1e8)  # 10 Hz default log rate, simulated clock
+    assert meta["provenance"]["run_id"] == read_json(rd / "metrics.json")["run_id"]
