@@ -180,17 +180,21 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
             xi2 += dt * r2
         # RK4 over [t_k, t_k + dt] with the torque held
         if ideal:
-            h = ref_stride // 2
-            k1, _, _ = _ideal_rhs(outer_kind, op, ref, jr, x, y, th)
-            k2, _, _ = _ideal_rhs(outer_kind, op, ref, jr + h,
-                                  x + 0.5 * dt * k1[0], y + 0.5 * dt * k1[1], th + 0.5 * dt * k1[2])
-            k3, _, _ = _ideal_rhs(outer_kind, op, ref, jr + h,
-                                  x + 0.5 * dt * k2[0], y + 0.5 * dt * k2[1], th + 0.5 * dt * k2[2])
-            k4, _, _ = _ideal_rhs(outer_kind, op, ref, jr + ref_stride,
-                                  x + dt * k3[0], y + dt * k3[1], th + dt * k3[2])
-            x += dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-            y += dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-            th += dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+            # RK4 stages at t, t + dt/2, t + dt/2, t + dt (one call site keeps the kernel small)
+            sx = sy = sth = 0.0
+            px, py, pth = 0.0, 0.0, 0.0
+            for stage in range(4):
+                c = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
+                jj = jr + (0 if stage == 0 else (ref_stride // 2 if stage < 3 else ref_stride))
+                kk, _, _ = _ideal_rhs(outer_kind, op, ref, jj, x + c * dt * px, y + c * dt * py, th + c * dt * pth)
+                px, py, pth = kk[0], kk[1], kk[2]
+                wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
+                sx += wgt * px
+                sy += wgt * py
+                sth += wgt * pth
+            x += dt / 6.0 * sx
+            y += dt / 6.0 * sy
+            th += dt / 6.0 * sth
             continue
         f0, t0 = fv + d_ext[j0, 0], fw + d_ext[j0, 1]
         a = plant_rhs(th, v, w, tau1, tau2, m_true[j0], i_true[j0], b_true, r_true, f0, t0)
