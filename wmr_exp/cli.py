@@ -18,7 +18,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .app import CONF_DIR, compose_plain, execute, to_plain, write_failed, write_run
+from .app import execute, write_failed, write_run
+from .compose import CONF_DIR, compose_plain, to_plain
 from .config import ConfigError, validate
 from .identity import run_id
 from .io.run_files import METRICS

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 
-from .app import _PARSER, compose_config
+from .compose import _PARSER, compose_config
 
 FLAG_ARGS = {"-m", "--multirun"}
 
