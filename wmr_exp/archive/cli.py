@@ -1,0 +1,69 @@
+"""``python -m wmr_exp.archive``: pack sweep folders into one archive, or verify an archive."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .pack import ArchiveError, pack
+from .verify import verify
+
+USAGE = """
+  python -m wmr_exp.archive DIR [DIR ...] [-o FILE] [--no-mcap | --summary-only]
+  python -m wmr_exp.archive --verify FILE_OR_FOLDER [--sample N] [--seed S] [--jobs J] [--exact]
+                            [--rtol R] [--atol A] [--keep DIR]"""
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m wmr_exp.archive", usage=USAGE,
+        description="Pack sweep folders into one reproducibility archive (an RO-Crate ZIP with checksums, "
+                    "configs, commands, environment, code version, data and report), or verify one: check "
+                    "every checksum, re-run the runs from their configs and compare.",
+        epilog="Exit status: 0 all matched (or packed); 1 a mismatch (a checksum, the ZIP container, a re-run); "
+               "2 a usage error or no such file. The README.md inside an archive says how to verify and re-run, "
+               "and states the tolerances.")
+    ap.add_argument("dirs", nargs="*", type=Path, metavar="DIR", help="sweep folders to pack (each holds metrics.parquet)")
+    ap.add_argument("-o", "--output", type=Path, help="archive to write (default: DIR.zip beside the one sweep folder)")
+    ap.add_argument("--no-mcap", action="store_true", help="leave out run.mcap and foxglove_layout.json")
+    ap.add_argument("--summary-only", action="store_true",
+                    help="keep only the summary: metrics.parquet, the report and each run's config, metrics and "
+                         "provenance (no time series, no MCAP)")
+    ap.add_argument("--verify", type=Path, metavar="FILE", help="verify this archive (a .zip or an unpacked folder)")
+    ap.add_argument("--sample", type=int, metavar="N", help="re-run only N runs, picked with --seed")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the --sample pick (default 0)")
+    ap.add_argument("--jobs", type=int, help="re-run in this many processes (default: CPU count)")
+    ap.add_argument("--exact", action="store_true", help="demand identical results even if the environment differs")
+    ap.add_argument("--rtol", type=float, help="relative tolerance for every comparison (default: per kind, see README)")
+    ap.add_argument("--atol", type=float, help="absolute tolerance for every comparison")
+    ap.add_argument("--keep", type=Path, metavar="DIR", help="write the re-runs here instead of a temporary folder")
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = parser()
+    args = ap.parse_args(argv)
+    if args.verify is not None:
+        if args.dirs:
+            ap.error("--verify takes one archive; do not also give sweep folders")
+        if args.sample is not None and args.sample < 0:
+            ap.error("--sample must be >= 0")
+        return verify(args.verify, sample=args.sample, seed=args.seed, jobs=args.jobs, exact=args.exact,
+                      rtol=args.rtol, atol=args.atol, keep=args.keep)
+    if not args.dirs:
+        ap.error("give sweep folders to pack, or --verify FILE")
+    if args.output is None:
+        if len(args.dirs) > 1:
+            ap.error("-o FILE is needed when packing more than one sweep folder")
+        args.output = args.dirs[0].resolve().with_suffix(".zip")
+    try:
+        res = pack(args.dirs, args.output, mcap=not args.no_mcap, summary_only=args.summary_only)
+    except ArchiveError as exc:
+        print(f"wmr_exp.archive: {exc}", file=sys.stderr)
+        return 2
+    print(f"wmr_exp.archive: {res['n_runs']} runs of {', '.join(res['sweeps'])}, {res['n_files']} files, "
+          f"{res['bytes'] / 1e6:.1f} MB -> {res['path']} in {res['seconds']:.1f} s")
+    print(f"wmr_exp.archive: sha256 {res['sha256']}")
+    print(f"wmr_exp.archive: verify with: python -m wmr_exp.archive --verify {res['path']}")
+    return 0

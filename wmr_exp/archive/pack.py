@@ -1,0 +1,246 @@
+"""Packing sweep folders into one deterministic, self-describing ZIP (see ``wmr_exp.archive``)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shlex
+import sys
+import time
+from collections import Counter
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+
+from ..io.run_files import CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
+from . import envinfo, zipio
+
+FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
+MANIFEST, INDEX, README, CITATION, CRATE = "MANIFEST.sha256", "archive.json", "README.md", "CITATION.cff", \
+    "ro-crate-metadata.json"
+# what --verify compares with when the environment differs (see README)
+TOLERANCES = {
+    "series_float32": {"rtol": 1e-6, "atol": 1e-9},
+    "series_float64": {"rtol": 1e-9, "atol": 1e-12},
+    "metrics": {"rtol": 1e-6, "atol": 1e-9},
+}
+SKIP_NAMES = {".progress.jsonl"}
+HYDRA_CONFIG = ".hydra/config.yaml"
+MCAP_FILES = {MCAP, LAYOUT}
+SERIES_FILES = {TIMESERIES}
+
+
+SUMMARY = "metrics.parquet"  # = wmr_exp.collect.SUMMARY (not imported: that pulls in pandas)
+
+
+def run_dirs(sweep_dir: Path) -> list[Path]:
+    """Folders below ``sweep_dir`` holding a finished run (as ``wmr_exp.collect.run_dirs``)."""
+    return sorted(p.parent for p in Path(sweep_dir).rglob(METRICS) if ".hydra" not in p.parts)
+
+
+class ArchiveError(Exception):
+    """A sweep folder or an option that cannot be packed; the message says why."""
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: Path, chunk: int = 1 << 20) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
+                exclude: tuple[Path, ...] = ()) -> dict[str, Path]:
+    """The files of a sweep folder an archive holds (relative POSIX path -> file)."""
+    sweep_dir = Path(sweep_dir)
+    runs = set(run_dirs(sweep_dir))
+    excluded = {p.resolve() for p in exclude}
+    files = {}
+    for p in sorted(sweep_dir.rglob("*")):
+        if not p.is_file():
+            continue
+        rel = p.relative_to(sweep_dir)
+        if p.name in SKIP_NAMES or p.name.endswith(".tmp") or "__pycache__" in rel.parts or p.resolve() in excluded:
+            continue
+        if p.parent in runs:
+            if summary_only and p.name in SERIES_FILES | MCAP_FILES:
+                continue
+            if not mcap and p.name in MCAP_FILES:
+                continue
+        files[rel.as_posix()] = p
+    return files
+
+
+def sweep_command(sweep_dir: Path) -> str:
+    """The command that made the sweep, from Hydra's multirun.yaml."""
+    try:
+        hydra = yaml.safe_load((Path(sweep_dir) / "multirun.yaml").read_text())["hydra"]
+        ov = hydra.get("overrides", {})
+        return shlex.join(["python", "-m", "wmr_exp", "-m", *ov.get("hydra", []), *ov.get("task", [])])
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return "(unknown: no multirun.yaml)"
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _created(paths) -> datetime:
+    """SOURCE_DATE_EPOCH if set, else the newest input file's time: the same inputs give the same bytes."""
+    if os.environ.get("SOURCE_DATE_EPOCH", "").isdigit():
+        return datetime.fromtimestamp(int(os.environ["SOURCE_DATE_EPOCH"]), tz=timezone.utc)
+    newest = max((p.stat().st_mtime for p in paths), default=0.0)
+    return datetime.fromtimestamp(int(newest), tz=timezone.utc)
+
+
+def plan(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=()) -> list[tuple[str, Path, dict]]:
+    """(name, folder, files) for each sweep folder; raise ArchiveError on anything that is not a sweep."""
+    out, seen = [], set()
+    for d in sweep_dirs:
+        d = Path(d)
+        if not d.is_dir():
+            raise ArchiveError(f"{d}: no such folder")
+        if not (d / SUMMARY).is_file():
+            raise ArchiveError(f"{d}: not a sweep folder (no {SUMMARY}; python -m wmr_exp.collect {d} makes it)")
+        name = d.resolve().name
+        if name in seen:
+            raise ArchiveError(f"two sweep folders are named {name!r}; an archive keeps them as sweeps/NAME/")
+        seen.add(name)
+        out.append((name, d, sweep_files(d, mcap=mcap, summary_only=summary_only, exclude=exclude)))
+    if not out:
+        raise ArchiveError("no sweep folder given")
+    return out
+
+
+def fingerprint(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=()) -> str:
+    """A cheap hash of what ``pack`` would read (paths, sizes, modification times) and of the code,
+    configs and environment: unchanged means packing again would write the same archive."""
+    h = hashlib.sha256()
+    for name, _, files in plan(sweep_dirs, mcap, summary_only, exclude):
+        for rel, p in files.items():
+            st = p.stat()
+            h.update(f"{name}/{rel}\0{st.st_size}\0{st.st_mtime_ns}\n".encode())
+    for rel, p in envinfo.source_files().items():
+        st = p.stat()
+        h.update(f"src/{rel}\0{st.st_size}\0{st.st_mtime_ns}\n".encode())
+    env = envinfo.environment()
+    h.update(json.dumps({"mcap": mcap, "summary_only": summary_only, "python": env["python"],
+                         "packages": env["packages"], "format": FORMAT_VERSION}, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False, log=None) -> dict:
+    """Pack sweep folders into the ZIP ``output``. Returns what was written (path, sha256, sizes)."""
+    from . import meta  # rocrate is slow to import; fingerprint() does not need it
+
+    t0 = time.perf_counter()
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    output = Path(output)
+    sweeps = plan(sweep_dirs, mcap=mcap, summary_only=summary_only, exclude=(output,))
+    entries: dict[str, object] = {}
+    sweep_info, runs = [], []
+    for name, d, files in sweeps:
+        prefix = f"sweeps/{name}"
+        for rel, p in files.items():
+            entries[f"{prefix}/{rel}"] = p
+        statuses = Counter()
+        for rd in run_dirs(d):
+            rel = rd.relative_to(d).as_posix()
+            rec, prov = _read_json(rd / METRICS), _read_json(rd / PROVENANCE)
+            try:
+                overrides = [str(o) for o in yaml.safe_load((rd / ".hydra" / "overrides.yaml").read_text()) or []]
+            except (OSError, yaml.YAMLError):
+                overrides = []
+            status = str(rec.get("status", "unknown"))
+            statuses[status] += 1
+            runs.append({
+                "sweep": name, "run_dir": rel, "path": f"{prefix}/{rel}", "run_id": str(rec.get("run_id", "")),
+                "status": status, "error": str(rec.get("error", "") or ""), "overrides": overrides,
+                "command": prov.get("command", ""), "code_hash": prov.get("code_hash", ""),
+                "git_commit": prov.get("git_commit", ""),
+                "config": f"{prefix}/{rel}/{CONFIG if (rd / CONFIG).exists() or not (rd / HYDRA_CONFIG).exists() else HYDRA_CONFIG}",
+                "files": sorted(f"{prefix}/{r}" for r in files if r.startswith(rel + "/")),
+            })
+        sweep_info.append({"name": name, "path": prefix, "n_runs": sum(statuses.values()),
+                           "statuses": dict(sorted(statuses.items())), "command": sweep_command(d),
+                           "source": str(d.resolve())})
+    created = _created(p for _, _, files in sweeps for p in files.values())
+    created_iso = created.isoformat()
+
+    env = envinfo.environment()
+    code = envinfo.code_state()
+    src = {rel: p.read_bytes() for rel, p in envinfo.source_files().items()}
+    for rel, data in src.items():
+        entries[f"code/src/{rel}"] = data
+    run_hashes = Counter(r["code_hash"] or "unknown" for r in runs)
+    snapshot_hash = envinfo.snapshot_code_hash(src)
+    version = {
+        "git_commit": code["git_commit"], "git_dirty": code["git_dirty"], "git_describe": code["git_describe"],
+        "package_version": code["package_version"], "code_hash": code["code_hash"],
+        "snapshot_code_hash": snapshot_hash,
+        "snapshot_is_the_code_of_every_run": set(run_hashes) == {snapshot_hash},
+        "runs": {"code_hashes": dict(run_hashes), "git_commits": dict(Counter(r["git_commit"] or "unknown"
+                                                                             for r in runs))},
+        "note": ("git_* and code_hash describe the tree at packing time; each run's own code hash and commit are "
+                 "in its provenance.json. code/src/ is a copy of the tree at packing time."),
+    }
+    entries["code/version.json"] = json.dumps(version, indent=2, sort_keys=True).encode() + b"\n"
+    if code["git_dirty"]:
+        entries["code/diff.patch"] = code["diff"].encode()
+        if code["untracked"]:
+            entries["code/untracked.txt"] = code["untracked"].encode()
+    entries["environment/environment.json"] = json.dumps(env, indent=2, sort_keys=True).encode() + b"\n"
+    entries["environment/pip-freeze.txt"] = envinfo.pip_freeze().encode()
+
+    options = {"mcap": bool(mcap and not summary_only), "summary_only": bool(summary_only)}
+    index = {"format": FORMAT, "format_version": FORMAT_VERSION, "created": created_iso,
+             "options": options, "zip": {"zlib": zipio.ZLIB_VERSION, "level": zipio.LEVEL}, "tolerances": TOLERANCES, "numeric_keys": list(envinfo.NUMERIC_KEYS),
+             "sweeps": sweep_info, "runs": runs, "n_runs": len(runs)}
+    entries[INDEX] = json.dumps(index, indent=2, sort_keys=True).encode() + b"\n"
+    entries["commands.txt"] = _commands(sweep_info, runs, code).encode()
+    entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat()).encode()
+    entries[README] = meta.readme({**index, "code": code, "n_runs": len(runs)}).encode()
+
+    sizes = {name: (len(src_) if isinstance(src_, bytes) else Path(src_).stat().st_size)
+             for name, src_ in entries.items()}
+    sizes[MANIFEST] = None
+    entries[CRATE] = meta.crate_json(sizes, runs, sweep_info, code, env, created_iso, options)
+
+    log(f"wmr_exp.archive: hashing {len(entries)} files ...")
+    digests = {name: (sha256_bytes(s) if isinstance(s, bytes) else sha256_file(s)) for name, s in entries.items()}
+    entries[MANIFEST] = "".join(f"{digests[n]}  {n}\n" for n in sorted(digests)).encode()
+
+    def check(name: str, data: bytes) -> None:
+        if name != MANIFEST and sha256_bytes(data) != digests[name]:
+            raise ArchiveError(f"{name} changed while packing; pack again when the sweep is not running")
+
+    log(f"wmr_exp.archive: writing {output} ...")
+    size = zipio.write_zip(output, entries, on_entry=check)
+    digest = sha256_file(output)
+    return {"path": str(output), "sha256": digest, "bytes": size, "n_files": len(entries), "n_runs": len(runs),
+            "sweeps": [s["name"] for s in sweep_info], "seconds": time.perf_counter() - t0}
+
+
+def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:
+    lines = [f"# The commands that made the sweeps of this archive (as Hydra recorded them in each sweep's",
+             f"# multirun.yaml), to run from the repository root at commit {code['git_commit']}"
+             f"{' plus code/diff.patch' if code['git_dirty'] else ''}.", ""]
+    for s in sweeps:
+        lines += [f"# sweep {s['name']}: {s['n_runs']} runs", s["command"], ""]
+    lines += ["# One run from its resolved config (what python -m wmr_exp.archive --verify does):",
+              "#   python -c 'import sys, yaml; from wmr_exp.app import execute; "
+              "print(execute(yaml.safe_load(open(sys.argv[1])))[1].metrics)' sweeps/SWEEP/RUN/config.yaml",
+              "", "# Each run's command line and overrides, as its provenance.json recorded them:"]
+    for r in runs:
+        lines.append(f"# {r['path']}: {r['command'] or '?'}  [{' '.join(r['overrides'])}]")
+    return "\n".join(lines) + "\n"
