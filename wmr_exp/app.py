@@ -16,7 +16,8 @@ from .config import RunConfig, validate
 from .core.metrics import METRIC_NAMES
 from .core.simulate import SimResult, simulate
 from .identity import code_hash, run_id
-from .io.run_files import CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, write_json, write_timeseries
+from .io.run_files import (CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, atomic_write_bytes, write_json,
+                           write_timeseries)
 from .provenance import provenance
 
 
@@ -62,7 +63,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
         (hydra_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
         (hydra_dir / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
     rid = rid or run_id(cfg)
-    (out_dir / CONFIG).write_text(yaml.safe_dump(cfg, sort_keys=False))
+    atomic_write_bytes(out_dir / CONFIG, yaml.safe_dump(cfg, sort_keys=False).encode())
     prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     if run_cfg.output.mcap:

@@ -30,7 +30,7 @@ MU_C_DOT_EXACT, MU_C_DOT_BACKWARD = 0, 1
 REF_COLUMNS = ("x_r", "y_r", "theta_r", "v_r", "dv_r", "ddv_r", "omega_r", "domega_r")
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _outer(kind, op, x_e, y_e, th_e, v, w, ref, j):
     v_r, dv_r, ddv_r, w_r, dw_r = ref[j, 3], ref[j, 4], ref[j, 5], ref[j, 6], ref[j, 7]
     if kind == 0:
@@ -38,7 +38,7 @@ def _outer(kind, op, x_e, y_e, th_e, v, w, ref, j):
     return kanayama_outer(x_e, y_e, th_e, v, w, v_r, dv_r, w_r, dw_r, op[0], op[1], op[2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ideal_rhs(outer_kind, op, ref, j, x, y, th):
     """Kinematics (4) with mu = mu_c exactly (the ideal inner loop)."""
     x_e, y_e, th_e = tracking_error(x, y, th, ref[j, 0], ref[j, 1], ref[j, 2])
@@ -47,13 +47,13 @@ def _ideal_rhs(outer_kind, op, ref, j, x, y, th):
     return plant_rhs(th, v_c, w_c, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0)[:3], v_c, w_c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _friction(v, w, fr):
     """Viscous plus Coulomb friction, added to tau_d_bar (SPEC §1)."""
     return fr[0] * v + fr[1] * sign(v), fr[2] * w + fr[3] * sign(w)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_true,
                     friction, tau_max, noise, use_noise, nominal,
                     outer_kind, op, inner_kind, ip, mu_c_dot_mode,

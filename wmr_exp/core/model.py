@@ -11,7 +11,7 @@ from numba import njit
 TWO_PI = 2.0 * pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_angle(a):
     """Wrap an angle to (-pi, pi]."""
     a = (a + pi) % TWO_PI - pi
@@ -20,7 +20,7 @@ def wrap_angle(a):
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tracking_error(x, y, theta, x_r, y_r, theta_r):
     """Posture tracking error (6) in the robot frame, with theta_e wrapped to (-pi, pi]."""
     c, s = cos(theta), sin(theta)
@@ -28,7 +28,7 @@ def tracking_error(x, y, theta, x_r, y_r, theta_r):
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(theta_r - theta)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sign(z):
     """sign with sign(0) = 0 (SPEC §1)."""
     if z > 0.0:
@@ -38,13 +38,13 @@ def sign(z):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sig(z, e):
     """sig^e(z) = |z|^e sign(z) (18)."""
     return abs(z) ** e * sign(z)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def g_inverse(a_v, a_w, m, inertia, b, r):
     """tau = G^-1 a with G = M_bar^-1 B_bar (16); a = (v', omega') wanted.
 
@@ -56,7 +56,7 @@ def g_inverse(a_v, a_w, m, inertia, b, r):
     return 0.5 * r * (f + t), 0.5 * r * (f - t)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_rhs(theta, v, w, tau_1, tau_2, m, inertia, b, r, f_d, t_d):
     """Right-hand side of kinematics (4) and reduced dynamics (10)-(12).
 

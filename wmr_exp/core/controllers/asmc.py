@@ -9,7 +9,7 @@ from ..model import sig, sign
 ADAPT_PLAIN, ADAPT_DEADZONE, ADAPT_FROZEN = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def asmc_accel(ve, we, s1, s2, dv_c, dw_c, xi0, xi1, xi2, qn, dqn2,
                beta1, beta2, sigma1, sigma2, eps1, eps2, eta1, eta2):
     """Wanted acceleration a in tau = G^-1 a, (23).
@@ -28,7 +28,7 @@ def asmc_accel(ve, we, s1, s2, dv_c, dw_c, xi0, xi1, xi2, qn, dqn2,
     return a_v, a_w, d_hat
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptation_rate(s1, s2, qn, dqn2, mode, iota):
     """xi_hat' by (22), the dead zone (31)-(33), or 0 when frozen."""
     ns = sqrt(s1 * s1 + s2 * s2)

@@ -3,7 +3,7 @@
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def velocity_accel(ve, we, dv_c, dw_c, k_p):
     """a = mu_c' + K_p mu_e, tau = G^-1 a."""
     return dv_c + k_p * ve, dw_c + k_p * we
