@@ -12,11 +12,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $(STAMP)
 
-# Debian tools used by the report tests (headless Chromium, poppler); skipped when not root.
+# Debian tools used by the report tests (headless Chromium, poppler, DejaVu fonts); skipped when not root.
 sysdeps:
-	@if command -v chromium >/dev/null && command -v pdftotext >/dev/null; then :; \
+	@if command -v chromium >/dev/null && command -v pdftoppm >/dev/null && [ -d /usr/share/fonts/truetype/dejavu ]; then :; \
 	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium poppler-utils >/dev/null) \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium poppler-utils fonts-dejavu-core >/dev/null) \
 	  || echo "sysdeps: could not install chromium/poppler-utils; the tests that need them will skip"; \
 	else echo "sysdeps: chromium/poppler-utils missing and not root; the tests that need them will skip"; fi
 

@@ -19,7 +19,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from ..core.metrics import METRIC_NAMES
+from .errors import ReportInputError
 
 try:  # the C loader is ~10x faster; the pure-Python one gives the same result
     _YamlLoader = yaml.CSafeLoader
@@ -29,16 +29,20 @@ except AttributeError:  # pragma: no cover - depends on how PyYAML was built
 METRICS_FILE = "metrics.parquet"
 SERIES_FILE = "timeseries.parquet"
 REQUIRED = ("run_dir", "status")
-#: Columns collect() writes that are not overrides.
-NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "t_diverged",
-                *METRIC_NAMES}
+#: Columns collect() writes that are not overrides (besides the metrics).
+NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "t_diverged"}
+
+
+def metric_names() -> tuple[str, ...]:
+    # imported here, not at the top: the figure workers read series and need none of scipy
+    from ..core.metrics import METRIC_NAMES
+
+    return METRIC_NAMES
+#: Swept keys whose values name a scenario by themselves (others are shown as key=value).
+SELF_NAMED = ("disturbance", "trajectory")
 #: Series the figures use.
 SERIES_COLUMNS = ("t", "x", "y", "x_ref", "y_ref", "x_e", "y_e", "theta_e", "v", "omega", "v_c", "omega_c",
                   "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
-
-
-class ReportInputError(ValueError):
-    """Bad input to the report; ``str(exc)`` is one line naming the file."""
 
 
 @dataclass
@@ -75,6 +79,25 @@ def _natural_key(value: str):
         return (1, 0.0, str(value))
 
 
+def check_input(root: Path) -> Path:
+    """Quick checks of the sweep folder and its metrics.parquet (before the heavy imports)."""
+    root = Path(root)
+    if not root.exists():
+        raise ReportInputError(f"{root}: no such sweep folder")
+    if not root.is_dir():
+        raise ReportInputError(f"{root}: not a folder (give the sweep folder that holds {METRICS_FILE})")
+    path = root / METRICS_FILE
+    if not path.exists():
+        raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.collect {root})")
+    if path.stat().st_size == 0:
+        raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.collect {root})")
+    try:
+        pq.read_metadata(path)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    return path
+
+
 def read_metrics(root: Path) -> pd.DataFrame:
     """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
     if not root.exists():
@@ -103,7 +126,8 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
     if "run_id" in cols:  # collect() writes run_dir, the overrides, then run_id, status, ...
         keys = cols[1: cols.index("run_id")]
     else:
-        keys = [c for c in cols if c not in NON_OVERRIDE and not c.startswith("drawn_")
+        skip = NON_OVERRIDE | set(metric_names())
+        keys = [c for c in cols if c not in skip and not c.startswith("drawn_")
                 and not pd.api.types.is_float_dtype(df[c])]
     if "seed" in df.columns and "seed" not in keys:
         keys.append("seed")
@@ -152,7 +176,7 @@ def load_sweep(root: Path) -> Sweep:
     df = df.copy()
     df["run_dir"] = _as_str(df["run_dir"])
     df["status"] = _as_str(df["status"])
-    for c in METRIC_NAMES:
+    for c in metric_names():
         if c in df:
             df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
         else:
@@ -184,10 +208,11 @@ def load_sweep(root: Path) -> Sweep:
     for k in (k for k in ctrl_keys if k != "controller"):
         label = label + " [" + k.split(".")[-1].split("/")[-1] + "=" + df[k] + "]"
     df["controller_label"] = label
-    if len(scenario_keys) == 1:
+    if len(scenario_keys) == 1 and scenario_keys[0] in SELF_NAMED:
         df["scenario"] = df[scenario_keys[0]]
     elif scenario_keys:
-        df["scenario"] = [", ".join(f"{k}={v}" for k, v in zip(scenario_keys, vals))
+        short = {k: k.split(".")[-1].split("/")[-1] for k in scenario_keys}
+        df["scenario"] = [", ".join(f"{short[k]}={v}" for k, v in zip(scenario_keys, vals))
                           for vals in zip(*(df[k] for k in scenario_keys))]
     else:
         df["scenario"] = "all runs"
@@ -250,32 +275,35 @@ def run_provenance(root: Path, run_dir: str) -> dict | None:
         return None
 
 
-def read_series(sweep: Sweep, run_dir: str) -> pd.DataFrame | None:
-    """The run's series (the columns the figures need), or None with the reason recorded."""
-    path = sweep.root / run_dir / SERIES_FILE
+class SeriesError(Exception):
+    """A run's series cannot be read: ``file`` (relative to the sweep) and ``reason``."""
+
+    def __init__(self, file: str, reason: str):
+        super().__init__(f"{file}: {reason}")
+        self.file, self.reason = file, reason
+
+
+def read_series(root: Path, run_dir: str) -> pd.DataFrame:
+    """The run's series (the columns the figures need, float64); SeriesError if unreadable."""
+    path = Path(root) / run_dir / SERIES_FILE
     rel = f"{run_dir}/{SERIES_FILE}"
     if not path.exists():
-        sweep.problem(run_dir, rel, "missing")
-        return None
+        raise SeriesError(rel, "missing")
     if path.stat().st_size == 0:
-        sweep.problem(run_dir, rel, "empty file")
-        return None
+        raise SeriesError(rel, "empty file")
     try:
         schema = pq.read_schema(path)
         cols = [c for c in SERIES_COLUMNS if c in schema.names]
         if "t" not in cols:
-            sweep.problem(run_dir, rel, "no column t")
-            return None
+            raise SeriesError(rel, "no column t")
         df = pq.read_table(path, columns=cols).to_pandas()
     except (pa.ArrowException, OSError, ValueError) as exc:
-        sweep.problem(run_dir, rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})")
-        return None
+        raise SeriesError(rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    if not len(df):
+        raise SeriesError(rel, "no rows")
     for c in SERIES_COLUMNS:
         if c not in df:
             df[c] = np.nan
-    if not len(df):
-        sweep.problem(run_dir, rel, "no rows")
-        return None
     return df.astype("float64")
 
 

@@ -112,6 +112,7 @@ class Paired:
 
 def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     """Wilcoxon signed-rank over the seeds (index) present and finite in both series."""
+    x, ref = x[~x.index.duplicated()], ref[~ref.index.duplicated()]  # one run per seed (scenarios ensure it)
     both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float)
     both = both[np.isfinite(both["x"]) & np.isfinite(both["ref"])].sort_index()
     out = Paired(n=len(both))
@@ -177,10 +178,11 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> Scena
         table[c] = {m: mean_ci(ok[m]) for m in TABLE_METRICS}
         tail = g[st.isin(["ok", "diverged"])]
         worst[c] = {m: cvar(np.where(tail["status"] == "diverged", np.inf, tail[m])) for m in TABLE_METRICS}
-    for m in TABLE_METRICS:
+    for m in TABLE_METRICS:  # a best needs something to beat
         for c in _mark_best({c: table[c][m].mean for c in present}):
-            table[c][m].best = True
-    worst_best = {m: _mark_best({c: worst[c][m] for c in present}) for m in TABLE_METRICS}
+            table[c][m].best = len(present) > 1
+    worst_best = {m: _mark_best({c: worst[c][m] for c in present}) if len(present) > 1 else set()
+                  for m in TABLE_METRICS}
     out = ScenarioStats(name, present, counts, table, worst, worst_best)
     if REFERENCE in by_ctrl:
         ref = by_ctrl[REFERENCE]

@@ -1,0 +1,41 @@
+"""``python -m wmr_exp.report DIR [--out OUT] [--no-pdf]``: render a sweep's report.
+
+Exit status 0 on success, 2 with one line on stderr for bad input (a missing, empty or
+corrupt file, named), 1 for anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import ReportInputError, render_report
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m wmr_exp.report",
+                                 description="Render report.html and report.pdf for a sweep folder.")
+    ap.add_argument("sweep_dir", type=Path, help="the sweep folder (holds metrics.parquet)")
+    ap.add_argument("--out", type=Path, default=None, help="write there instead of the sweep folder")
+    ap.add_argument("--no-pdf", action="store_true", help="write the HTML only")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    try:
+        out = render_report(args.sweep_dir, args.out, pdf=not args.no_pdf)
+    except ReportInputError as exc:
+        print(f"wmr_exp.report: {exc}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as exc:  # the templates (report_templates/) are not where they should be
+        print(f"wmr_exp.report: {exc}", file=sys.stderr)
+        return 1
+    for p in out["problems"]:
+        print(f"wmr_exp.report: warning: {p['file']}: {p['reason']} (shown in the report)", file=sys.stderr)
+    print(f"wmr_exp.report: {out['html']}" + (f" and {out['pdf']}" if out["pdf"] else "")
+          + f" ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""A synthetic large sweep for the report's speed benchmark (``benchmarks/bench.py``).
+
+``synthetic_sweep(sweep_dir, n)`` makes a sibling folder with ``n`` rows: the real sweep's
+rows repeated under new seeds (metrics jittered by a seeded ±5 %, so the statistics have
+something to do), each row's run folder a symlink to the real run it copies. Scenarios
+and controllers stay those of the real sweep, so the per-run figures read real series.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..core.metrics import METRIC_NAMES
+
+
+def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
+    src = Path(sweep_dir)
+    df = pd.read_parquet(src / "metrics.parquet")
+    out = Path(out) if out is not None else src.parent / f"{src.name}-x{n}"
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    if (src / "multirun.yaml").exists():
+        shutil.copy2(src / "multirun.yaml", out / "multirun.yaml")
+    base_seeds = sorted(int(s) for s in df["seed"].dropna().unique()) or [0]
+    groups = math.ceil(n / len(df))
+    rng = np.random.default_rng(0)
+    parts = []
+    for k in range(groups):
+        d = df.copy()
+        d["seed"] = pd.array(d["seed"].fillna(0).astype(int) + k * (max(base_seeds) + 1), dtype="Int64")
+        d["run_dir"] = [f"{rd},rep={k}" for rd in df["run_dir"]]
+        if k:
+            for m in METRIC_NAMES:
+                d[m] = d[m] * (1 + 0.05 * rng.standard_normal(len(d)))
+        parts.append(d)
+    big = pd.concat(parts, ignore_index=True).head(n)
+    for rd, orig in zip(big["run_dir"], pd.concat([df["run_dir"]] * groups, ignore_index=True).head(n)):
+        (out / rd).symlink_to((src / orig).resolve(), target_is_directory=True)
+    big = big.sort_values("run_dir", kind="stable").reset_index(drop=True)
+    big.to_parquet(out / "metrics.parquet", index=False)
+    return out

@@ -1,0 +1,150 @@
+"""The per-run figures as independent jobs, run in a few worker processes when there are many.
+
+A job names a scenario and, per controller, the runs that may represent it (lowest seed
+first). It reads the first series that can be read (a bounded number of tries), draws the
+scenario's figures and returns them with the files it could not read. Results are taken
+in job order, so the report does not depend on which worker finished first.
+
+Workers are fresh interpreters (``python -m wmr_exp.report.jobs``, jobs in and results out
+as pickles on stdin/stdout), not forks or ``multiprocessing`` children: nothing of the
+caller (its threads, its ``__main__``) is copied or re-run. While they draw, the calling
+process computes the statistics and the sweep-level figures. A worker that fails has its
+jobs redone in the calling process. ``WMR_EXP_REPORT_JOBS=1`` draws everything in the
+calling process.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+SERIES_TRIES = 3   # runs tried per controller and scenario when a series is unreadable
+MIN_PARALLEL = 3   # fewer jobs than this: not worth starting workers (each imports for ~1 s)
+MAX_WORKERS = 4
+ENV_JOBS = "WMR_EXP_REPORT_JOBS"
+
+
+@dataclass
+class ScenarioJob:
+    index: int
+    name: str
+    slug: str
+    candidates: list[tuple[str, list[tuple[str, int]]]]   # (controller, [(run_dir, seed), ...])
+    colors: dict[str, tuple]
+    print_png: bool = False   # PNG copies for the PDF (see figures.scenario_figures)
+
+
+@dataclass
+class ScenarioFigures:
+    figs: list = field(default_factory=list)
+    problems: list[dict] = field(default_factory=list)     # {run_dir, file, reason}
+    unreadable: list[str] = field(default_factory=list)    # run folders whose series could not be read
+    missing: list[str] = field(default_factory=list)       # controllers with no readable series
+    shown: dict[str, int] = field(default_factory=dict)    # controller -> seed shown
+
+
+def run_scenario_job(root: str, job: ScenarioJob) -> ScenarioFigures:
+    from . import figures as F
+    from .load import SeriesError, read_series
+
+    out = ScenarioFigures()
+    series = {}
+    for controller, runs in job.candidates:
+        for run_dir, seed in runs[:SERIES_TRIES]:
+            try:
+                series[controller] = read_series(Path(root), run_dir)
+                out.shown[controller] = seed
+                break
+            except SeriesError as exc:
+                out.problems.append({"run_dir": run_dir, "file": exc.file, "reason": exc.reason})
+                out.unreadable.append(run_dir)
+        else:
+            out.missing.append(controller)
+    if series:
+        seeds = set(out.shown.values())
+        where = (f"seed {next(iter(seeds))}" if len(seeds) == 1
+                 else "seeds " + ", ".join(f"{c}: {s}" for c, s in out.shown.items()))
+        with F.style():
+            out.figs = F.scenario_figures(job.name, series, job.colors, job.slug, where, print_png=job.print_png)
+    return out
+
+
+def workers_for(n_jobs: int) -> int:
+    env = os.environ.get(ENV_JOBS, "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return min(int(env), max(1, n_jobs))
+    if n_jobs < MIN_PARALLEL:
+        return 1
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, MAX_WORKERS, n_jobs))
+
+
+class Workers:
+    """Start the jobs (in workers when worthwhile); :meth:`results` waits and returns them in order."""
+
+    def __init__(self, root: str, jobs: list[ScenarioJob]):
+        self.root, self.jobs = root, jobs
+        self.procs: list[tuple[subprocess.Popen, list[int], object]] = []
+        n = workers_for(len(jobs))
+        if n <= 1:
+            return
+        pkg_root = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (pkg_root, os.environ.get("PYTHONPATH")) if p))
+        for w in range(n):
+            idx = list(range(w, len(jobs), n))  # round robin: scenarios cost about the same
+            err = tempfile.TemporaryFile()
+            try:
+                proc = subprocess.Popen([sys.executable, "-m", "wmr_exp.report.jobs"], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, stderr=err, env=env)
+                proc.stdin.write(pickle.dumps((root, [jobs[i] for i in idx]), protocol=pickle.HIGHEST_PROTOCOL))
+                proc.stdin.close()
+            except OSError:
+                err.close()
+                continue  # these jobs are done in results()
+            self.procs.append((proc, idx, err))
+
+    def results(self) -> list[ScenarioFigures]:
+        got: dict[int, ScenarioFigures] = {}
+        for proc, idx, err in self.procs:
+            try:
+                data = proc.stdout.read()
+                proc.wait()
+                if proc.returncode == 0:
+                    for i, res in zip(idx, pickle.loads(data)):
+                        got[i] = res
+            except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+                pass
+            finally:
+                proc.stdout.close()
+                err.close()
+        return [got[i] if i in got else run_scenario_job(self.root, job) for i, job in enumerate(self.jobs)]
+
+    def close(self) -> None:
+        for proc, _, err in self.procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            err.close()
+
+
+def _worker() -> int:
+    # run as __main__: use the module under its importable name, so results unpickle in the caller
+    from wmr_exp.report import jobs as module
+
+    root, jobs = pickle.loads(sys.stdin.buffer.read())
+    out = [module.run_scenario_job(root, job) for job in jobs]
+    sys.stdout.buffer.write(pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL))
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_worker())
