@@ -164,12 +164,19 @@ def sweep_section(tmp: Path) -> Path:
     size = dir_bytes(d) / runs / 1e6
     print(f"sweep    default disturbance sweep, joblib on {os.cpu_count()} cores: {runs} runs in {t:.1f} s "
           f"(target <= 60 s); re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
+    sizes, times = [], []
     for n_seeds, label in ((1, "1x"), (4, "4x"), (16, "16x")):
         seeds = ",".join(str(s) for s in range(n_seeds))
         dd = tmp / f"scale{n_seeds}"
         ts = sweep(["-m", "controller=paper,classic_smc", "disturbance=random", f"seed={seeds}",
                     "hydra/launcher=joblib"], dd)
-        print(f"scaling  {label:>3}: {2 * n_seeds:3d} runs in {ts:6.1f} s = {ts / (2 * n_seeds):.3f} s per run")
+        sizes.append(2 * n_seeds)
+        times.append(ts)
+        print(f"scaling  {label:>3}: {2 * n_seeds:3d} runs in {ts:6.1f} s")
+    slope, intercept = np.polyfit(sizes, times, 1)
+    worst = max(abs(t - (intercept + slope * n)) / t for n, t in zip(sizes, times))
+    print(f"scaling  linear fit: {intercept:.1f} s start-up + {slope:.3f} s per run (worst residual "
+          f"{100 * worst:.0f} % of the measured time)")
     return d
 
 

@@ -92,9 +92,12 @@ def test_rerun_reuses_finished_runs_and_force_redoes(tmp_path):
     args = ["-m", "controller=paper,classic_smc", "seed=0", "sim.duration=2", f"hydra.sweep.dir={d}", *BASIC]
     cli(*args, check=True)
     before = {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()}
+    summary = (d / "metrics.parquet").stat().st_mtime_ns
     again = cli(*args, check=True)
     assert "2 reused" in again.stdout
+    assert "all 2 runs finished earlier" in again.stderr  # nothing left: Hydra's launch is skipped
     assert {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()} == before
+    assert (d / "metrics.parquet").stat().st_mtime_ns == summary  # unchanged content is not rewritten
     forced = cli(*args, "cache.force=true", check=True)
     assert "0 reused" in forced.stdout
     after = {k: p.stat().st_mtime_ns for k, p in metrics_files(d).items()}

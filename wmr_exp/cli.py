@@ -34,11 +34,12 @@ def _overrides(argv: list[str]) -> list[str]:
     return [a for a in argv if not a.startswith("-") and "=" in a]
 
 
-def prevalidate(argv: list[str]) -> int:
-    """Validate every job of this command; print the first error and return 2, else 0."""
+def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
+    """Validate every job of this command; print the first error and return (2, None),
+    else (0, (jobs, composed hydra config))."""
     overrides = _overrides(argv)
     try:
-        _, hcfg = plan_jobs(overrides)
+        all_jobs, hcfg = plan_jobs(overrides)
         jobs = validation_jobs(sweep_params(hcfg), overrides)
         seen = set()
         for job in jobs:
@@ -49,8 +50,36 @@ def prevalidate(argv: list[str]) -> int:
             validate(compose_plain([o for o in job if not o.startswith("hydra")]))
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        return 2, None
+    return 0, (all_jobs, hcfg)
+
+
+def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
+    """When every job of a multirun already finished with the same identity, skip Hydra's
+    launch (which composes each job twice) and only aggregate; return the exit status.
+    Return None when something is left to run."""
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir))
+    if hcfg.get("cache", {}).get("force", False) or not (sweep_dir / "metrics.parquet").is_file():
+        return None
+    done = set()
+    for path in sweep_dir.rglob(METRICS):
+        try:
+            rec = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if rec.get("status") in ("ok", "diverged"):
+            done.add(rec.get("run_id"))
+    if len(done) < len(jobs):
+        return None
+    for job in jobs:
+        if run_id(compose_plain([o for o in job if not o.startswith("hydra")])) not in done:
+            return None
+    name = str(hcfg.get("sweep", {}).get("name") or sweep_dir.name)
+    print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
+          f"(cache.force=true redoes them)", file=sys.stderr)
+    from .sweep.callback import finish
+
+    return finish(sweep_dir, name, bool(hcfg.get("sweep", {}).get("report", True)), reused=len(jobs))
 
 
 def _finished(out_dir: Path, rid: str) -> str | None:
@@ -104,9 +133,14 @@ def task(cfg: DictConfig) -> dict:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv):
-        code = prevalidate(argv)
+        code, plan = prevalidate(argv)
         if code:
             return code
+        jobs, hcfg = plan
+        if "-m" in argv or "--multirun" in argv or str(hcfg.hydra.mode) == "RunMode.MULTIRUN":
+            code = reuse_finished_sweep(jobs, hcfg)
+            if code is not None:
+                return code
     sys.argv = [sys.argv[0], *argv]
     task()
     return 0

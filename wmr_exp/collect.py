@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 import yaml
+from pyarrow import ArrowException as ArrowError
 
 from .core.metrics import METRIC_NAMES
 
@@ -71,11 +72,20 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
             df[c] = df[c].astype("string")
     df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
-    if write:
+    if write and not _same_as_on_disk(df, sweep_dir / SUMMARY):
         tmp = sweep_dir / (SUMMARY + ".tmp")
         df.to_parquet(tmp, index=False)
         os.replace(tmp, sweep_dir / SUMMARY)
     return df
+
+
+def _same_as_on_disk(df: pd.DataFrame, path: Path) -> bool:
+    """True when ``path`` already holds exactly ``df`` (then it is left untouched)."""
+    try:
+        pd.testing.assert_frame_equal(pd.read_parquet(path), df)
+        return True
+    except (OSError, ValueError, AssertionError, ArrowError):
+        return False
 
 
 def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:

@@ -28,15 +28,29 @@ def warm_compiled_core() -> None:
                         "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
 
 
-def finish(sweep_dir: Path, name: str, report: bool) -> int:
-    """Aggregate, print the summary, render the report. Returns the exit status."""
+def _report_is_fresh(sweep_dir: Path) -> bool:
+    summary = sweep_dir / "metrics.parquet"
+    outs = [sweep_dir / "report.html", sweep_dir / "report.pdf"]
+    return all(p.is_file() and p.stat().st_mtime_ns >= summary.stat().st_mtime_ns for p in outs)
+
+
+def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) -> int:
+    """Aggregate, print the summary, render the report. Returns the exit status.
+
+    ``reused`` given means nothing ran: the report is then rendered only when it is older
+    than metrics.parquet (``python -m wmr_exp.report DIR`` re-renders on demand)."""
     progress = STATE.pop("progress", None)
     if progress is not None:
         progress.stop()
     df = collect(sweep_dir)
     n_ok = int((df["status"] != "failed").sum())
-    reused = progress.reused if progress is not None else 0
+    nothing_ran = reused is not None
+    if reused is None:
+        reused = progress.reused if progress is not None else 0
     print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / 'metrics.parquet'}", flush=True)
+    if nothing_ran and report and _report_is_fresh(sweep_dir):
+        print(f"wmr_exp: report up to date -> {sweep_dir / 'report.html'}", flush=True)
+        report = False
     if report and len(df):
         try:
             from ..report import render_report
