@@ -100,15 +100,7 @@ def check_input(root: Path) -> Path:
 
 def read_metrics(root: Path) -> pd.DataFrame:
     """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
-    if not root.exists():
-        raise ReportInputError(f"{root}: no such sweep folder")
-    if not root.is_dir():
-        raise ReportInputError(f"{root}: not a folder (give the sweep folder that holds {METRICS_FILE})")
-    path = root / METRICS_FILE
-    if not path.exists():
-        raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.collect {root})")
-    if path.stat().st_size == 0:
-        raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.collect {root})")
+    path = check_input(root)
     try:
         df = pq.read_table(path).to_pandas()
     except (pa.ArrowException, OSError, ValueError) as exc:
