@@ -184,10 +184,10 @@ def write_figures(out: Path, figs: list) -> None:
 
 
 def render_pdf(html_text: str, base: Path) -> bytes:
+    for name in ("weasyprint", "weasyprint.progress", "fontTools"):  # before the import: it logs too
+        logging.getLogger(name).setLevel(logging.ERROR)
     import weasyprint
 
-    for name in ("weasyprint", "weasyprint.progress", "fontTools"):
-        logging.getLogger(name).setLevel(logging.ERROR)
     # a fixed identifier: otherwise the PDF's /ID would differ between two renders
     return weasyprint.HTML(string=html_text, base_url=str(base) + os.sep).write_pdf(pdf_identifier=b"wmr_exp-report")
 
