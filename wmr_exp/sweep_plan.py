@@ -7,15 +7,6 @@ import itertools
 
 from .compose import _PARSER, compose_config
 
-FLAG_ARGS = {"-m", "--multirun"}
-
-
-def is_multirun(overrides: list[str], hydra_cfg=None) -> bool:
-    if hydra_cfg is not None and str(hydra_cfg.hydra.mode) == "RunMode.MULTIRUN":
-        return True
-    return any(_PARSER.parse_overrides([o])[0].is_sweep_override() for o in overrides)
-
-
 def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     """Return (one override list per job, composed hydra config of the base)."""
     parsed = _PARSER.parse_overrides(list(overrides))

@@ -24,10 +24,7 @@ from .model import g_inverse, plant_rhs, sign, tracking_error
 COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e",
            "v", "omega", "v_c", "omega_c", "dv_c", "domega_c", "tau_1", "tau_2",
            "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
-STATUS_OK, STATUS_DIVERGED = 0, 1
 MU_C_DOT_EXACT, MU_C_DOT_BACKWARD = 0, 1
-# reference array columns
-REF_COLUMNS = ("x_r", "y_r", "theta_r", "v_r", "dv_r", "ddv_r", "omega_r", "domega_r")
 
 
 @njit(cache=True, error_model="numpy")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 
@@ -44,12 +43,3 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
     pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
                    use_dictionary=False)
     os.replace(tmp, path)
-
-
-def read_metrics(run_dir: Path) -> dict:
-    with open(Path(run_dir) / METRICS) as fh:
-        return json.load(fh)
-
-
-def finite_or_none(x):
-    return x if isinstance(x, float) and math.isfinite(x) else None
