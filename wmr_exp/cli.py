@@ -6,7 +6,6 @@ command at once with one line naming the key, the value and what is allowed.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -22,9 +21,10 @@ from .app import execute, write_failed, write_run
 from .compose import CONF_DIR, compose_plain, to_plain
 from .config import ConfigError, validate
 from .identity import run_id
-from .io.run_files import METRICS
+from .io.run_files import METRICS, finished_record
 from .sweep import progress
-from .sweep_plan import plan_jobs, sweep_params, validation_jobs
+from .sweep.callback import finish, sweep_settings
+from .sweep_plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
@@ -47,7 +47,7 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
             if job_values in seen:
                 continue
             seen.add(job_values)
-            validate(compose_plain([o for o in job if not o.startswith("hydra")]))
+            validate(compose_plain(job_config_overrides(job)))
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -61,36 +61,22 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     sweep_dir = Path(str(hcfg.hydra.sweep.dir))
     if hcfg.get("cache", {}).get("force", False) or not (sweep_dir / "metrics.parquet").is_file():
         return None
-    done = set()
-    for path in sweep_dir.rglob(METRICS):
-        try:
-            rec = json.loads(path.read_text())
-        except (OSError, ValueError):
-            continue
-        if rec.get("status") in ("ok", "diverged"):
-            done.add(rec.get("run_id"))
+    records = (finished_record(p.parent) for p in sweep_dir.rglob(METRICS))
+    done = {rec.get("run_id") for rec in records if rec}
     if len(done) < len(jobs):
         return None
-    for job in jobs:
-        if run_id(compose_plain([o for o in job if not o.startswith("hydra")])) not in done:
-            return None
-    name = str(hcfg.get("sweep", {}).get("name") or sweep_dir.name)
+    if any(run_id(compose_plain(job_config_overrides(job))) not in done for job in jobs):
+        return None
+    name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
           f"(cache.force=true redoes them)", file=sys.stderr)
-    from .sweep.callback import finish
-
-    return finish(sweep_dir, name, bool(hcfg.get("sweep", {}).get("report", True)), reused=len(jobs))
+    return finish(sweep_dir, name, report, reused=len(jobs))
 
 
 def _finished(out_dir: Path, rid: str) -> str | None:
     """Status of a complete earlier run with the same identity, else None."""
-    try:
-        rec = json.loads((out_dir / METRICS).read_text())
-    except (OSError, ValueError):
-        return None
-    if rec.get("run_id") == rid and rec.get("status") in ("ok", "diverged"):
-        return rec["status"]
-    return None
+    rec = finished_record(out_dir)
+    return rec["status"] if rec and rec.get("run_id") == rid else None
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -137,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         if code:
             return code
         jobs, hcfg = plan
-        if "-m" in argv or "--multirun" in argv or str(hcfg.hydra.mode) == "RunMode.MULTIRUN":
+        if "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN:
             code = reuse_finished_sweep(jobs, hcfg)
             if code is not None:
                 return code

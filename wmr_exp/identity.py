@@ -16,18 +16,29 @@ NOT_IDENTITY = ("sweep", "cache")
 RUN_CODE = ("core", "io", "config.py", "app.py", "identity.py")
 
 
+def hash_sources(sources: dict[str, bytes]) -> str:
+    """SHA-256 over the RUN_CODE files among ``sources`` (package-relative POSIX path -> bytes),
+    in RUN_CODE order and, inside a folder, by path parts; path and bytes of each."""
+    order = []
+    for part in RUN_CODE:
+        if part in sources:
+            order.append(part)
+        else:
+            order += sorted((r for r in sources if r.startswith(part + "/") and r.endswith(".py")),
+                            key=lambda r: r.split("/"))
+    h = hashlib.sha256()
+    for rel in order:
+        h.update(rel.encode())
+        h.update(sources[rel])
+    return h.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def code_hash() -> str:
-    """SHA-256 over the run-producing sources (path and bytes), so any edit there counts."""
-    h = hashlib.sha256()
-    files = []
-    for part in RUN_CODE:
-        p = PACKAGE_DIR / part
-        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
-    for path in files:
-        h.update(str(path.relative_to(PACKAGE_DIR)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
+    """SHA-256 over the run-producing sources of this checkout, so any edit there counts."""
+    files = {p.relative_to(PACKAGE_DIR).as_posix(): p for p in PACKAGE_DIR.rglob("*.py")}
+    return hash_sources({rel: p.read_bytes() for rel, p in files.items()
+                         if rel in RUN_CODE or rel.split("/")[0] in RUN_CODE})
 
 
 def run_id(cfg: dict) -> str:

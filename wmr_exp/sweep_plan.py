@@ -58,3 +58,8 @@ def validation_jobs(params: dict, overrides: list[str], limit: int = 64) -> list
         for value in a[1:]:
             jobs.append(firsts[:i] + [value] + firsts[i + 1:])
     return jobs
+
+
+def job_config_overrides(job: list[str]) -> list[str]:
+    """A job's overrides without the hydra.* ones, which do not change its config."""
+    return [o for o in job if not o.startswith("hydra")]

@@ -144,24 +144,7 @@ def source_files() -> dict[str, Path]:
 
 
 def snapshot_code_hash(files: dict[str, bytes]) -> str:
-    """``wmr_exp.identity.code_hash`` computed over a snapshot (keys: paths like ``wmr_exp/app.py``):
-    the same files (``identity.RUN_CODE``, else every module), in the same order (``Path`` order: by parts)."""
-    from .. import identity
+    """``wmr_exp.identity.code_hash`` computed over a snapshot (keys: paths like ``wmr_exp/app.py``)."""
+    from ..identity import hash_sources
 
-    parts = getattr(identity, "RUN_CODE", None)
-    py = {r[len("wmr_exp/"):]: b for r, b in files.items() if r.startswith("wmr_exp/") and r.endswith(".py")}
-    by_parts = lambda r: r.split("/")  # noqa: E731
-    if parts is None:
-        order = sorted(py, key=by_parts)
-    else:
-        order = []
-        for part in parts:
-            if part in py:
-                order.append(part)
-            else:
-                order += sorted((r for r in py if r.startswith(part + "/")), key=by_parts)
-    h = hashlib.sha256()
-    for rel in order:
-        h.update(rel.encode())
-        h.update(py[rel])
-    return h.hexdigest()
+    return hash_sources({r[len("wmr_exp/"):]: b for r, b in files.items() if r.startswith("wmr_exp/")})

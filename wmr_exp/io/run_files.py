@@ -43,3 +43,12 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
     pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
                    use_dictionary=False)
     os.replace(tmp, path)
+
+
+def finished_record(run_dir: Path) -> dict | None:
+    """A run folder's metrics.json when the run is complete (status ok or diverged), else None."""
+    try:
+        rec = json.loads((Path(run_dir) / METRICS).read_text())
+    except (OSError, ValueError):
+        return None
+    return rec if rec.get("status") in ("ok", "diverged") else None

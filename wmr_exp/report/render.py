@@ -20,6 +20,7 @@ from . import figures as F
 from . import jobs as J
 from .content import (controller_configs, fmt, metric_headers, notes, provenance, scenario_tables, slugify,
                       summary)
+from ..io.run_files import atomic_write_bytes
 from .load import SeriesError, Sweep, load_sweep, read_series
 from .paper_figs import paper_figures, pick_run
 from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, TABLE_METRICS, all_scenarios
@@ -159,12 +160,6 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def write_figures(out: Path, figs: list) -> None:
     """The figures as files too (SPEC §7); files of earlier renders that are no longer used are removed."""
     d = out / FIGURES_DIR
@@ -177,7 +172,7 @@ def write_figures(out: Path, figs: list) -> None:
             keep.add(name)
             path = d / name
             if not path.exists() or path.read_bytes() != data:
-                _atomic_write(path, data)
+                atomic_write_bytes(path, data)
     for p in d.iterdir():
         if p.is_file() and p.suffix in (".svg", ".png") and p.name not in keep:
             p.unlink()
@@ -212,13 +207,13 @@ def render(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
     template = env.get_template("report.html.j2")
     text = template.render(**ctx, src=lambda f: f.uri)
     html_path, pdf_path = out / "report.html", out / "report.pdf"
-    _atomic_write(html_path, text.encode("utf-8"))
+    atomic_write_bytes(html_path, text.encode("utf-8"))
     write_figures(out, figs)
     tick("html")
     result = {"html": html_path, "pdf": None, "problems": list(sweep.problems)}
     if pdf:
         for_pdf = template.render(**ctx, src=lambda f: f"{FIGURES_DIR}/{f.print_filename}")
-        _atomic_write(pdf_path, render_pdf(for_pdf, out))
+        atomic_write_bytes(pdf_path, render_pdf(for_pdf, out))
         result["pdf"] = pdf_path
         tick("pdf")
     # wall and CPU seconds of each stage (returned only: the files stay free of times)

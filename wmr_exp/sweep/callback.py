@@ -28,6 +28,12 @@ def warm_compiled_core() -> None:
                         "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
 
 
+def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
+    """The sweep's name (its sweep file's, else the folder's) and whether to render a report."""
+    node = config.get("sweep") or {}
+    return str(node.get("name") or sweep_dir.name), bool(node.get("report", True))
+
+
 def _report_is_fresh(sweep_dir: Path) -> bool:
     summary = sweep_dir / "metrics.parquet"
     outs = [sweep_dir / "report.html", sweep_dir / "report.pdf"]
@@ -72,10 +78,9 @@ class SweepCallback(Callback):
 
         sweep_dir = Path(config.hydra.sweep.dir)
         jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
-        name = str(config.get("sweep", {}).get("name") or sweep_dir.name)
+        name, report = sweep_settings(config, sweep_dir)
         warm_compiled_core()
-        STATE.update(sweep_dir=sweep_dir, name=name, total=len(jobs),
-                     report=bool(config.get("sweep", {}).get("report", True)))
+        STATE.update(sweep_dir=sweep_dir, name=name, report=report)
         STATE["progress"] = Progress(sweep_dir, len(jobs), name).start()
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
