@@ -57,20 +57,21 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     and metrics.json last: its presence marks the run complete."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
     hydra_dir = out_dir / ".hydra"
-    if not (hydra_dir / "config.yaml").exists():
+    if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)
-        (hydra_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-        (hydra_dir / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+        atomic_write_bytes(hydra_dir / "config.yaml", cfg_yaml.encode())
+        atomic_write_bytes(hydra_dir / "overrides.yaml", yaml.safe_dump(list(overrides)).encode())
     rid = rid or run_id(cfg)
-    atomic_write_bytes(out_dir / CONFIG, yaml.safe_dump(cfg, sort_keys=False).encode())
+    atomic_write_bytes(out_dir / CONFIG, cfg_yaml.encode())
     prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     if run_cfg.output.mcap:
         from .io.mcap_writer import foxglove_layout, write_run_mcap
 
         write_run_mcap(out_dir / MCAP, pd.DataFrame(sim.series, copy=False),
-                       config_yaml=yaml.safe_dump(cfg, sort_keys=False), provenance=prov,
+                       config_yaml=cfg_yaml, provenance=prov,
                        log_rate_hz=run_cfg.output.log_rate_hz)
         write_json(out_dir / LAYOUT, foxglove_layout())
     write_json(out_dir / PROVENANCE, prov)
