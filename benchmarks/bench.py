@@ -43,18 +43,23 @@ def load_baseline():
     return mod
 
 
-def compile_times() -> tuple[float, float]:
-    """Cold compile (empty Numba cache) and cached load, each in a fresh process."""
+def compile_times(repeats: int = 5) -> tuple[list[float], float]:
+    """Cold compiles (each in a fresh process with an empty Numba cache) and a cached load."""
     code = ("import time; from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
             "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
             " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.01}});"
             "t = time.perf_counter(); simulate(*r); print(time.perf_counter() - t)")
-    cache = tempfile.mkdtemp(prefix="numba-cache-")
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-    cold = float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
-    warm = float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
-    shutil.rmtree(cache, ignore_errors=True)
-    return cold, warm
+    colds, warm = [], 0.0
+    for i in range(repeats):
+        cache = tempfile.mkdtemp(prefix="numba-cache-")
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        colds.append(float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True,
+                                          check=True).stdout))
+        if i == 0:
+            warm = float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True,
+                                        check=True).stdout)
+        shutil.rmtree(cache, ignore_errors=True)
+    return colds, warm
 
 
 def engine_section() -> float:
@@ -201,8 +206,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the sweeps and the report")
     args = ap.parse_args()
-    cold, warm = compile_times()
-    print(f"compile  Numba engine: cold {cold:.2f} s (target <= 2 s), cached {warm:.2f} s")
+    colds, warm = compile_times()
+    print(f"compile  Numba engine, cold (empty cache, fresh process) x{len(colds)}: median "
+          f"{np.median(colds):.2f} s, range {min(colds):.2f}-{max(colds):.2f} s (target <= 2 s); "
+          f"cached load {warm:.2f} s")
     us = engine_section()
     baseline_section(us)
     run_section()

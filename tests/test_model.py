@@ -3,7 +3,7 @@ plant right-hand side (4), (10)-(12).
 
 Expected values are worked out by hand (rotations of simple vectors) or by an
 independent numpy construction of M_bar and B_bar from SPEC §1; nothing is copied
-from the code's output. Each check runs on the Numba-compiled function and on its
+from the code's output. Each check runs on a Numba-compiled copy and on the
 plain-Python ``.py_func`` so that both paths are covered.
 """
 
@@ -12,14 +12,15 @@ import math
 import numpy as np
 import pytest
 
+from wmr_exp.core.jit import compiled
 from wmr_exp.core.model import g_inverse, plant_rhs, sig, sign, tracking_error, wrap_angle
 
 PI = math.pi
 
 
 def both(fn):
-    """The compiled kernel and its plain-Python original."""
-    return [fn, fn.py_func]
+    """The compiled routine (as the engines compile it) and its plain-Python original."""
+    return [compiled(fn), fn.py_func]
 
 
 # ------------------------------------------------------------------ tracking error (6)
@@ -175,3 +176,10 @@ def test_plant_rhs_hand_values(fn):
     # a disturbance alone decelerates: F_d = 4 N on m = 4 kg gives v' = -1
     got = fn(PI, 1.0, 0.0, 0.0, 0.0, m, inertia, b, r, 4.0, 0.0)
     assert got == pytest.approx((-1.0, 0.0, 0.0, -1.0, 0.0), abs=1e-12)
+
+
+def test_scalar_routines_called_from_python_run_their_python_code():
+    # the engines compile these; from Python they must run (not crash) and equal py_func
+    args = (0.3, 1.0, -0.5, 0.7, 0.2, 4.0, 1.5, 0.3, 0.05, 0.4, -0.1)
+    assert plant_rhs(*args) == plant_rhs.py_func(*args)
+    assert sign(-3.0) == -1.0 and sig(-4.0, 0.5) == -2.0

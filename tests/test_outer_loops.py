@@ -20,6 +20,7 @@ import pytest
 
 from wmr_exp.app import run
 from wmr_exp.core.controllers.kanayama import kanayama_outer
+from wmr_exp.core.jit import compiled
 from wmr_exp.core.controllers.paper_kinematic import lyapunov_v2, paper_outer
 from wmr_exp.core.trajectories import Circle, FigureEight, Sinusoid
 
@@ -72,7 +73,7 @@ def moved(p, h):
 
 
 # ------------------------------------------------------------------ (15): values
-@pytest.mark.parametrize("fn", [paper_outer, paper_outer.py_func])
+@pytest.mark.parametrize("fn", [compiled(paper_outer), paper_outer.py_func])
 def test_paper_outer_values_match_15(fn):
     for p in random_points(100, seed=1):
         k1, k2 = p["k"][:2]
@@ -94,7 +95,7 @@ def test_paper_outer_at_zero_error_is_feedforward():
     assert dv_c == pytest.approx(0.3, abs=1e-15)
 
 
-@pytest.mark.parametrize("fn", [kanayama_outer, kanayama_outer.py_func])
+@pytest.mark.parametrize("fn", [compiled(kanayama_outer), kanayama_outer.py_func])
 def test_kanayama_values(fn):
     for p in random_points(100, seed=2):
         kx, ky, kth = p["k"]
@@ -105,7 +106,7 @@ def test_kanayama_values(fn):
 
 
 # ------------------------------------------------------------------ exact derivative vs FD
-@pytest.mark.parametrize("fn", [paper_outer, paper_outer.py_func])
+@pytest.mark.parametrize("fn", [compiled(paper_outer), paper_outer.py_func])
 def test_paper_outer_derivative_vs_finite_difference(fn):
     for p in random_points(200, seed=3):
         k1, k2 = p["k"][:2]
@@ -119,7 +120,7 @@ def test_paper_outer_derivative_vs_finite_difference(fn):
         assert dw_c == pytest.approx(fd[1], rel=1e-6, abs=1e-6)
 
 
-@pytest.mark.parametrize("fn", [kanayama_outer, kanayama_outer.py_func])
+@pytest.mark.parametrize("fn", [compiled(kanayama_outer), kanayama_outer.py_func])
 def test_kanayama_derivative_vs_finite_difference(fn):
     for p in random_points(200, seed=4):
         kx, ky, kth = p["k"]

@@ -5,21 +5,25 @@ controller reads the (noisy) measurement, computes mu_c (outer loop), mu_c' and 
 torque (inner loop); the torque is held over [t_k, t_k + dt] while the plant is
 advanced by one classical RK4 step; the surface integrals and adaptive estimates are
 advanced once per period by forward Euler. Everything time-dependent that does not
-depend on the state (reference, external disturbance, plant mass and inertia) comes
-in as arrays sampled on a half-step grid, so RK4 stages see exact values.
+depend on the state comes in as arrays: the reference at the samples; the external
+disturbance and the plant's mass and inertia on a half-step grid, so RK4 stages see exact
+values. The ideal inner loop (mu = mu_c) is the kinematic engine,
+:mod:`wmr_exp.core.ideal_engine`.
 """
 
 from math import isfinite, sqrt
 
 import numpy as np
-from numba import njit
+from .jit import engine
 
 from .controllers.asmc import adaptation_rate, asmc_accel
 from .controllers.classic_smc import smc_accel
 from .controllers.kanayama import kanayama_outer
+from .controllers.outer import OUTER_PAPER
 from .controllers.paper_kinematic import paper_outer
 from .controllers.velocity_loop import velocity_accel
-from .model import g_inverse, plant_rhs, sign, tracking_error
+from .model import friction as _friction
+from .model import g_inverse, plant_rhs, sig, tracking_error
 
 COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e",
            "v", "omega", "v_c", "omega_c", "dv_c", "domega_c", "tau_1", "tau_2",
@@ -27,37 +31,14 @@ COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", 
 MU_C_DOT_EXACT, MU_C_DOT_BACKWARD = 0, 1
 
 
-@njit(cache=True, error_model="numpy")
-def _outer(kind, op, x_e, y_e, th_e, v, w, ref, j):
-    v_r, dv_r, ddv_r, w_r, dw_r = ref[j, 3], ref[j, 4], ref[j, 5], ref[j, 6], ref[j, 7]
-    if kind == 0:
-        return paper_outer(x_e, y_e, th_e, v, w, v_r, dv_r, ddv_r, w_r, dw_r, op[0], op[1])
-    return kanayama_outer(x_e, y_e, th_e, v, w, v_r, dv_r, w_r, dw_r, op[0], op[1], op[2])
-
-
-@njit(cache=True, error_model="numpy")
-def _ideal_rhs(outer_kind, op, ref, j, x, y, th):
-    """Kinematics (4) with mu = mu_c exactly (the ideal inner loop)."""
-    x_e, y_e, th_e = tracking_error(x, y, th, ref[j, 0], ref[j, 1], ref[j, 2])
-    # mu = mu_c, so (7) is evaluated with v = v_c; v, omega enter (15) only via mu_c'
-    v_c, w_c, _, _ = _outer(outer_kind, op, x_e, y_e, th_e, 0.0, 0.0, ref, j)
-    return plant_rhs(th, v_c, w_c, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0)[:3], v_c, w_c
-
-
-@njit(cache=True, error_model="numpy")
-def _friction(v, w, fr):
-    """Viscous plus Coulomb friction, added to tau_d_bar (SPEC §1)."""
-    return fr[0] * v + fr[1] * sign(v), fr[2] * w + fr[3] * sign(w)
-
-
-@njit(cache=True, error_model="numpy")
-def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_true,
+@engine
+def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
                     friction, tau_max, noise, use_noise, nominal,
                     outer_kind, op, inner_kind, ip, mu_c_dot_mode,
                     state0, xi_init, limit, out):
     """Run n control periods; fill out[col, k] (see COLUMNS). Returns (n_done, status).
 
-    ref: (ref_stride * n + 1, 8) reference on a grid of step dt / ref_stride;
+    ref: (n + 1, 8) reference at the control samples;
     d_ext, m_true, i_true: on the half-step grid (2 n + 1 samples);
     noise: (n, 5) measurement noise on (x, y, theta, v, omega) when use_noise.
     nominal: (m, I, b, r) of the controller's model. op / ip: loop parameters.
@@ -65,16 +46,12 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
     m_n, i_n, b_n, r_n = nominal[0], nominal[1], nominal[2], nominal[3]
     x, y, th, v, w = state0[0], state0[1], state0[2], state0[3], state0[4]
     xi0, xi1, xi2 = xi_init[0], xi_init[1], xi_init[2]
-    ideal = inner_kind == 3
-    if ideal:
-        v, w = 0.0, 0.0
     i11 = i12 = i21 = i22 = 0.0  # surface integrals
     ve0 = we0 = 0.0
     v_c_prev = w_c_prev = 0.0
     nan = np.nan
     for k in range(n):
         t = k * dt
-        jr = ref_stride * k
         xm, ym, thm, vm, wm = x, y, th, v, w
         if use_noise:
             xm += noise[k, 0]
@@ -82,14 +59,14 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
             thm += noise[k, 2]
             vm += noise[k, 3]
             wm += noise[k, 4]
-        x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[jr, 0], ref[jr, 1], ref[jr, 2])
-        if ideal:
-            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, 0.0, 0.0, ref, jr)
-            vm, wm = v_c, w_c
-            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, vm, wm, ref, jr)
-            v, w = v_c, w_c
+        x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[k, 0], ref[k, 1], ref[k, 2])
+        v_r, dv_r, ddv_r, w_r, dw_r = ref[k, 3], ref[k, 4], ref[k, 5], ref[k, 6], ref[k, 7]
+        if outer_kind == OUTER_PAPER:
+            v_c, w_c, dv_c, dw_c = paper_outer(x_e, y_e, th_e, vm, wm, v_r, dv_r, ddv_r, w_r, dw_r,
+                                               op[0], op[1])
         else:
-            v_c, w_c, dv_c, dw_c = _outer(outer_kind, op, x_e, y_e, th_e, vm, wm, ref, jr)
+            v_c, w_c, dv_c, dw_c = kanayama_outer(x_e, y_e, th_e, vm, wm, v_r, dv_r, w_r, dw_r,
+                                                  op[0], op[1], op[2])
         if mu_c_dot_mode == 1:
             if k == 0:
                 dv_c, dw_c = 0.0, 0.0
@@ -112,10 +89,10 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
                                          beta1, beta2, ip[2], ip[3], eps1, eps2, ip[6], ip[7])
             tau1, tau2 = g_inverse(a_v, a_w, m_n, i_n, b_n, r_n)
             # forward Euler of the integrals in (18)
-            i11 += dt * abs(ve) ** eps1 * sign(ve)
-            i12 += dt * abs(we) ** eps1 * sign(we)
-            i21 += dt * abs(ve) ** eps2 * sign(ve)
-            i22 += dt * abs(we) ** eps2 * sign(we)
+            i11 += dt * sig(ve, eps1)
+            i12 += dt * sig(we, eps1)
+            i21 += dt * sig(ve, eps2)
+            i22 += dt * sig(we, eps2)
         elif inner_kind == 1:  # classic SMC
             s1 = ve + ip[0] * i11
             s2 = we + ip[0] * i12
@@ -126,26 +103,25 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
         elif inner_kind == 2:  # plain velocity loop
             a_v, a_w = velocity_accel(ve, we, dv_c, dw_c, ip[0])
             tau1, tau2 = g_inverse(a_v, a_w, m_n, i_n, b_n, r_n)
-        if not ideal:
-            if tau1 > tau_max:
-                tau1 = tau_max
-            elif tau1 < -tau_max:
-                tau1 = -tau_max
-            if tau2 > tau_max:
-                tau2 = tau_max
-            elif tau2 < -tau_max:
-                tau2 = -tau_max
+        if tau1 > tau_max:
+            tau1 = tau_max
+        elif tau1 < -tau_max:
+            tau1 = -tau_max
+        if tau2 > tau_max:
+            tau2 = tau_max
+        elif tau2 < -tau_max:
+            tau2 = -tau_max
         j0 = 2 * k
         fv, fw = _friction(v, w, friction)
         # record sample k (true posture and errors; controller internals)
-        ex, ey, eth = tracking_error(x, y, th, ref[jr, 0], ref[jr, 1], ref[jr, 2])
+        ex, ey, eth = tracking_error(x, y, th, ref[k, 0], ref[k, 1], ref[k, 2])
         out[0, k] = t
         out[1, k] = x
         out[2, k] = y
         out[3, k] = th
-        out[4, k] = ref[jr, 0]
-        out[5, k] = ref[jr, 1]
-        out[6, k] = ref[jr, 2]
+        out[4, k] = ref[k, 0]
+        out[5, k] = ref[k, 1]
+        out[6, k] = ref[k, 2]
         out[7, k] = ex
         out[8, k] = ey
         out[9, k] = eth
@@ -167,32 +143,15 @@ def simulate_kernel(n, dt, ref, ref_stride, d_ext, m_true, i_true, b_true, r_tru
         out[25, k] = d_ext[j0, 1] + fw
         if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
                 and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit
-                and (ideal or (isfinite(tau1) and isfinite(tau2)))):
+                and isfinite(tau1) and isfinite(tau2)):
             return k, 1
         # adaptive estimates, forward Euler (22) / (31)-(33)
         if inner_kind == 0:
-            r0, r1, r2 = adaptation_rate(s1, s2, qn, dqn2, int(ip[8]), ip[9])
+            r0, r1, r2 = adaptation_rate(s1, s2, qn, dqn2, ip[8], ip[9])
             xi0 += dt * r0
             xi1 += dt * r1
             xi2 += dt * r2
         # RK4 over [t_k, t_k + dt] with the torque held
-        if ideal:
-            # RK4 stages at t, t + dt/2, t + dt/2, t + dt (one call site keeps the kernel small)
-            sx = sy = sth = 0.0
-            px, py, pth = 0.0, 0.0, 0.0
-            for stage in range(4):
-                c = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
-                jj = jr + (0 if stage == 0 else (ref_stride // 2 if stage < 3 else ref_stride))
-                kk, _, _ = _ideal_rhs(outer_kind, op, ref, jj, x + c * dt * px, y + c * dt * py, th + c * dt * pth)
-                px, py, pth = kk[0], kk[1], kk[2]
-                wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
-                sx += wgt * px
-                sy += wgt * py
-                sth += wgt * pth
-            x += dt / 6.0 * sx
-            y += dt / 6.0 * sy
-            th += dt / 6.0 * sth
-            continue
         f0, t0 = fv + d_ext[j0, 0], fw + d_ext[j0, 1]
         a = plant_rhs(th, v, w, tau1, tau2, m_true[j0], i_true[j0], b_true, r_true, f0, t0)
         hx, hy, hth, hv, hw = (x + 0.5 * dt * a[0], y + 0.5 * dt * a[1], th + 0.5 * dt * a[2],

@@ -1,17 +1,17 @@
 """Robot model: tracking error (6), reduced dynamics (10)-(12) and the nominal inverse G^-1.
 
-All functions are Numba-compiled scalar kernels used by :mod:`wmr_exp.core.engine`;
-they also run as plain Python for tests (call ``.py_func``).
+All functions are scalar routines (:func:`wmr_exp.core.jit.scalar`): compiled into the
+engines, plain Python when called from Python.
 """
 
 from math import cos, pi, sin
 
-from numba import njit
+from .jit import scalar
 
 TWO_PI = 2.0 * pi
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def wrap_angle(a):
     """Wrap an angle to (-pi, pi]."""
     a = (a + pi) % TWO_PI - pi
@@ -20,7 +20,7 @@ def wrap_angle(a):
     return a
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def tracking_error(x, y, theta, x_r, y_r, theta_r):
     """Posture tracking error (6) in the robot frame, with theta_e wrapped to (-pi, pi]."""
     c, s = cos(theta), sin(theta)
@@ -28,7 +28,7 @@ def tracking_error(x, y, theta, x_r, y_r, theta_r):
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(theta_r - theta)
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def sign(z):
     """sign with sign(0) = 0 (SPEC §1)."""
     if z > 0.0:
@@ -38,13 +38,13 @@ def sign(z):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def sig(z, e):
     """sig^e(z) = |z|^e sign(z) (18)."""
     return abs(z) ** e * sign(z)
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def g_inverse(a_v, a_w, m, inertia, b, r):
     """tau = G^-1 a with G = M_bar^-1 B_bar (16); a = (v', omega') wanted.
 
@@ -56,7 +56,7 @@ def g_inverse(a_v, a_w, m, inertia, b, r):
     return 0.5 * r * (f + t), 0.5 * r * (f - t)
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def plant_rhs(theta, v, w, tau_1, tau_2, m, inertia, b, r, f_d, t_d):
     """Right-hand side of kinematics (4) and reduced dynamics (10)-(12).
 
@@ -66,3 +66,10 @@ def plant_rhs(theta, v, w, tau_1, tau_2, m, inertia, b, r, f_d, t_d):
     force = (tau_1 + tau_2) / r
     torque = b * (tau_1 - tau_2) / r
     return v * cos(theta), v * sin(theta), w, (force - f_d) / m, (torque - t_d) / inertia
+
+
+@scalar
+def friction(v, w, fr):
+    """Viscous plus Coulomb friction (F, T) for coefficients fr = (c_v, c_c, c_w, c_cw), added
+    to tau_d_bar (SPEC §1)."""
+    return fr[0] * v + fr[1] * sign(v), fr[2] * w + fr[3] * sign(w)

@@ -10,6 +10,7 @@ import numpy as np
 from .controllers import INNER_KINDS, OUTER_KINDS
 from .disturbances import Scenario, apply_disturbances
 from .engine import COLUMNS, MU_C_DOT_BACKWARD, MU_C_DOT_EXACT, simulate_kernel
+from .ideal_engine import simulate_ideal_kernel
 from .metrics import METRIC_NAMES, run_metrics
 
 
@@ -45,14 +46,21 @@ def simulate(run, traj) -> SimResult:
     apply_disturbances(sc, run.disturbance, run.seed)
     noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
     xi_init = np.array(getattr(ctrl.inner, "xi_init", [0.0, 0.0, 0.0]), dtype=float)
+    state0 = np.array([*plant.q0, *plant.mu0], dtype=float)
     out = np.empty((len(COLUMNS), n))
-    n_done, status = simulate_kernel(
-        n, dt, ref, stride, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
-        sc.friction, sc.tau_max, noise, sc.noise is not None,
-        np.array([plant.m, plant.I, plant.b, plant.r]),
-        OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array(), INNER_KINDS[ctrl.inner_kind], ctrl.inner.array(),
-        MU_C_DOT_BACKWARD if sim.mu_c_dot == "backward" else MU_C_DOT_EXACT,
-        np.array([*plant.q0, *plant.mu0], dtype=float), xi_init, sim.divergence_limit, out)
+    outer = OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array()
+    if ideal:
+        n_done, status = simulate_ideal_kernel(
+            n, dt, ref, sc.d_ext, sc.friction, noise, sc.noise is not None, *outer,
+            state0, xi_init, sim.divergence_limit, out)
+    else:
+        n_done, status = simulate_kernel(
+            n, dt, ref, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
+            sc.friction, sc.tau_max, noise, sc.noise is not None,
+            np.array([plant.m, plant.I, plant.b, plant.r]),
+            *outer, INNER_KINDS[ctrl.inner_kind], ctrl.inner.array(),
+            MU_C_DOT_BACKWARD if sim.mu_c_dot == "backward" else MU_C_DOT_EXACT,
+            state0, xi_init, sim.divergence_limit, out)
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
     series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
     if status:

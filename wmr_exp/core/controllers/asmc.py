@@ -2,14 +2,14 @@
 
 from math import sqrt
 
-from numba import njit
+from ..jit import scalar
 
 from ..model import sig, sign
 
 ADAPT_PLAIN, ADAPT_DEADZONE, ADAPT_FROZEN = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def asmc_accel(ve, we, s1, s2, dv_c, dw_c, xi0, xi1, xi2, qn, dqn2,
                beta1, beta2, sigma1, sigma2, eps1, eps2, eta1, eta2):
     """Wanted acceleration a in tau = G^-1 a, (23).
@@ -28,9 +28,9 @@ def asmc_accel(ve, we, s1, s2, dv_c, dw_c, xi0, xi1, xi2, qn, dqn2,
     return a_v, a_w, d_hat
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def adaptation_rate(s1, s2, qn, dqn2, mode, iota):
-    """xi_hat' by (22), the dead zone (31)-(33), or 0 when frozen."""
+    """xi_hat' by (22), the dead zone (31)-(33), or 0 when frozen (mode: an ADAPT_* code, int or float)."""
     ns = sqrt(s1 * s1 + s2 * s2)
     if mode == ADAPT_FROZEN or (mode == ADAPT_DEADZONE and ns < iota):
         return 0.0, 0.0, 0.0

@@ -1,11 +1,11 @@
 """Classic sliding-mode velocity loop: linear surface, constant-gain reaching law."""
 
-from numba import njit
+from ..jit import scalar
 
 from ..model import sign
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def sat_or_sign(z, phi):
     """sign(z), or the boundary-layer saturation sat(z / phi) when phi > 0."""
     if phi > 0.0:
@@ -14,7 +14,7 @@ def sat_or_sign(z, phi):
     return sign(z)
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def smc_accel(ve, we, s1, s2, dv_c, dw_c, lam, k, phi):
     """s = mu_e + lambda int mu_e dt; a = mu_c' + lambda mu_e + K sgn(s), tau = G^-1 a."""
     return (dv_c + lam * ve + k * sat_or_sign(s1, phi),

@@ -2,10 +2,10 @@
 
 from math import cos, sin
 
-from numba import njit
+from ..jit import scalar
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def kanayama_outer(x_e, y_e, th_e, v, w, v_r, dv_r, w_r, dw_r, k_x, k_y, k_th):
     """v_c = v_r cos(theta_e) + K_x x_e, omega_c = omega_r + v_r (K_y y_e + K_theta sin(theta_e)).
 

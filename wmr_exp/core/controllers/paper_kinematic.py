@@ -2,10 +2,10 @@
 
 from math import atan, cos, sin
 
-from numba import njit
+from ..jit import scalar
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def paper_outer(x_e, y_e, th_e, v, w, v_r, dv_r, ddv_r, w_r, dw_r, k1, k2):
     """Virtual velocities (15) and their exact derivative along the measured motion.
 
@@ -52,7 +52,7 @@ def paper_outer(x_e, y_e, th_e, v, w, v_r, dv_r, ddv_r, w_r, dw_r, k1, k2):
     return v_c, w_c, dv_c, dw_c
 
 
-@njit(cache=True, error_model="numpy")
+@scalar
 def lyapunov_v2(x_e, y_e, th_e, v_r):
     """Outer-loop Lyapunov function (28): x_e^2/2 + y_e^2/2 + 2 (1 - cos(thb/2))."""
     thb = th_e + atan(v_r * y_e)
