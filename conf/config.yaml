@@ -5,6 +5,7 @@ defaults:
   - disturbance: none
   - plant: paper
   - sim: default
+  - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
   - _self_
 
 seed: 0

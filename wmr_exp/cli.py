@@ -26,6 +26,8 @@ from .sweep import progress
 from .sweep.callback import finish, sweep_settings
 from .sweep_plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
 
+PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate() checked
+
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
 
@@ -117,8 +119,10 @@ def task(cfg: DictConfig) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    global PREVALIDATED
     argv = sys.argv[1:] if argv is None else argv
-    if not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv):
+    checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
+    if checked:
         code, plan = prevalidate(argv)
         if code:
             return code
@@ -128,5 +132,9 @@ def main(argv: list[str] | None = None) -> int:
             if code is not None:
                 return code
     sys.argv = [sys.argv[0], *argv]
-    task()
+    PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
+    try:
+        task()
+    finally:
+        PREVALIDATED = False
     return 0

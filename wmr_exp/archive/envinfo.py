@@ -21,7 +21,7 @@ OTHER_PACKAGES = ("wmr_exp", "hydra-core", "omegaconf", "mcap", "rocrate", "matp
 # environment keys that decide between exact and toleranced comparison (besides the code hash)
 NUMERIC_KEYS = ("python", "implementation", "machine", "libc", "cpu", "cpu_features_sha256",
                 *(f"packages.{p}" for p in NUMERIC_PACKAGES))
-CODE_PATHS = ("wmr_exp", "conf", "pyproject.toml", "report_templates")
+CODE_PATHS = ("wmr_exp", "hydra_plugins", "conf", "pyproject.toml", "report_templates")
 
 
 def _version(name: str) -> str:
@@ -129,7 +129,8 @@ def code_state() -> dict:
 
 
 def source_files() -> dict[str, Path]:
-    """The source tree a run depends on (package, configs, templates, pyproject), by relative path."""
+    """The source tree a run depends on (package, its Hydra sweeper plugin, configs, templates,
+    pyproject), by relative path."""
     files = {}
     for top in CODE_PATHS + ("README.md",):
         root = REPO / top

@@ -1,0 +1,1 @@
+"""wmr_exp's Hydra sweeper plugin (see :mod:`.sweeper`)."""
