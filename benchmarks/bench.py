@@ -121,33 +121,43 @@ def run_section() -> None:
               f"simulation, metrics and DataFrame included)")
 
 
-def split_section() -> None:
+def split_section(tmp: Path) -> None:
+    """Per-run cost inside a real multirun (basic launcher, one process), split into Hydra,
+    simulation and writing, and the writers alone."""
     import pandas as pd
     import yaml
 
-    from wmr_exp.app import compose_config, compose_plain, to_plain
+    from wmr_exp.app import compose_plain, write_run
     from wmr_exp.config import validate
     from wmr_exp.core.simulate import simulate
     from wmr_exp.io.mcap_writer import write_run_mcap
     from wmr_exp.io.run_files import write_timeseries
 
-    ov = ["controller=paper", "disturbance=random", "seed=1"]
-    t_hydra = best_of(lambda: to_plain(compose_config(ov)), 5)
-    cfg = compose_plain(ov)
+    ov = ["controller=paper", "disturbance=random"]
+    cfg = compose_plain([*ov, "seed=1"])
     run_cfg, traj = validate(cfg)
     holder = {}
     t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 5)
     sim = holder["sim"]
-    with tempfile.TemporaryDirectory() as d:
-        df = pd.DataFrame(sim.series, copy=False)
-        t_mcap = best_of(lambda: write_run_mcap(Path(d) / "run.mcap", df, config_yaml=yaml.safe_dump(cfg),
-                                                provenance={}, log_rate_hz=run_cfg.output.log_rate_hz), 5)
-        t_pq = best_of(lambda: write_timeseries(Path(d) / "ts.parquet", sim.series), 5)
-    print(f"per run  Hydra composition {t_hydra * 1e3:.1f} ms (a multirun job composes twice: sweeper check "
-          f"and launcher), simulation+metrics {t_sim * 1e3:.1f} ms, MCAP {t_mcap * 1e3:.1f} ms, "
-          f"parquet {t_pq * 1e3:.1f} ms")
-    print(f"         writing / simulation = {(t_mcap + t_pq) / t_sim:.2f}; "
-          f"(Hydra x2 + writing) / simulation = {(2 * t_hydra + t_mcap + t_pq) / t_sim:.2f} (target <= 2)")
+    df = pd.DataFrame(sim.series, copy=False)
+    t_mcap = best_of(lambda: write_run_mcap(tmp / "run.mcap", df, config_yaml=yaml.safe_dump(cfg),
+                                            provenance={}, log_rate_hz=run_cfg.output.log_rate_hz), 5)
+    t_pq = best_of(lambda: write_timeseries(tmp / "ts.parquet", sim.series), 5)
+    t_write = best_of(lambda: write_run(tmp / "run", cfg, run_cfg, sim, ov, 0.0), 5)  # the whole folder
+    walls = {}
+    for n in (1, 17):
+        d = tmp / f"split{n}"
+        walls[n] = min(sweep(["-m", *ov, f"seed=range({n})", "hydra/launcher=basic"], d)
+                       for _ in range(2) if not shutil.rmtree(d, ignore_errors=True))
+    t_job = (walls[17] - walls[1]) / 16  # marginal cost of one more job, start-up excluded
+    t_hydra = t_job - t_sim - t_write
+    print(f"per run  in a multirun (basic launcher, 17 vs 1 jobs): {t_job * 1e3:.0f} ms a job = Hydra and the "
+          f"job's bookkeeping {t_hydra * 1e3:.0f} ms (the launcher's composition, job set-up, .hydra files) "
+          f"+ simulation "
+          f"and metrics {t_sim * 1e3:.1f} ms + writing the run folder {t_write * 1e3:.1f} ms (MCAP alone {t_mcap * 1e3:.1f}, "
+          f"parquet alone {t_pq * 1e3:.1f})")
+    print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.1f} (target <= 2); of it writing "
+          f"{t_write / t_sim:.1f}, Hydra {t_hydra / t_sim:.1f}")
 
 
 def sweep(args: list[str], sweep_dir: Path) -> float:
@@ -213,9 +223,9 @@ def main() -> None:
     us = engine_section()
     baseline_section(us)
     run_section()
-    split_section()
-    if not args.quick:
-        with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
+        split_section(Path(tmp))
+        if not args.quick:
             d = sweep_section(Path(tmp))
             report_section(d)
 

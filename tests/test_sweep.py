@@ -110,6 +110,18 @@ def test_rerun_reuses_finished_runs_and_force_redoes(tmp_path):
     assert "0 reused" in changed.stdout
 
 
+def test_run_whose_data_did_not_reach_the_disk_is_redone(tmp_path):
+    # as after a power cut: metrics.json is there, timeseries.parquet lost its content
+    d = tmp_path / "s"
+    args = ["-m", "controller=paper,classic_smc", "seed=0", "sim.duration=1", f"hydra.sweep.dir={d}", *BASIC]
+    cli(*args, check=True)
+    victim = next(iter(metrics_files(d).values())).parent / "timeseries.parquet"
+    victim.write_bytes(b"")
+    again = cli(*args, check=True)
+    assert "1 reused" in again.stdout
+    assert len(pd.read_parquet(victim)) == 1000
+
+
 def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     d = tmp_path / "s"
     args = ["-m", "controller=paper,classic_smc,kanayama_only", "seed=0", "sim.duration=40",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -16,8 +17,8 @@ from .config import RunConfig, validate
 from .core.metrics import METRIC_NAMES
 from .core.simulate import SimResult, simulate
 from .identity import code_hash, run_id
-from .io.run_files import (CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, atomic_write_bytes, write_json,
-                           write_timeseries)
+from .io.run_files import (CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, atomic_write_bytes, json_bytes,
+                           write_json, write_timeseries)
 from .provenance import provenance
 
 
@@ -68,14 +69,21 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     if run_cfg.output.mcap:
-        from .io.mcap_writer import foxglove_layout, write_run_mcap
+        from .io.mcap_writer import write_run_mcap
 
         write_run_mcap(out_dir / MCAP, pd.DataFrame(sim.series, copy=False),
                        config_yaml=cfg_yaml, provenance=prov,
                        log_rate_hz=run_cfg.output.log_rate_hz)
-        write_json(out_dir / LAYOUT, foxglove_layout())
+        atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())
     write_json(out_dir / PROVENANCE, prov)
     write_json(out_dir / METRICS, {**metrics_record(run_cfg, sim, wall_time), "run_id": rid})
+
+
+@functools.lru_cache(maxsize=1)
+def _layout_bytes() -> bytes:
+    from .io.mcap_writer import foxglove_layout
+
+    return json_bytes(foxglove_layout())
 
 
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,

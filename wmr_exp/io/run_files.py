@@ -1,4 +1,11 @@
-"""Writing and reading one run's folder (SPEC §7), atomically: temp name, then rename."""
+"""Writing and reading one run's folder (SPEC §7), atomically: temp name, then rename.
+
+A kill at any moment leaves every file either complete or absent (rename is atomic), and
+metrics.json, written last, marks the run complete. Files are not fsynced, which would cost
+milliseconds a file on local disks and far more on cluster file systems; after a power cut,
+:func:`finished_record` also checks the time series' parquet footer, so a run whose data did
+not reach the disk is redone rather than reused.
+"""
 
 from __future__ import annotations
 
@@ -18,8 +25,6 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
         fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
@@ -29,9 +34,13 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {value!r}")
 
 
-def write_json(path: Path, obj) -> None:
+def json_bytes(obj) -> bytes:
     """JSON with NaN and Infinity tokens allowed (Python's json reads them back)."""
-    atomic_write_bytes(Path(path), json.dumps(obj, indent=2, sort_keys=True, default=_json_default).encode())
+    return json.dumps(obj, indent=2, sort_keys=True, default=_json_default).encode()
+
+
+def write_json(path: Path, obj) -> None:
+    atomic_write_bytes(Path(path), json_bytes(obj))
 
 
 def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
@@ -45,10 +54,22 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
     os.replace(tmp, path)
 
 
+def _has_parquet_footer(path: Path) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(-4, os.SEEK_END)
+            return fh.read(4) == b"PAR1"
+    except OSError:
+        return False
+
+
 def finished_record(run_dir: Path) -> dict | None:
-    """A run folder's metrics.json when the run is complete (status ok or diverged), else None."""
+    """A run folder's metrics.json when the run is complete (status ok or diverged, and its
+    timeseries.parquet ends in a parquet footer), else None."""
     try:
         rec = json.loads((Path(run_dir) / METRICS).read_text())
     except (OSError, ValueError):
         return None
-    return rec if rec.get("status") in ("ok", "diverged") else None
+    if rec.get("status") not in ("ok", "diverged") or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
+        return None
+    return rec
