@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import pandas as pd
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
+from wmr_exp.io import mcap_records
 from wmr_exp.io import mcap_writer as mw
 from wmr_exp.io.mcap_writer import FOXGLOVE_SCHEMA_DIR, TOPICS, foxglove_layout, write_run_mcap
 
@@ -330,7 +330,7 @@ def test_fast_path_is_byte_identical_to_writer_add_message(tmp_path, monkeypatch
     df = circle_run(t_final=5.0)  # every row logged: ~45,000 messages, several 1 MiB chunks
     fast, slow = tmp_path / "fast.mcap", tmp_path / "slow.mcap"
     write_run_mcap(fast, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=None)
-    monkeypatch.setattr(mw, "FAST_ADD", False)
+    monkeypatch.setattr(mcap_records, "FAST_ADD", False)
     write_run_mcap(slow, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=None)
     assert fast.read_bytes() == slow.read_bytes()
     summary, _m, _a, _meta = read_all(fast)

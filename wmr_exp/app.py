@@ -81,7 +81,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
 
 @functools.lru_cache(maxsize=1)
 def _layout_bytes() -> bytes:
-    from .io.mcap_writer import foxglove_layout
+    from .io.foxglove_layout import foxglove_layout
 
     return json_bytes(foxglove_layout())
 

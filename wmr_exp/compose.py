@@ -161,7 +161,7 @@ def compose_plain(overrides=()) -> dict:
             node[leaf] = o.value()
         elif o.is_add():
             if leaf in node:
-                raise ConfigError(key, o.value(), f"already set; override it without '+' (or force with '++')")
+                raise ConfigError(key, o.value(), "already set; override it without '+' (or force with '++')")
             node[leaf] = o.value()
         else:
             if leaf not in node:

@@ -232,7 +232,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
 
 
 def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:
-    lines = [f"# The commands that made the sweeps of this archive (as Hydra recorded them in each sweep's",
+    lines = ["# The commands that made the sweeps of this archive (as Hydra recorded them in each sweep's",
              f"# multirun.yaml), to run from the repository root at commit {code['git_commit']}"
              f"{' plus code/diff.patch' if code['git_dirty'] else ''}.", ""]
     for s in sweeps:

@@ -154,18 +154,16 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
         # RK4 over [t_k, t_k + dt] with the torque held
         f0, t0 = fv + d_ext[j0, 0], fw + d_ext[j0, 1]
         a = plant_rhs(th, v, w, tau1, tau2, m_true[j0], i_true[j0], b_true, r_true, f0, t0)
-        hx, hy, hth, hv, hw = (x + 0.5 * dt * a[0], y + 0.5 * dt * a[1], th + 0.5 * dt * a[2],
-                               v + 0.5 * dt * a[3], w + 0.5 * dt * a[4])
+        # the right-hand side does not depend on (x, y): stages carry theta, v, omega only
+        hth, hv, hw = th + 0.5 * dt * a[2], v + 0.5 * dt * a[3], w + 0.5 * dt * a[4]
         fv, fw = _friction(hv, hw, friction)
         b2 = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
                        fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
-        hx, hy, hth, hv, hw = (x + 0.5 * dt * b2[0], y + 0.5 * dt * b2[1], th + 0.5 * dt * b2[2],
-                               v + 0.5 * dt * b2[3], w + 0.5 * dt * b2[4])
+        hth, hv, hw = th + 0.5 * dt * b2[2], v + 0.5 * dt * b2[3], w + 0.5 * dt * b2[4]
         fv, fw = _friction(hv, hw, friction)
         c = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
                       fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
-        hx, hy, hth, hv, hw = (x + dt * c[0], y + dt * c[1], th + dt * c[2],
-                               v + dt * c[3], w + dt * c[4])
+        hth, hv, hw = th + dt * c[2], v + dt * c[3], w + dt * c[4]
         fv, fw = _friction(hv, hw, friction)
         d = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 2], i_true[j0 + 2], b_true, r_true,
                       fv + d_ext[j0 + 2, 0], fw + d_ext[j0 + 2, 1])

@@ -64,17 +64,18 @@ The file is written to ``path + ".tmp"`` and moved onto ``path`` with :func:`os.
 from __future__ import annotations
 
 import copy
-import io
 import json
 import math
 import os
-import struct
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from mcap.writer import Writer
+
+from . import mcap_records
+from .foxglove_layout import ROBOT_FRAME, foxglove_layout
 
 __all__ = [
     "FORMAT_VERSION",
@@ -90,7 +91,6 @@ __all__ = [
 FORMAT_VERSION = "1"
 FOXGLOVE_SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
 
-ROBOT_FRAME = "robot"
 _PATH_MESSAGES = 4  # number of growing /paths messages (plus the first one at t0)
 _MAX_PATH_POINTS = 600  # cap on the points of one path line / of /reference/path
 
@@ -174,107 +174,6 @@ def plain_topic_schema(topic: str) -> dict[str, Any]:
         "properties": props,
         "required": ["timestamp", "t", *[n for n, _ in fields]],
     }
-
-
-# --------------------------------------------------------------------------- layout
-_LAYOUT: dict[str, Any] = {
-    "configById": {
-        "3D!wmr3d": {
-            "followTf": ROBOT_FRAME,
-            "followMode": "follow-position",
-            "scene": {},
-            "transforms": {},
-            "topics": {
-                "/paths": {"visible": True},
-                "/robot/pose": {"visible": True},
-                "/reference/pose": {"visible": True},
-            },
-            "layers": {
-                "grid": {
-                    "visible": True,
-                    "frameLocked": True,
-                    "label": "Grid",
-                    "instanceId": "grid",
-                    "layerId": "foxglove.Grid",
-                    "frameId": "world",
-                    "size": 10,
-                    "divisions": 10,
-                    "lineWidth": 1,
-                    "color": "#248eff",
-                    "position": [0, 0, 0],
-                    "rotation": [0, 0, 0],
-                    "order": 1,
-                }
-            },
-        },
-        "Plot!wmrerrors": {
-            "title": "Tracking errors",
-            "paths": [
-                {"value": "/errors.x_e", "enabled": True, "timestampMethod": "receiveTime", "label": "x_e [m]"},
-                {"value": "/errors.y_e", "enabled": True, "timestampMethod": "receiveTime", "label": "y_e [m]"},
-                {"value": "/errors.theta_e", "enabled": True, "timestampMethod": "receiveTime",
-                 "label": "theta_e [rad]"},
-                {"value": "/errors.e_pos", "enabled": True, "timestampMethod": "receiveTime", "label": "|e_pos| [m]"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-        "Plot!wmrtorque": {
-            "title": "Wheel torques",
-            "paths": [
-                {"value": "/torque.tau_1", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_1 [N m]"},
-                {"value": "/torque.tau_2", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_2 [N m]"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-        "Plot!wmradaptive": {
-            "title": "Adaptive gains",
-            "paths": [
-                {"value": "/adaptive.xi_0", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_0"},
-                {"value": "/adaptive.xi_1", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_1"},
-                {"value": "/adaptive.xi_2", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_2"},
-                {"value": "/adaptive.d_hat", "enabled": True, "timestampMethod": "receiveTime", "label": "d_hat"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-    },
-    "globalVariables": {},
-    "userNodes": {},
-    "playbackConfig": {"speed": 1.0},
-    "layout": {
-        "first": "3D!wmr3d",
-        "second": {
-            "first": "Plot!wmrerrors",
-            "second": {
-                "first": "Plot!wmrtorque",
-                "second": "Plot!wmradaptive",
-                "direction": "column",
-                "splitPercentage": 50,
-            },
-            "direction": "column",
-            "splitPercentage": 34,
-        },
-        "direction": "row",
-        "splitPercentage": 55,
-    },
-}
-
-
-def foxglove_layout() -> dict[str, Any]:
-    """A Foxglove layout for ``run.mcap`` files (a fresh copy, safe to modify).
-
-    The classic Foxglove layout JSON ("Import layout from file"): ``configById`` /
-    ``layout`` / ``globalVariables`` / ``userNodes`` / ``playbackConfig``.  A 3D panel rendered
-    relative to the ``robot`` frame (``followTf``, ``followMode = "follow-position"``) showing
-    ``/paths``, ``/robot/pose`` and ``/reference/pose``; Plot panels for ``/errors``,
-    ``/torque`` and ``/adaptive`` against receive time (= MCAP log time = simulated time).
-    """
-    return copy.deepcopy(_LAYOUT)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -361,129 +260,6 @@ _ENTITY = (
 )  # type 0 = LINE_STRIP; thickness in metres
 _REF_COLOR = '{"r":0.2,"g":0.6,"b":1.0,"a":1.0}'
 _ROBOT_COLOR = '{"r":1.0,"g":0.35,"b":0.1,"a":1.0}'
-
-
-# --------------------------------------------------------------------------- fast adder
-#: Use the fast equivalent of ``Writer.add_message`` when the installed mcap allows it.
-#: (tests/test_mcap.py checks that both paths give byte-identical files.)
-FAST_ADD = True
-
-_MESSAGE_OPCODE = 0x05
-_MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
-_MESSAGE_FIXED = 2 + 4 + 8 + 8  # record body bytes before the data
-
-
-_FAST_INDEX_CLASS: Any = None
-
-
-def _fast_message_index_class(message_index: Any, record_builder: Any) -> Any:
-    """A ``MessageIndex`` subclass writing the same bytes with one pack instead of two a record."""
-    global _FAST_INDEX_CLASS
-    if _FAST_INDEX_CLASS is None:
-        from mcap.opcode import Opcode
-
-        class _FastMessageIndex(message_index):  # type: ignore[misc, valid-type]
-            def write(self, stream: Any) -> None:
-                if type(stream) is not record_builder:  # pragma: no cover - defensive
-                    return super().write(stream)
-                recs = np.asarray(self.records, dtype="<u8").reshape(-1, 2)
-                stream.start_record(Opcode.MESSAGE_INDEX)
-                stream.write(struct.pack("<HI", self.channel_id, 16 * len(recs)) + recs.tobytes())
-                stream.finish_record()
-
-        _FAST_INDEX_CLASS = _FastMessageIndex
-    return _FAST_INDEX_CLASS
-
-
-def _add_messages(writer: Writer, messages: Sequence[tuple[int, int, bytes, int]]) -> None:
-    """Add ``(channel_id, time_ns, data, sequence)`` messages (publish_time = log_time).
-
-    ``Writer.add_message`` costs ~4.5 us a message (a dataclass, six ``struct.pack`` calls and
-    two seeks a record), ~40 ms for the ~9,000 messages of a 20 s run logged at 50 Hz.  This
-    does exactly what calling it once a message would do on a chunked writer -- statistics,
-    chunk time range, message indexes, record bytes, finishing a chunk once it exceeds
-    ``chunk_size`` -- in a tight loop with one ``struct.pack`` a message; its message-index
-    records write the same bytes with one pack instead of two an entry.  It relies on
-    mcap-python 1.x internals and falls back to ``Writer.add_message`` when they are not as
-    expected, or when ``FAST_ADD`` is False.
-    """
-    fast = FAST_ADD
-    if fast:
-        try:
-            from mcap._chunk_builder import ChunkBuilder
-            from mcap.data_stream import RecordBuilder
-            from mcap.records import MessageIndex, Statistics
-
-            cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
-            stats = writer._Writer__statistics  # type: ignore[attr-defined]
-            chunk_size = int(writer._Writer__chunk_size)  # type: ignore[attr-defined]
-            finalize = writer._Writer__finalize_chunk  # type: ignore[attr-defined]
-            index_cls = _fast_message_index_class(MessageIndex, RecordBuilder)
-            fast = (
-                type(cb) is ChunkBuilder
-                and type(cb.record_writer) is RecordBuilder
-                and type(cb.record_writer._buffer) is io.BytesIO
-                and isinstance(cb.message_indices, dict)
-                and isinstance(stats, Statistics)
-                and hasattr(stats.channel_message_counts, "default_factory")
-                and callable(finalize)
-            )
-        except Exception:
-            fast = False
-    if not fast:
-        add = writer.add_message
-        for ch, t, data, seq in messages:
-            add(ch, t, data, t, seq)
-        return
-
-    pack = _MESSAGE_HEADER.pack
-    opcode, fixed, head = _MESSAGE_OPCODE, _MESSAGE_FIXED, 9 + _MESSAGE_FIXED
-    counts = stats.channel_message_counts
-    s_count, s_start, s_end = stats.message_count, stats.message_start_time, stats.message_end_time
-    c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
-    indices = cb.message_indices
-    off = cb.record_writer._buffer.tell()
-    parts: list[bytes] = []
-    append = parts.append
-
-    def hand_back() -> None:  # write the pending records and the counters back into mcap
-        cb.record_writer._buffer.write(b"".join(parts))
-        parts.clear()
-        cb.num_messages, cb.message_start_time, cb.message_end_time = c_num, c_start, c_end
-        stats.message_count, stats.message_start_time, stats.message_end_time = s_count, s_start, s_end
-
-    for ch, t, data, seq in messages:
-        # Writer.add_message: file statistics
-        if s_count == 0 or t < s_start:
-            s_start = t
-        if t > s_end:
-            s_end = t
-        s_count += 1
-        counts[ch] += 1
-        # ChunkBuilder.add_message: chunk time range and message index
-        if c_num == 0 or t < c_start:
-            c_start = t
-        if t > c_end:
-            c_end = t
-        index = indices.get(ch)
-        if not index:
-            index = indices[ch] = index_cls(channel_id=ch, records=[])
-        index.records.append((t, off))
-        c_num += 1
-        # Message.write
-        size = len(data)
-        append(pack(opcode, fixed + size, ch, seq, t, t))
-        append(data)
-        off += head + size
-        # Writer.__maybe_finalize_chunk
-        if off > chunk_size:
-            hand_back()
-            finalize()
-            cb = writer._Writer__chunk_builder  # type: ignore[attr-defined]
-            c_num, c_start, c_end = cb.num_messages, cb.message_start_time, cb.message_end_time
-            indices = cb.message_indices
-            off = cb.record_writer._buffer.tell()
-    hand_back()
 
 
 # --------------------------------------------------------------------------- writer
@@ -618,7 +394,7 @@ def write_run_mcap(
                 for ch, m in zip(channels, row)
                 if m is not None
             ]
-            _add_messages(writer, messages)
+            mcap_records.add_messages(writer, messages)
 
             first_ns = ns_list[0] if n else 0
             writer.add_attachment(
@@ -627,7 +403,7 @@ def write_run_mcap(
             )
             writer.add_attachment(
                 create_time=0, log_time=first_ns, name="foxglove_layout.json",
-                media_type="application/json", data=json.dumps(_LAYOUT, indent=2).encode("utf-8"),
+                media_type="application/json", data=json.dumps(foxglove_layout(), indent=2).encode("utf-8"),
             )
             writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
             writer.add_metadata(

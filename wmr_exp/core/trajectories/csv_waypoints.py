@@ -21,7 +21,6 @@ continuous and (5) keeps holding, while ``v_r', v_r'', omega_r'`` are 0 there.
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 
 import numpy as np
