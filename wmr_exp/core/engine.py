@@ -14,7 +14,6 @@ values. The ideal inner loop (mu = mu_c) is the kinematic engine,
 from math import isfinite, sqrt
 
 import numpy as np
-from .jit import engine
 
 from .controllers.asmc import adaptation_rate, asmc_accel
 from .controllers.classic_smc import smc_accel
@@ -22,6 +21,7 @@ from .controllers.kanayama import kanayama_outer
 from .controllers.outer import OUTER_PAPER
 from .controllers.paper_kinematic import paper_outer
 from .controllers.velocity_loop import velocity_accel
+from .jit import engine
 from .model import friction as _friction
 from .model import g_inverse, plant_rhs, sig, tracking_error
 

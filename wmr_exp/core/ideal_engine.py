@@ -10,9 +10,9 @@ outer-loop analysis (26)-(30), where V2 (28) must not increase. Columns as in
 from math import cos, isfinite, sin
 
 import numpy as np
-from .jit import engine, scalar
 
 from .controllers.outer import outer_loop
+from .jit import engine, scalar
 from .model import friction, tracking_error
 
 

@@ -3,7 +3,6 @@
 from math import sqrt
 
 from ..jit import scalar
-
 from ..model import sig, sign
 
 ADAPT_PLAIN, ADAPT_DEADZONE, ADAPT_FROZEN = 0, 1, 2

@@ -1,7 +1,6 @@
 """Classic sliding-mode velocity loop: linear surface, constant-gain reaching law."""
 
 from ..jit import scalar
-
 from ..model import sign
 
 

@@ -1,7 +1,6 @@
 """Dispatch to the selected outer (kinematic) loop inside the compiled engines."""
 
 from ..jit import scalar
-
 from .kanayama import kanayama_outer
 from .paper_kinematic import paper_outer
 
