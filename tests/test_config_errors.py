@@ -53,9 +53,13 @@ CASES = {
                           "-1", [">= 0"]),
     "q0_short": (["plant.q0=[1,2]"], "plant.q0", "[1, 2]", ["list of 3 numbers"]),
     "q0_nan": (["plant.q0=[1,2,nan]"], "plant.q0[2]", "nan", ["finite"]),
+    # Hydra's own groups list their options from Hydra and its plugins too
+    "unknown_launcher": (["hydra/launcher=foo"], "hydra/launcher", "foo",
+                         ["basic", "joblib", "submitit_local", "submitit_slurm", "slurm"]),
+    "unknown_sweeper": (["hydra/sweeper=foo"], "hydra/sweeper", "foo", ["basic", "wmr_exp"]),
 }
 
-CLI_CASES = ["m_negative", "unknown_key", "unknown_controller", "csv_missing_file"]
+CLI_CASES = ["m_negative", "unknown_key", "unknown_controller", "csv_missing_file", "unknown_launcher"]
 CLI_PARALLEL = 2  # processes at a time (the suite targets 2 cores)
 
 

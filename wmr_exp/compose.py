@@ -24,8 +24,15 @@ GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "d
 
 
 def group_options(group: str) -> list[str]:
-    """Options of a config group, from the conf/ tree."""
-    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+    """Options of a config group as Hydra sees them: conf/, Hydra's own configs and its plugins'
+    (e.g. hydra/launcher: basic, joblib, slurm, submitit_local, submitit_slurm)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance()  # plugins register their config nodes when they are scanned
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
+    return sorted(set(loader.get_group_options(group)))
 
 
 def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
@@ -35,7 +42,7 @@ def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
     if isinstance(exc, MissingConfigException) or m:
         path = m.group(1) if m else ""
         group, _, option = path.rpartition("/")
-        if group in GROUPS or (CONF_DIR / group).is_dir():
+        if group in GROUPS or (CONF_DIR / group).is_dir() or group.startswith("hydra/"):
             return ConfigError(group, option, f"unknown option; allowed: {', '.join(group_options(group))}")
     m = re.search(r"Could not override '([^']+)'", msg)
     if m:
