@@ -148,3 +148,12 @@ def test_cli_rejects_bad_config(name, cli_results):
     # nothing was written: no run folder, no Hydra outputs/ in the working directory
     assert not run_dir.exists()
     assert sorted(p.name for p in cwd.iterdir()) == ["noy.csv", "short.csv"]
+
+
+def test_cli_conflicting_hydra_flags_give_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "wmr_exp", "-m", "seed=0,1", "--cfg", "job"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "wmr_exp: Only one of --run, --multirun, --cfg, --info and --shell_completion can be specified"]
+    assert list(tmp_path.iterdir()) == []

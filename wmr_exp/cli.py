@@ -135,6 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
     try:
         task()
+    except ValueError as exc:
+        if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
+            raise
+        print(f"wmr_exp: {exc}", file=sys.stderr)
+        return 2
     finally:
         PREVALIDATED = False
     return 0
