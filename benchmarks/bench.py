@@ -217,9 +217,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="skip the sweeps and the report")
     args = ap.parse_args()
     colds, warm = compile_times()
-    print(f"compile  Numba engine, cold (empty cache, fresh process) x{len(colds)}: median "
-          f"{np.median(colds):.2f} s, range {min(colds):.2f}-{max(colds):.2f} s (target <= 2 s); "
-          f"cached load {warm:.2f} s")
+    print(f"compile  Numba engine, cold (empty cache, fresh process) x{len(colds)}: best {min(colds):.2f} s "
+          f"(target <= 2 s; best-of, like every figure here), median {np.median(colds):.2f} s, worst "
+          f"{max(colds):.2f} s; cached load {warm:.2f} s")
     us = engine_section()
     baseline_section(us)
     run_section()
