@@ -22,8 +22,8 @@ from .controllers.outer import OUTER_PAPER
 from .controllers.paper_kinematic import paper_outer
 from .controllers.velocity_loop import velocity_accel
 from .jit import engine
-from .model import friction as _friction
-from .model import g_inverse, plant_rhs, sig, tracking_error
+from .integrator import rk4_step
+from .model import g_inverse, sig, tracking_error
 
 COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e",
            "v", "omega", "v_c", "omega_c", "dv_c", "domega_c", "tau_1", "tau_2",
@@ -33,10 +33,12 @@ MU_C_DOT_EXACT, MU_C_DOT_BACKWARD = 0, 1
 
 @engine
 def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
-                    friction, tau_max, noise, use_noise, nominal,
+                    fric, tau_max, noise, use_noise, nominal,
                     outer_kind, op, inner_kind, ip, mu_c_dot_mode,
                     state0, xi_init, limit, out):
-    """Run n control periods; fill out[col, k] (see COLUMNS). Returns (n_done, status).
+    """Run n control periods; fill out[col, k] (see COLUMNS) but for the columns that follow
+    from the inputs (t, the reference, d_1, d_2: simulate.fill_input_columns). Returns
+    (n_done, status).
 
     ref: (n + 1, 8) reference at the control samples;
     d_ext, m_true, i_true: on the half-step grid (2 n + 1 samples);
@@ -46,12 +48,12 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
     m_n, i_n, b_n, r_n = nominal[0], nominal[1], nominal[2], nominal[3]
     x, y, th, v, w = state0[0], state0[1], state0[2], state0[3], state0[4]
     xi0, xi1, xi2 = xi_init[0], xi_init[1], xi_init[2]
+    c_v, c_c, c_w, c_cw = fric[0], fric[1], fric[2], fric[3]
     i11 = i12 = i21 = i22 = 0.0  # surface integrals
     ve0 = we0 = 0.0
     v_c_prev = w_c_prev = 0.0
     nan = np.nan
     for k in range(n):
-        t = k * dt
         xm, ym, thm, vm, wm = x, y, th, v, w
         if use_noise:
             xm += noise[k, 0]
@@ -112,16 +114,11 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
         elif tau2 < -tau_max:
             tau2 = -tau_max
         j0 = 2 * k
-        fv, fw = _friction(v, w, friction)
-        # record sample k (true posture and errors; controller internals)
+        # record sample k: true posture and errors, velocities, controller internals
         ex, ey, eth = tracking_error(x, y, th, ref[k, 0], ref[k, 1], ref[k, 2])
-        out[0, k] = t
         out[1, k] = x
         out[2, k] = y
         out[3, k] = th
-        out[4, k] = ref[k, 0]
-        out[5, k] = ref[k, 1]
-        out[6, k] = ref[k, 2]
         out[7, k] = ex
         out[8, k] = ey
         out[9, k] = eth
@@ -139,8 +136,6 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
         out[21, k] = xi1
         out[22, k] = xi2
         out[23, k] = d_hat
-        out[24, k] = d_ext[j0, 0] + fv
-        out[25, k] = d_ext[j0, 1] + fw
         if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
                 and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit
                 and isfinite(tau1) and isfinite(tau2)):
@@ -152,24 +147,9 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
             xi1 += dt * r1
             xi2 += dt * r2
         # RK4 over [t_k, t_k + dt] with the torque held
-        f0, t0 = fv + d_ext[j0, 0], fw + d_ext[j0, 1]
-        a = plant_rhs(th, v, w, tau1, tau2, m_true[j0], i_true[j0], b_true, r_true, f0, t0)
-        # the right-hand side does not depend on (x, y): stages carry theta, v, omega only
-        hth, hv, hw = th + 0.5 * dt * a[2], v + 0.5 * dt * a[3], w + 0.5 * dt * a[4]
-        fv, fw = _friction(hv, hw, friction)
-        b2 = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
-                       fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
-        hth, hv, hw = th + 0.5 * dt * b2[2], v + 0.5 * dt * b2[3], w + 0.5 * dt * b2[4]
-        fv, fw = _friction(hv, hw, friction)
-        c = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 1], i_true[j0 + 1], b_true, r_true,
-                      fv + d_ext[j0 + 1, 0], fw + d_ext[j0 + 1, 1])
-        hth, hv, hw = th + dt * c[2], v + dt * c[3], w + dt * c[4]
-        fv, fw = _friction(hv, hw, friction)
-        d = plant_rhs(hth, hv, hw, tau1, tau2, m_true[j0 + 2], i_true[j0 + 2], b_true, r_true,
-                      fv + d_ext[j0 + 2, 0], fw + d_ext[j0 + 2, 1])
-        x += dt / 6.0 * (a[0] + 2.0 * b2[0] + 2.0 * c[0] + d[0])
-        y += dt / 6.0 * (a[1] + 2.0 * b2[1] + 2.0 * c[1] + d[1])
-        th += dt / 6.0 * (a[2] + 2.0 * b2[2] + 2.0 * c[2] + d[2])
-        v += dt / 6.0 * (a[3] + 2.0 * b2[3] + 2.0 * c[3] + d[3])
-        w += dt / 6.0 * (a[4] + 2.0 * b2[4] + 2.0 * c[4] + d[4])
+        x, y, th, v, w = rk4_step(dt, x, y, th, v, w, tau1, tau2,
+                                  m_true[j0], m_true[j0 + 1], m_true[j0 + 2],
+                                  i_true[j0], i_true[j0 + 1], i_true[j0 + 2], b_true, r_true,
+                                  d_ext[j0, 0], d_ext[j0, 1], d_ext[j0 + 1, 0], d_ext[j0 + 1, 1],
+                                  d_ext[j0 + 2, 0], d_ext[j0 + 2, 1], c_v, c_c, c_w, c_cw)
     return n, 0

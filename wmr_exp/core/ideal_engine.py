@@ -4,16 +4,15 @@
 with the controller evaluated at every stage (no zero-order hold: mu is mu_c exactly).
 The reference comes on a half-step grid (2 n + 1 samples). This is the setting of the
 outer-loop analysis (26)-(30), where V2 (28) must not increase. Columns as in
-:data:`wmr_exp.core.engine.COLUMNS`; torque-loop quantities are NaN.
+:data:`wmr_exp.core.engine.COLUMNS`; torque-loop quantities are NaN, xi_hat stays at its
+initial value.
 """
 
 from math import cos, isfinite, sin
 
-import numpy as np
-
 from .controllers.outer import outer_loop
 from .jit import engine, scalar
-from .model import friction, tracking_error
+from .model import tracking_error
 
 
 @scalar
@@ -25,15 +24,14 @@ def _kinematics(outer_kind, op, ref, j, x, y, th):
 
 
 @engine
-def simulate_ideal_kernel(n, dt, ref, d_ext, friction_coef, noise, use_noise,
-                          outer_kind, op, state0, xi_init, limit, out):
-    """Run n periods of (4) under (15); fill out[col, k]. Returns (n_done, status).
+def simulate_ideal_kernel(n, dt, ref, noise, use_noise, outer_kind, op, state0, limit, out):
+    """Run n periods of (4) under (15); fill out[col, k] for the posture, errors and velocity
+    columns (simulate.py fills the others). Returns (n_done, status).
 
-    ref: (2 n + 1, 8) reference on the grid t = j dt / 2; d_ext: on the same grid;
+    ref: (2 n + 1, 8) reference on the grid t = j dt / 2;
     noise: (n, 5) measurement noise when use_noise (its v, omega columns are unused).
     """
     x, y, th = state0[0], state0[1], state0[2]
-    nan = np.nan
     for k in range(n):
         j = 2 * k
         xm, ym, thm = x, y, th
@@ -44,17 +42,12 @@ def simulate_ideal_kernel(n, dt, ref, d_ext, friction_coef, noise, use_noise,
         x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[j, 0], ref[j, 1], ref[j, 2])
         v, w, _, _ = outer_loop(outer_kind, op, x_e, y_e, th_e, 0.0, 0.0, ref, j)
         v_c, w_c, dv_c, dw_c = outer_loop(outer_kind, op, x_e, y_e, th_e, v, w, ref, j)
-        fv, fw = friction(v, w, friction_coef)
-        # columns as in engine.simulate_kernel, written inline there and here: a routine that
-        # takes the arrays would add ~0.2 s to every cold compile
+        # as in engine.simulate_kernel, written inline there and here: a routine that takes
+        # the arrays would add ~0.2 s to every cold compile
         ex, ey, eth = tracking_error(x, y, th, ref[j, 0], ref[j, 1], ref[j, 2])
-        out[0, k] = k * dt
         out[1, k] = x
         out[2, k] = y
         out[3, k] = th
-        out[4, k] = ref[j, 0]
-        out[5, k] = ref[j, 1]
-        out[6, k] = ref[j, 2]
         out[7, k] = ex
         out[8, k] = ey
         out[9, k] = eth
@@ -64,14 +57,6 @@ def simulate_ideal_kernel(n, dt, ref, d_ext, friction_coef, noise, use_noise,
         out[13, k] = w_c
         out[14, k] = dv_c
         out[15, k] = dw_c
-        for c in range(16, 20):
-            out[c, k] = nan
-        out[20, k] = xi_init[0]
-        out[21, k] = xi_init[1]
-        out[22, k] = xi_init[2]
-        out[23, k] = nan
-        out[24, k] = d_ext[j, 0] + fv
-        out[25, k] = d_ext[j, 1] + fw
         if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
                 and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit):
             return k, 1

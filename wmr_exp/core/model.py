@@ -69,7 +69,6 @@ def plant_rhs(theta, v, w, tau_1, tau_2, m, inertia, b, r, f_d, t_d):
 
 
 @scalar
-def friction(v, w, fr):
-    """Viscous plus Coulomb friction (F, T) for coefficients fr = (c_v, c_c, c_w, c_cw), added
-    to tau_d_bar (SPEC §1)."""
-    return fr[0] * v + fr[1] * sign(v), fr[2] * w + fr[3] * sign(w)
+def friction(v, w, c_v, c_c, c_w, c_cw):
+    """Viscous plus Coulomb friction (F, T), added to tau_d_bar (SPEC §1)."""
+    return c_v * v + c_c * sign(v), c_w * w + c_cw * sign(w)

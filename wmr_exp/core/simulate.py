@@ -35,6 +35,19 @@ def reference_array(traj, dt: float, n: int, stride: int) -> np.ndarray:
     return out
 
 
+def fill_input_columns(out: np.ndarray, keep: int, dt: float, ref: np.ndarray, d_ext: np.ndarray,
+                       fric: np.ndarray) -> None:
+    """Fill the columns that follow from the inputs and the recorded (v, omega), for samples
+    0..keep-1: t = k dt, the reference posture (ref at the samples), and the disturbance
+    d = d_ext + friction(v, omega) (the arithmetic of :func:`wmr_exp.core.model.friction`)."""
+    out[0, :keep] = np.arange(keep) * dt
+    out[4:7, :keep] = ref[:keep, :3].T
+    v, w = out[10, :keep], out[11, :keep]
+    with np.errstate(all="ignore"):  # a diverged last sample may hold inf
+        out[24, :keep] = d_ext[0:2 * keep:2, 0] + (fric[0] * v + fric[1] * np.sign(v))
+        out[25, :keep] = d_ext[0:2 * keep:2, 1] + (fric[2] * w + fric[3] * np.sign(w))
+
+
 def simulate(run, traj) -> SimResult:
     """Simulate one run (SPEC §3) and compute its metrics (SPEC §6) from full-rate signals."""
     sim, plant, ctrl = run.sim, run.plant, run.controller
@@ -50,9 +63,8 @@ def simulate(run, traj) -> SimResult:
     out = np.empty((len(COLUMNS), n))
     outer = OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array()
     if ideal:
-        n_done, status = simulate_ideal_kernel(
-            n, dt, ref, sc.d_ext, sc.friction, noise, sc.noise is not None, *outer,
-            state0, xi_init, sim.divergence_limit, out)
+        n_done, status = simulate_ideal_kernel(n, dt, ref, noise, sc.noise is not None, *outer, state0,
+                                               sim.divergence_limit, out)
     else:
         n_done, status = simulate_kernel(
             n, dt, ref, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
@@ -62,6 +74,11 @@ def simulate(run, traj) -> SimResult:
             MU_C_DOT_BACKWARD if sim.mu_c_dot == "backward" else MU_C_DOT_EXACT,
             state0, xi_init, sim.divergence_limit, out)
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
+    fill_input_columns(out, keep, dt, ref[::stride], sc.d_ext, sc.friction)
+    if ideal:  # no torque loop: no torque, sliding variables or estimate; xi_hat stays put
+        out[16:20, :keep] = np.nan
+        out[20:23, :keep] = xi_init[:, None]
+        out[23, :keep] = np.nan
     series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
     if status:
         metrics = {name: math.nan for name in METRIC_NAMES}
