@@ -136,9 +136,11 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
         out[21, k] = xi1
         out[22, k] = xi2
         out[23, k] = d_hat
-        if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
-                and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit
-                and isfinite(tau1) and isfinite(tau2)):
+        # diverged: a non-finite state or torque, or an error or velocity beyond the limit
+        # (a NaN or inf fails its comparison); & rather than `and` keeps the compiled code small
+        ok = ((abs(ex) < limit) & (abs(ey) < limit) & (abs(v) < limit) & (abs(w) < limit)
+              & isfinite(x) & isfinite(y) & isfinite(th) & isfinite(tau1) & isfinite(tau2))
+        if not ok:
             return k, 1
         # adaptive estimates, forward Euler (22) / (31)-(33)
         if inner_kind == 0:
