@@ -86,17 +86,22 @@ def _layout_bytes() -> bytes:
     return json_bytes(foxglove_layout())
 
 
+def failed_record(cfg: dict, error: str, wall_time: float) -> dict:
+    """The metrics record of a run that raised: NaN metrics, ``failed`` and the message."""
+    ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
+    rec = {name: math.nan for name in METRIC_NAMES}
+    rec.update(status="failed", error=error, controller_name=ctrl.get("name", ""),
+               seed=cfg.get("seed", 0) if isinstance(cfg, dict) else 0, wall_time=wall_time)
+    return rec
+
+
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
                  wall_time: float, rid: str = "") -> None:
     """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "error.txt").write_text(trace)
-    ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
-    rec = {name: math.nan for name in METRIC_NAMES}
-    rec.update(status="failed", error=error, controller_name=ctrl.get("name", ""), seed=cfg.get("seed", 0),
-               wall_time=wall_time, run_id=rid)
-    write_json(out_dir / METRICS, rec)
+    write_json(out_dir / METRICS, {**failed_record(cfg, error, wall_time), "run_id": rid})
 
 
 def run(overrides=(), output_dir: str | None = None) -> RunResult:

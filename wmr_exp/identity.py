@@ -41,8 +41,9 @@ def code_hash() -> str:
                          if rel in RUN_CODE or rel.split("/")[0] in RUN_CODE})
 
 
-def run_id(cfg: dict) -> str:
-    """16 hex digits identifying (resolved config without sweep/cache nodes, code)."""
+def run_id(cfg: dict, code: str | None = None) -> str:
+    """16 hex digits identifying (resolved config without sweep/cache nodes, code); ``code`` is
+    a code hash, this checkout's by default (an archive checks a run under its own)."""
     body = {k: v for k, v in cfg.items() if k not in NOT_IDENTITY}
-    text = json.dumps(body, sort_keys=True, default=str) + code_hash()
+    text = json.dumps(body, sort_keys=True, default=str) + (code_hash() if code is None else code)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import math
 import time
@@ -11,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..identity import NOT_IDENTITY
+from ..identity import run_id
 from ..io.run_files import CONFIG, METRICS, TIMESERIES
 
 NOT_COMPARED = {"wall_time", "run_id"}  # a re-run takes its own time; run_id carries the code hash
@@ -78,13 +77,6 @@ def compare_series(archived: dict, rerun: dict, exact: bool, tolerances: dict) -
     return {"ok": not bad, "within": within and not bad, "max_diff": worst, "column": worst_col, "problems": bad}
 
 
-def run_id_for(cfg: dict, code_hash_value: str) -> str:
-    """``wmr_exp.identity.run_id`` of a config under a given code hash (the run's own)."""
-    body = {k: v for k, v in cfg.items() if k not in NOT_IDENTITY}
-    text = json.dumps(body, sort_keys=True, default=str) + code_hash_value
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def read_series(path: Path) -> dict:
     import pyarrow.parquet as pq
 
@@ -105,8 +97,7 @@ def rerun_one(task: dict) -> dict:
     """Re-run one archived run from its config.yaml (in a worker process) and compare."""
     import yaml
 
-    from ..app import execute, metrics_record
-    from ..core.metrics import METRIC_NAMES
+    from ..app import execute, failed_record, metrics_record
     from ..io.run_files import write_json, write_timeseries
 
     root, run = Path(task["root"]), task["run"]
@@ -125,7 +116,7 @@ def rerun_one(task: dict) -> dict:
         return {**row, "error": f"cannot re-run: {type(exc).__name__}: {exc}", "status": "?", "metrics": "FAIL",
                 "series": "FAIL", "max_diff": math.nan, "column": "", "problems": [], "seconds": 0.0}
     prov_hash = task.get("run_code_hash") or ""
-    if prov_hash and archived.get("run_id") and run_id_for(cfg, prov_hash) != archived["run_id"]:
+    if prov_hash and archived.get("run_id") and run_id(cfg, prov_hash) != archived["run_id"]:
         row["config"] = "FAIL"
         row["config_note"] = "config.yaml is not the config this run was made from (its run_id does not match)"
     quiet_cfg = copy.deepcopy(cfg)
@@ -139,10 +130,7 @@ def rerun_one(task: dict) -> dict:
         series = sim.series
         write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     except Exception as exc:  # noqa: BLE001 - a run that failed when archived should fail again
-        ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
-        rec = {name: math.nan for name in METRIC_NAMES}
-        rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", controller_name=ctrl.get("name", ""),
-                   seed=cfg.get("seed", 0), wall_time=0.0)
+        rec = failed_record(cfg, f"{type(exc).__name__}: {exc}", 0.0)
     (out_dir / CONFIG).write_text(yaml.safe_dump(cfg, sort_keys=False))
     write_json(out_dir / METRICS, rec)
     exact, tol = task["exact"], task["tolerances"]
