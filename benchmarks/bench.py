@@ -146,16 +146,17 @@ def split_section(tmp: Path) -> None:
     t_write = best_of(lambda: write_run(tmp / "run", cfg, run_cfg, sim, ov, 0.0), 5)  # the whole folder
     walls = {}
     for n in (1, 17):
-        d = tmp / f"split{n}"
-        walls[n] = min(sweep(["-m", *ov, f"seed=range({n})", "hydra/launcher=basic"], d)
-                       for _ in range(2) if not shutil.rmtree(d, ignore_errors=True))
+        times = []
+        for _ in range(2):  # best of two fresh sweeps
+            d = tmp / f"split{n}-{len(times)}"
+            times.append(sweep(["-m", *ov, f"seed=range({n})", "hydra/launcher=basic"], d))
+        walls[n] = min(times)
     t_job = (walls[17] - walls[1]) / 16  # marginal cost of one more job, start-up excluded
     t_hydra = t_job - t_sim - t_write
     print(f"per run  in a multirun (basic launcher, 17 vs 1 jobs): {t_job * 1e3:.0f} ms a job = Hydra and the "
           f"job's bookkeeping {t_hydra * 1e3:.0f} ms (the launcher's composition, job set-up, .hydra files) "
-          f"+ simulation "
-          f"and metrics {t_sim * 1e3:.1f} ms + writing the run folder {t_write * 1e3:.1f} ms (MCAP alone {t_mcap * 1e3:.1f}, "
-          f"parquet alone {t_pq * 1e3:.1f})")
+          f"+ simulation and metrics {t_sim * 1e3:.1f} ms + writing the run folder {t_write * 1e3:.1f} ms "
+          f"(MCAP alone {t_mcap * 1e3:.1f}, parquet alone {t_pq * 1e3:.1f})")
     print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.1f} (target <= 2); of it writing "
           f"{t_write / t_sim:.1f}, Hydra {t_hydra / t_sim:.1f}")
 

@@ -62,6 +62,8 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
             vm += noise[k, 3]
             wm += noise[k, 4]
         x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[k, 0], ref[k, 1], ref[k, 2])
+        # controllers.outer.outer_loop written inline: as a routine taking the arrays it would
+        # add ~0.1 s to every cold compile of this engine (the kinematic engine uses it)
         v_r, dv_r, ddv_r, w_r, dw_r = ref[k, 3], ref[k, 4], ref[k, 5], ref[k, 6], ref[k, 7]
         if outer_kind == OUTER_PAPER:
             v_c, w_c, dv_c, dw_c = paper_outer(x_e, y_e, th_e, vm, wm, v_r, dv_r, ddv_r, w_r, dw_r,
