@@ -45,7 +45,7 @@ def load_baseline():
 
 def compile_times(repeats: int = 5) -> tuple[list[float], float]:
     """Cold compiles (each in a fresh process with an empty Numba cache) and a cached load."""
-    code = ("import time; from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
+    code = ("import time; from wmr_exp.experiment.config import validate; from wmr_exp.core.simulate import simulate;"
             "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
             " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.01}});"
             "t = time.perf_counter(); simulate(*r); print(time.perf_counter() - t)")
@@ -63,8 +63,8 @@ def compile_times(repeats: int = 5) -> tuple[list[float], float]:
 
 
 def engine_section() -> float:
-    from wmr_exp.app import compose_plain
-    from wmr_exp.config import validate
+    from wmr_exp.experiment.runner import compose_plain
+    from wmr_exp.experiment.config import validate
     from wmr_exp.core import simulate as S
 
     run_cfg, traj = validate(compose_plain([]))
@@ -127,11 +127,11 @@ def split_section(tmp: Path) -> None:
     import pandas as pd
     import yaml
 
-    from wmr_exp.app import compose_plain, write_run
-    from wmr_exp.config import validate
+    from wmr_exp.experiment.runner import compose_plain, write_run
+    from wmr_exp.experiment.config import validate
     from wmr_exp.core.simulate import simulate
-    from wmr_exp.io.mcap_writer import write_run_mcap
-    from wmr_exp.io.run_files import write_timeseries
+    from wmr_exp.experiment.io.mcap_writer import write_run_mcap
+    from wmr_exp.experiment.io.run_files import write_timeseries
 
     ov = ["controller=paper", "disturbance=random"]
     cfg = compose_plain([*ov, "seed=1"])

@@ -28,7 +28,7 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, sweep.report, sweep.name, cache.force, hydra.sweep.dir]
+        exclude_keys: ${wmr_non_run_keys:}   # wmr_exp.names.non_run_override_keys
   help:
     app_name: wmr_exp
   run:
@@ -39,4 +39,4 @@ hydra:
     subdir: ${hydra.job.override_dirname}
   callbacks:
     wmr_exp_sweep:
-      _target_: wmr_exp.sweep.callback.SweepCallback
+      _target_: wmr_exp.callback.SweepCallback

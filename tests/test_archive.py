@@ -77,7 +77,7 @@ def test_archive_layout(archive):
     assert {i.date_time for i in infos} == {(1980, 1, 1, 0, 0, 0)}
     for required in ("ro-crate-metadata.json", "CITATION.cff", "MANIFEST.sha256", "README.md", "archive.json",
                      "commands.txt", "environment/environment.json", "environment/pip-freeze.txt",
-                     "code/version.json", "code/src/wmr_exp/app.py", "sweeps/tiny/metrics.parquet",
+                     "code/version.json", "code/src/wmr_exp/experiment/runner.py", "sweeps/tiny/metrics.parquet",
                      f"sweeps/tiny/{RUN}/config.yaml", f"sweeps/tiny/{RUN}/timeseries.parquet",
                      f"sweeps/tiny/{RUN}/run.mcap", "sweeps/tiny/report.html", "sweeps/tiny/report_figures/fig3.svg"):
         assert required in names, required

@@ -1,5 +1,5 @@
 """Every user mistake in a config stops the run at once with one ConfigError line naming
-the key, the value and what is allowed (wmr_exp.config), both through ``run()`` and
+the key, the value and what is allowed (wmr_exp.experiment.config), both through ``run()`` and
 through the command line (exit code 2, one line on stderr, no traceback, no run folder).
 
 The CLI cases are few (each call starts a Python process, ~2 s) and are launched
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from wmr_exp.app import run
-from wmr_exp.config import ConfigError
+from wmr_exp.experiment.runner import run
+from wmr_exp.experiment.config import ConfigError
 
 # name -> (overrides, key, value as printed, substrings of "what is allowed")
 # "{csv:NAME}" in an override is replaced by the path of a CSV file written by the test.

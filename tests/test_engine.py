@@ -1,4 +1,4 @@
-"""End-to-end tests of the compiled engine through ``wmr_exp.app.run``.
+"""End-to-end tests of the compiled engine through ``wmr_exp.experiment.runner.run``.
 
 * Agreement with the independent plain-numpy implementation in
   benchmarks/baseline_numpy.py (same SPEC §1-§3 conventions) at every sample.
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmr_exp.app import run
+from wmr_exp.experiment.runner import run
 from wmr_exp.core.metrics import METRIC_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]

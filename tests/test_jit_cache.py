@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RUN = ("from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
+RUN = ("from wmr_exp.experiment.config import validate; from wmr_exp.core.simulate import simulate;"
        "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
        " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.5}});"
        "print(repr(float(simulate(*r).series['x'][-1])))")

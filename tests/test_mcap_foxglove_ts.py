@@ -4,7 +4,7 @@
 chunks decompressed with ``@foxglove/wasm-zstd`` / ``@foxglove/wasm-lz4``, CRCs checked) and
 validates every JSON message with ``ajv`` against the schema text stored in the MCAP's schema
 records; a ``foxglove.*`` schema record must also equal the vendored file in
-``wmr_exp/io/foxglove_schemas/`` byte for byte.  It prints a JSON summary, which is compared
+``wmr_exp/experiment/io/foxglove_schemas/`` byte for byte.  It prints a JSON summary, which is compared
 here with the Python ``mcap`` reader, ``timeseries.parquet`` and ``provenance.json`` of a real
 run folder made by ``python -m wmr_exp``.
 
@@ -34,7 +34,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from wmr_exp.io import mcap_writer as mw
+from wmr_exp.experiment.io import mcap_writer as mw
 
 REPO = Path(__file__).resolve().parents[1]
 JS_DIR = REPO / "tests" / "js"

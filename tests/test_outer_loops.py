@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from wmr_exp.app import run
+from wmr_exp.experiment.runner import run
 from wmr_exp.core.controllers.kanayama import kanayama_outer
 from wmr_exp.core.jit import compiled
 from wmr_exp.core.controllers.paper_kinematic import lyapunov_v2, paper_outer

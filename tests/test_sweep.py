@@ -18,7 +18,7 @@ import pytest
 from sweep_util import ROOT, cli, metrics_files, read_json
 from wmr_exp.core.engine import COLUMNS
 from wmr_exp.core.metrics import METRIC_NAMES
-from wmr_exp.sweep.progress import Progress, record
+from wmr_exp.experiment.sweep.progress import Progress, record
 
 SPEC_COLUMNS = ["t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e", "v", "omega",
                 "v_c", "omega_c", "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_1", "d_2"]
@@ -196,10 +196,10 @@ def test_collect_rebuilds_metrics_parquet(small_sweep, tmp_path):
     d, _ = small_sweep
     original = pd.read_parquet(d / "metrics.parquet")
     (d / "metrics.parquet").unlink()
-    proc = subprocess.run([sys.executable, "-m", "wmr_exp.collect", str(d)], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "wmr_exp.experiment.sweep.collect", str(d)], capture_output=True, text=True)
     assert proc.returncode == 0 and "4 runs" in proc.stdout
     pd.testing.assert_frame_equal(pd.read_parquet(d / "metrics.parquet"), original)
-    bad = subprocess.run([sys.executable, "-m", "wmr_exp.collect", str(tmp_path / "nope")],
+    bad = subprocess.run([sys.executable, "-m", "wmr_exp.experiment.sweep.collect", str(tmp_path / "nope")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "no such sweep folder" in bad.stderr
 
@@ -266,7 +266,7 @@ def test_real_run_mcap_validates_against_its_schemas(small_sweep):
 
     d, _ = small_sweep
     rd = d / "controller=paper,disturbance=step,seed=0,sim.duration=6"
-    vendored = ROOT / "wmr_exp" / "io" / "foxglove_schemas"
+    vendored = ROOT / "wmr_exp" / "experiment" / "io" / "foxglove_schemas"
     ts = pd.read_parquet(rd / "timeseries.parquet")
     with open(rd / "run.mcap", "rb") as fh:
         reader = make_reader(fh)

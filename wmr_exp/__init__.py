@@ -6,7 +6,7 @@ __version__ = "0.1.0"
 def __getattr__(name):
     # wmr_exp.run is loaded on first use, so that importing wmr_exp.core stays light
     if name in ("run", "RunResult"):
-        from . import app
+        from .experiment import runner as app
 
         return getattr(app, name)
     raise AttributeError(f"module 'wmr_exp' has no attribute {name!r}")

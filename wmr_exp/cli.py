@@ -17,14 +17,15 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .app import execute, write_failed, write_run
-from .compose import CONF_DIR, compose_plain, to_plain
-from .config import ConfigError, validate
-from .identity import run_id
-from .io.run_files import METRICS, finished_record
-from .sweep import progress
-from .sweep.callback import finish, sweep_settings
-from .sweep_plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
+from .experiment.runner import execute, write_failed, write_run
+from .experiment.compose import CONF_DIR, compose_plain, to_plain
+from .experiment.config import ConfigError, validate
+from .experiment.identity import run_id
+from .experiment.io.run_files import finished_record
+from .names import METRICS, SUMMARY, is_non_run_key
+from .experiment.sweep import progress
+from .callback import finish, sweep_settings
+from .experiment.sweep.plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
 
 PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate() checked
 
@@ -45,7 +46,7 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
         jobs = validation_jobs(sweep_params(hcfg), overrides)
         seen = set()
         for job in jobs:
-            job_values = tuple(o for o in job if not o.startswith(("hydra", "+sweep", "sweep")))
+            job_values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
             if job_values in seen:
                 continue
             seen.add(job_values)
@@ -61,7 +62,7 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     launch (which composes each job twice) and only aggregate; return the exit status.
     Return None when something is left to run."""
     sweep_dir = Path(str(hcfg.hydra.sweep.dir))
-    if hcfg.get("cache", {}).get("force", False) or not (sweep_dir / "metrics.parquet").is_file():
+    if hcfg.get("cache", {}).get("force", False) or not (sweep_dir / SUMMARY).is_file():
         return None
     records = (finished_record(p.parent) for p in sweep_dir.rglob(METRICS))
     done = {rec.get("run_id") for rec in records if rec}

@@ -41,8 +41,8 @@ from pathlib import Path
 
 import yaml
 
-from .identity import PACKAGE_DIR, code_hash
-from .provenance import REPO
+from .experiment.identity import PACKAGE_DIR, code_hash
+from .experiment.provenance import REPO
 
 PIPELINES_DIR = REPO / "pipelines"
 CONF_DIR = REPO / "conf"
@@ -272,7 +272,7 @@ class Runner:
             raise StepFailed(f"the sweep command exited with status {proc.returncode}")
         import pandas as pd
 
-        from .sweep_plan import plan_jobs
+        from .experiment.sweep.plan import plan_jobs
 
         try:
             df = pd.read_parquet(d / "metrics.parquet")

@@ -11,7 +11,7 @@
 // UTF-8, JSON.parse: no NaN / Infinity) and validated with ajv against the schema text stored in
 // the MCAP's own schema record (draft-07 unless the schema's "$schema" names 2019-09 / 2020-12).
 // For "foxglove.*" schemas the record text must also equal DIR/<Name>.json byte for byte (DIR
-// defaults to wmr_exp/io/foxglove_schemas of this repo).  Any other encoding is a failure: the
+// defaults to wmr_exp/experiment/io/foxglove_schemas of this repo).  Any other encoding is a failure: the
 // wmr_exp writer only writes JSON.
 //
 // Prints one JSON object on stdout (bigint times as decimal strings):
@@ -37,7 +37,7 @@ import Ajv2019 from "ajv/dist/2019.js";
 import Ajv2020 from "ajv/dist/2020.js";
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
-const DEFAULT_SCHEMA_DIR = path.resolve(HERE, "..", "..", "wmr_exp", "io", "foxglove_schemas");
+const DEFAULT_SCHEMA_DIR = path.resolve(HERE, "..", "..", "wmr_exp", "experiment", "io", "foxglove_schemas");
 const MAX_REPORTED_FAILURES = 20;
 const TEXT_MEDIA = /^(text\/|application\/(json|yaml|x-yaml)$)/;
 

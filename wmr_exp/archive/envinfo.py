@@ -11,8 +11,8 @@ import zlib
 from importlib import metadata
 from pathlib import Path
 
-from ..identity import code_hash
-from ..provenance import REPO, code_version
+from ..experiment.identity import code_hash
+from ..experiment.provenance import REPO, code_version
 
 # packages whose version can change the numbers a run computes
 NUMERIC_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pandas", "pyarrow")
@@ -145,7 +145,7 @@ def source_files() -> dict[str, Path]:
 
 
 def snapshot_code_hash(files: dict[str, bytes]) -> str:
-    """``wmr_exp.identity.code_hash`` computed over a snapshot (keys: paths like ``wmr_exp/app.py``)."""
-    from ..identity import hash_sources
+    """``wmr_exp.experiment.identity.code_hash`` computed over a snapshot (keys: paths like ``wmr_exp/experiment/runner.py``)."""
+    from ..experiment.identity import hash_sources
 
     return hash_sources({r[len("wmr_exp/"):]: b for r, b in files.items() if r.startswith("wmr_exp/")})

@@ -11,7 +11,7 @@ from rocrate.model.person import Person
 from rocrate.model.softwareapplication import SoftwareApplication
 from rocrate.rocrate import ROCrate
 
-from ..provenance import REPO
+from ..experiment.provenance import REPO
 
 PAPER = {
     "title": ("Trajectory Tracking Control for Nonholonomic Wheeled Mobile Robots with External "
@@ -276,7 +276,7 @@ its resolved config, in Python:
 
 ```python
 import yaml
-from wmr_exp.app import execute
+from wmr_exp.experiment.runner import execute
 cfg = yaml.safe_load(open("sweeps/NAME/RUN/config.yaml"))
 run_cfg, sim = execute(cfg)       # sim.series, sim.metrics, sim.status
 ```

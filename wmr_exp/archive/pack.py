@@ -14,7 +14,8 @@ from pathlib import Path
 
 import yaml
 
-from ..io.run_files import CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
+from ..experiment.io.run_files import run_dirs
+from ..names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, MULTIRUN, PROGRESS, PROVENANCE, SUMMARY, TIMESERIES
 from . import envinfo, zipio
 
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
@@ -26,18 +27,12 @@ TOLERANCES = {
     "series_float64": {"rtol": 1e-9, "atol": 1e-12},
     "metrics": {"rtol": 1e-6, "atol": 1e-9},
 }
-SKIP_NAMES = {".progress.jsonl"}
-HYDRA_CONFIG = ".hydra/config.yaml"
+SKIP_NAMES = {PROGRESS}
+HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
 
 
-SUMMARY = "metrics.parquet"  # = wmr_exp.collect.SUMMARY (not imported: that pulls in pandas)
-
-
-def run_dirs(sweep_dir: Path) -> list[Path]:
-    """Folders below ``sweep_dir`` holding a finished run (as ``wmr_exp.collect.run_dirs``)."""
-    return sorted(p.parent for p in Path(sweep_dir).rglob(METRICS) if ".hydra" not in p.parts)
 
 
 class ArchiveError(Exception):
@@ -81,7 +76,7 @@ def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
 def sweep_command(sweep_dir: Path) -> str:
     """The command that made the sweep, from Hydra's multirun.yaml."""
     try:
-        hydra = yaml.safe_load((Path(sweep_dir) / "multirun.yaml").read_text())["hydra"]
+        hydra = yaml.safe_load((Path(sweep_dir) / MULTIRUN).read_text())["hydra"]
         ov = hydra.get("overrides", {})
         return shlex.join(["python", "-m", "wmr_exp", "-m", *ov.get("hydra", []), *ov.get("task", [])])
     except (OSError, KeyError, TypeError, yaml.YAMLError):
@@ -111,7 +106,7 @@ def plan(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=()) 
         if not d.is_dir():
             raise ArchiveError(f"{d}: no such folder")
         if not (d / SUMMARY).is_file():
-            raise ArchiveError(f"{d}: not a sweep folder (no {SUMMARY}; python -m wmr_exp.collect {d} makes it)")
+            raise ArchiveError(f"{d}: not a sweep folder (no {SUMMARY}; python -m wmr_exp.experiment.sweep.collect {d} makes it)")
         name = d.resolve().name
         if name in seen:
             raise ArchiveError(f"two sweep folders are named {name!r}; an archive keeps them as sweeps/NAME/")
@@ -158,7 +153,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
             rel = rd.relative_to(d).as_posix()
             rec, prov = _read_json(rd / METRICS), _read_json(rd / PROVENANCE)
             try:
-                overrides = [str(o) for o in yaml.safe_load((rd / ".hydra" / "overrides.yaml").read_text()) or []]
+                overrides = [str(o) for o in yaml.safe_load((rd / HYDRA_DIR / "overrides.yaml").read_text()) or []]
             except (OSError, yaml.YAMLError):
                 overrides = []
             status = str(rec.get("status", "unknown"))
@@ -238,7 +233,7 @@ def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:
     for s in sweeps:
         lines += [f"# sweep {s['name']}: {s['n_runs']} runs", s["command"], ""]
     lines += ["# One run from its resolved config (what python -m wmr_exp.archive --verify does):",
-              "#   python -c 'import sys, yaml; from wmr_exp.app import execute; "
+              "#   python -c 'import sys, yaml; from wmr_exp.experiment.runner import execute; "
               "print(execute(yaml.safe_load(open(sys.argv[1])))[1].metrics)' sweeps/SWEEP/RUN/config.yaml",
               "", "# Each run's command line and overrides, as its provenance.json recorded them:"]
     for r in runs:

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..identity import run_id
-from ..io.run_files import CONFIG, METRICS, TIMESERIES
+from ..experiment.identity import run_id
+from ..names import CONFIG, METRICS, TIMESERIES
 
 NOT_COMPARED = {"wall_time", "run_id"}  # a re-run takes its own time; run_id carries the code hash
 
@@ -88,7 +88,7 @@ def resolved(cfg: dict) -> dict:
     """A config with any ${...} interpolation resolved (Hydra's own .hydra/config.yaml keeps them)."""
     from omegaconf import OmegaConf
 
-    from .. import app  # noqa: F401 - registers the wmr_conf resolver
+    from ..experiment import runner  # noqa: F401 - registers the wmr_conf resolver
 
     return OmegaConf.to_container(OmegaConf.create(cfg), resolve=True) if isinstance(cfg, dict) else cfg
 
@@ -97,8 +97,8 @@ def rerun_one(task: dict) -> dict:
     """Re-run one archived run from its config.yaml (in a worker process) and compare."""
     import yaml
 
-    from ..app import execute, failed_record, metrics_record
-    from ..io.run_files import write_json, write_timeseries
+    from ..experiment.runner import execute, failed_record, metrics_record
+    from ..experiment.io.run_files import write_json, write_timeseries
 
     root, run = Path(task["root"]), task["run"]
     run_dir = root / run["path"]

@@ -16,8 +16,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..identity import code_hash
-from ..io.run_files import METRICS, PROVENANCE
+from ..experiment.identity import code_hash
+from ..names import METRICS, PROVENANCE
 from . import envinfo, zipio
 from .pack import INDEX, MANIFEST, SUMMARY, TOLERANCES, sha256_file
 from .rerun import rerun_one, same_number

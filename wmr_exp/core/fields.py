@@ -1,4 +1,4 @@
-"""Config fields that carry their allowed range, read by :mod:`wmr_exp.config`."""
+"""Config fields that carry their allowed range, read by :mod:`wmr_exp.experiment.config`."""
 
 from dataclasses import field
 

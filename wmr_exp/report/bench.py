@@ -16,11 +16,12 @@ import numpy as np
 import pandas as pd
 
 from ..core.metrics import METRIC_NAMES
+from ..names import SUMMARY
 
 
 def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
     src = Path(sweep_dir)
-    df = pd.read_parquet(src / "metrics.parquet")
+    df = pd.read_parquet(src / SUMMARY)
     out = Path(out) if out is not None else src.parent / f"{src.name}-x{n}"
     if out.exists():
         shutil.rmtree(out)
@@ -43,5 +44,5 @@ def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
     for rd, orig in zip(big["run_dir"], pd.concat([df["run_dir"]] * groups, ignore_index=True).head(n)):
         (out / rd).symlink_to((src / orig).resolve(), target_is_directory=True)
     big = big.sort_values("run_dir", kind="stable").reset_index(drop=True)
-    big.to_parquet(out / "metrics.parquet", index=False)
+    big.to_parquet(out / SUMMARY, index=False)
     return out

@@ -26,7 +26,7 @@ try:  # the C loader is ~10x faster; the pure-Python one gives the same result
 except AttributeError:  # pragma: no cover - depends on how PyYAML was built
     _YamlLoader = yaml.SafeLoader
 
-METRICS_FILE = "metrics.parquet"
+from ..names import SUMMARY as METRICS_FILE
 SERIES_FILE = "timeseries.parquet"
 REQUIRED = ("run_dir", "status")
 #: Columns collect() writes that are not overrides (besides the metrics).
@@ -88,9 +88,9 @@ def check_input(root: Path) -> Path:
         raise ReportInputError(f"{root}: not a folder (give the sweep folder that holds {METRICS_FILE})")
     path = root / METRICS_FILE
     if not path.exists():
-        raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.collect {root})")
+        raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.experiment.sweep.collect {root})")
     if path.stat().st_size == 0:
-        raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.collect {root})")
+        raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.experiment.sweep.collect {root})")
     try:
         pq.read_metadata(path)
     except (pa.ArrowException, OSError, ValueError) as exc:

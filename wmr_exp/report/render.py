@@ -20,7 +20,8 @@ from . import figures as F
 from . import jobs as J
 from .content import (controller_configs, fmt, metric_headers, notes, provenance, scenario_tables, slugify,
                       summary)
-from ..io.run_files import atomic_write_bytes
+from ..experiment.io.run_files import atomic_write_bytes
+from ..names import REPORT_HTML, REPORT_PDF
 from .load import SeriesError, Sweep, load_sweep, read_series
 from .paper_figs import paper_figures, pick_run
 from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, TABLE_METRICS, all_scenarios
@@ -206,7 +207,7 @@ def render(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
     ctx["js"] = (d / "report.js").read_text(encoding="utf-8")
     template = env.get_template("report.html.j2")
     text = template.render(**ctx, src=lambda f: f.uri)
-    html_path, pdf_path = out / "report.html", out / "report.pdf"
+    html_path, pdf_path = out / REPORT_HTML, out / REPORT_PDF
     atomic_write_bytes(html_path, text.encode("utf-8"))
     write_figures(out, figs)
     tick("html")

@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-PROGRESS_FILE = ".progress.jsonl"
+from ...names import PROGRESS as PROGRESS_FILE
 
 
 def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool) -> None:

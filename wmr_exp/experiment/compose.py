@@ -14,12 +14,16 @@ from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from ..names import non_run_override_keys
 from .config import ConfigError
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
     # ${wmr_conf:} is the conf/ folder, for data files shipped with the configs
     OmegaConf.register_new_resolver("wmr_conf", lambda: str(CONF_DIR))
+if not OmegaConf.has_resolver("wmr_non_run_keys"):
+    # Hydra's override_dirname.exclude_keys (conf/config.yaml): the keys that do not change a run
+    OmegaConf.register_new_resolver("wmr_non_run_keys", non_run_override_keys)
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
 
 

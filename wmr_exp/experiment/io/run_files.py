@@ -17,8 +17,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-TIMESERIES, METRICS, PROVENANCE = "timeseries.parquet", "metrics.json", "provenance.json"
-MCAP, LAYOUT, CONFIG = "run.mcap", "foxglove_layout.json", "config.yaml"
+from ...names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES  # noqa: F401 - re-exported
+
+
+def run_dirs(sweep_dir: Path) -> list[Path]:
+    """Folders below ``sweep_dir`` holding a run record (``metrics.json``), sorted."""
+    return sorted(p.parent for p in Path(sweep_dir).rglob(METRICS) if HYDRA_DIR not in p.parts)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

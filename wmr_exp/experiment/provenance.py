@@ -10,7 +10,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 PACKAGES = ("wmr_exp", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core", "omegaconf", "mcap")
 
 

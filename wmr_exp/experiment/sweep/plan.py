@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 
-from .compose import _PARSER, compose_config
+from ..compose import _PARSER, compose_config
 
 def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     """Return (one override list per job, composed hydra config of the base)."""
@@ -62,4 +62,4 @@ def validation_jobs(params: dict, overrides: list[str], limit: int = 64) -> list
 
 def job_config_overrides(job: list[str]) -> list[str]:
     """A job's overrides without the hydra.* ones, which do not change its config."""
-    return [o for o in job if not o.startswith("hydra")]
+    return [o for o in job if not o.lstrip("+~").startswith("hydra")]

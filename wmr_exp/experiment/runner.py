@@ -14,10 +14,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from .compose import CONF_DIR, _PARSER, compose_config, compose_plain, to_plain  # noqa: F401 - re-exported
 from .config import RunConfig, validate
-from .core.metrics import METRIC_NAMES
-from .core.simulate import SimResult, simulate
+from ..core.metrics import METRIC_NAMES
+from ..core.simulate import SimResult, simulate
 from .identity import code_hash, run_id
-from .io.run_files import (CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, atomic_write_bytes, json_bytes,
+from ..names import CONFIG, ERROR, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
+from .io.run_files import (atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
 from .provenance import provenance
 
@@ -59,7 +60,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
-    hydra_dir = out_dir / ".hydra"
+    hydra_dir = out_dir / HYDRA_DIR
     if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)
         atomic_write_bytes(hydra_dir / "config.yaml", cfg_yaml.encode())
@@ -100,7 +101,7 @@ def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, tra
     """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "error.txt").write_text(trace)
+    (out_dir / ERROR).write_text(trace)
     write_json(out_dir / METRICS, {**failed_record(cfg, error, wall_time), "run_id": rid})
 
 

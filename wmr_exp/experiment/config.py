@@ -12,10 +12,10 @@ import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .core.controllers.params import INNER_PARAMS, OUTER_PARAMS
-from .core.disturbances import DISTURBANCES
-from .core.fields import choice, num, vector
-from .core.trajectories import TRAJECTORIES
+from ..core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from ..core.disturbances import DISTURBANCES
+from ..core.fields import choice, num, vector
+from ..core.trajectories import TRAJECTORIES
 
 
 class ConfigError(ValueError):

@@ -1,4 +1,4 @@
-"""``python -m wmr_exp.collect DIR``: (re)build a sweep's ``metrics.parquet`` from its run folders.
+"""``python -m wmr_exp.experiment.sweep.collect DIR``: (re)build a sweep's ``metrics.parquet`` from its run folders.
 
 Reads only what the runs wrote (``metrics.json`` and ``.hydra/overrides.yaml``), so it works
 for every launcher and for sweeps that were interrupted.
@@ -16,28 +16,23 @@ import pandas as pd
 import yaml
 from pyarrow import ArrowException as ArrowError
 
-from .core.metrics import METRIC_NAMES
+from ...core.metrics import METRIC_NAMES
+from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
+from ..io.run_files import run_dirs
 
-SUMMARY = "metrics.parquet"
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
-
-
-def run_dirs(sweep_dir: Path) -> list[Path]:
-    """Folders below ``sweep_dir`` holding a finished run (``metrics.json``), sorted."""
-    sweep_dir = Path(sweep_dir)
-    return sorted(p.parent for p in sweep_dir.rglob("metrics.json") if ".hydra" not in p.parts)
 
 
 def override_columns(run_dir: Path) -> dict:
     """The run's Hydra overrides as columns (``+``/``~`` prefixes dropped; values as strings)."""
-    path = run_dir / ".hydra" / "overrides.yaml"
+    path = run_dir / HYDRA_DIR / "overrides.yaml"
     cols = {}
     if path.exists():
         for item in yaml.safe_load(path.read_text()) or []:
             key, _, value = str(item).partition("=")
-            key = key.lstrip("+~")
-            if key.startswith(("hydra", "sweep")) or key == "cache.force":
+            if is_non_run_key(key):
                 continue
+            key = key.lstrip("+~")
             cols[key] = value
     return cols
 
@@ -50,7 +45,7 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
     rows, override_keys = [], []
     for rd in run_dirs(sweep_dir):
         try:
-            rec = json.loads((rd / "metrics.json").read_text())
+            rec = json.loads((rd / METRICS).read_text())
         except (OSError, ValueError) as exc:
             rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
         ov = override_columns(rd)
@@ -95,13 +90,13 @@ def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m wmr_exp.collect", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m wmr_exp.experiment.sweep.collect", description=__doc__.splitlines()[0])
     ap.add_argument("sweep_dir", type=Path)
     args = ap.parse_args(argv)
     try:
         df = collect(args.sweep_dir)
     except FileNotFoundError as exc:
-        print(f"wmr_exp.collect: {exc}", file=sys.stderr)
+        print(f"wmr_exp.experiment.sweep.collect: {exc}", file=sys.stderr)
         return 2
     print(summary_line(df, str(args.sweep_dir)))
     print(f"wrote {args.sweep_dir / SUMMARY}")

@@ -13,8 +13,9 @@ from pathlib import Path
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from ..collect import collect, summary_line
-from .progress import Progress
+from .experiment.sweep.collect import collect, summary_line
+from .experiment.sweep.progress import Progress
+from .names import REPORT_HTML, REPORT_PDF, SUMMARY
 
 STATE: dict = {}
 
@@ -22,8 +23,8 @@ STATE: dict = {}
 def warm_compiled_core(ideal: bool = False) -> None:
     """Compile (or load) the Numba engine once here, so workers load it from the cache;
     the kinematic engine too when ``ideal`` (some job uses the ideal inner loop)."""
-    from ..config import validate
-    from ..core.simulate import simulate
+    from .experiment.config import validate
+    from .core.simulate import simulate
 
     for inner in ("asmc", "ideal") if ideal else ("asmc",):
         simulate(*validate({"controller": {"outer": {"kind": "paper"}, "inner": {"kind": inner}},
@@ -37,8 +38,8 @@ def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
 
 
 def _report_is_fresh(sweep_dir: Path) -> bool:
-    summary = sweep_dir / "metrics.parquet"
-    outs = [sweep_dir / "report.html", sweep_dir / "report.pdf"]
+    summary = sweep_dir / SUMMARY
+    outs = [sweep_dir / REPORT_HTML, sweep_dir / REPORT_PDF]
     return all(p.is_file() and p.stat().st_mtime_ns >= summary.stat().st_mtime_ns for p in outs)
 
 
@@ -55,13 +56,13 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
     nothing_ran = reused is not None
     if reused is None:
         reused = progress.reused if progress is not None else 0
-    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / 'metrics.parquet'}", flush=True)
+    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / SUMMARY}", flush=True)
     if nothing_ran and report and _report_is_fresh(sweep_dir):
-        print(f"wmr_exp: report up to date -> {sweep_dir / 'report.html'}", flush=True)
+        print(f"wmr_exp: report up to date -> {sweep_dir / REPORT_HTML}", flush=True)
         report = False
     if report and len(df):
         try:
-            from ..report import render_report
+            from .report import render_report
 
             out = render_report(sweep_dir)
             print(f"wmr_exp: report -> {out['html']} and {out['pdf']}", flush=True)
@@ -76,7 +77,7 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
 
 class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from ..sweep_plan import expand, sweep_params
+        from .experiment.sweep.plan import expand, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
         jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
@@ -91,7 +92,7 @@ class SweepCallback(Callback):
                 code = finish(STATE["sweep_dir"], STATE["name"], STATE["report"])
             except Exception as exc:  # noqa: BLE001 - Hydra would turn it into a warning
                 print(f"wmr_exp: aggregating {STATE.get('sweep_dir')} failed: {type(exc).__name__}: {exc} "
-                      f"(the runs are on disk; retry with python -m wmr_exp.collect DIR)", file=sys.stderr)
+                      f"(the runs are on disk; retry with python -m wmr_exp.experiment.sweep.collect DIR)", file=sys.stderr)
                 sys.exit(1)
             if code:
                 print("wmr_exp: every run failed", file=sys.stderr)
