@@ -23,6 +23,10 @@ cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones
 
 hydra:
+  # tuned presets (python -m wmr_exp +tune=NAME) as controller=tuned/NAME: the folder
+  # wmr_exp.names.TUNED_DIR, through hydra_plugins/wmr_exp_tuned
+  searchpath:
+    - wmr-tuned://outputs/tuned
   job:
     name: wmr_exp
     chdir: false

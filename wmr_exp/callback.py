@@ -75,23 +75,44 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
     return 0 if (n_ok or not len(df)) else 1
 
 
+def write_tuned(config: DictConfig, study_dir: Path) -> int:
+    """After a tuning study: the tuned preset and its record (wmr_exp.experiment.tune.preset)."""
+    from omegaconf import OmegaConf
+
+    from .experiment.tune.preset import write_preset
+
+    cfg = {k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+           for k, v in config.items() if k != "hydra"}
+    path = write_preset(study_dir, cfg, list(config.hydra.overrides.task))
+    print(f"wmr_exp: tuned preset -> {path} (controller=tuned/{path.stem})", flush=True)
+    return 0
+
+
 class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
         from .experiment.sweep.plan import expand, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
         name, report = sweep_settings(config, sweep_dir)
-        warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
-        STATE.update(sweep_dir=sweep_dir, name=name, report=report)
-        STATE["progress"] = Progress(sweep_dir, len(jobs), name).start()
+        if config.get("tune"):  # a tuning study: Optuna's trials, each a job
+            total = int(config.tune.n_trials)
+            warm_compiled_core(ideal=config.controller.inner.kind == "ideal")
+        else:
+            jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
+            total = len(jobs)
+            warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
+        STATE.update(sweep_dir=sweep_dir, name=name, report=report, tune=bool(config.get("tune")))
+        STATE["progress"] = Progress(sweep_dir, total, name).start()
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         if "sweep_dir" in STATE:
+            tune, sweep_dir = STATE.get("tune"), STATE["sweep_dir"]
             try:
-                code = finish(STATE["sweep_dir"], STATE["name"], STATE["report"])
+                code = finish(sweep_dir, STATE["name"], STATE["report"])
+                if tune:
+                    code = code or write_tuned(config, sweep_dir)
             except Exception as exc:  # noqa: BLE001 - Hydra would turn it into a warning
-                print(f"wmr_exp: aggregating {STATE.get('sweep_dir')} failed: {type(exc).__name__}: {exc} "
+                print(f"wmr_exp: aggregating {sweep_dir} failed: {type(exc).__name__}: {exc} "
                       f"(the runs are on disk; retry with python -m wmr_exp.experiment.sweep.collect DIR)", file=sys.stderr)
                 sys.exit(1)
             if code:

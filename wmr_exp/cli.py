@@ -94,6 +94,8 @@ def task(cfg: DictConfig) -> dict:
     overrides = list(hc.overrides.task)
     multirun = hc.mode == RunMode.MULTIRUN
     data = to_plain(cfg)
+    if multirun and data.get("tune"):
+        return _trial(hc, out_dir, overrides, data)
     rid = run_id(data)
     t0 = time.perf_counter()
     status = None
@@ -119,10 +121,63 @@ def task(cfg: DictConfig) -> dict:
     return {"status": status, "reused": reused}
 
 
+def _trial(hc, out_dir: Path, overrides: list[str], data: dict) -> float:
+    """One Optuna trial of a tuning study: its training runs, each its own run folder below
+    ``out_dir``; the return value (the objective) goes to Hydra's Optuna sweeper."""
+    from .experiment.tune.trial import run_trial
+
+    t0 = time.perf_counter()
+    value, rec = run_trial(out_dir, overrides, data, int(hc.job.num))
+    sweep_dir = Path(hc.sweep.dir).resolve()
+    try:
+        progress.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
+                        time.perf_counter() - t0, rec["reused"] == rec["n_runs"])
+    except OSError:
+        pass
+    return value
+
+
+def tune_all(argv: list[str]) -> int:
+    """``+tune=all``: one study per controller, one after the other, the same protocol."""
+    from .experiment.tune.study import for_each, tune_names
+
+    codes = {}
+    for name in tune_names():
+        print(f"wmr_exp: tuning {name}", file=sys.stderr, flush=True)
+        codes[name] = main(for_each(argv, name))
+        if codes[name] == 2:
+            return 2
+    failed = [n for n, c in codes.items() if c]
+    print(f"wmr_exp: tuned {len(codes) - len(failed)} of {len(codes)} controllers"
+          + (f"; failed: {', '.join(failed)}" if failed else ""), file=sys.stderr)
+    return 1 if failed else 0
+
+
+def prevalidate_tune(argv: list[str]) -> int:
+    from .experiment.tune.study import validate_study
+
+    try:
+        validate_study(_overrides(argv))
+    except ConfigError as exc:
+        print(f"wmr_exp: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     global PREVALIDATED
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
+    from .experiment.tune.study import ALL, tune_choice, with_sweeper
+
+    tune = tune_choice(argv)
+    if tune == ALL:
+        return tune_all(argv)
+    if tune:
+        argv = with_sweeper(argv)
+        if checked and prevalidate_tune(argv):
+            return 2
+        checked = False  # the Optuna sweeper has no batch check to skip
     if checked:
         code, plan = prevalidate(argv)
         if code:

@@ -21,10 +21,16 @@ REPORT_PDF = "report.pdf"
 PROGRESS = ".progress.jsonl"
 MULTIRUN = "multirun.yaml"        # Hydra's
 
+# tuning (wmr_exp.experiment.tune): a trial's record in its folder, the tuned presets' folder
+# (on Hydra's search path as controller=tuned/NAME: conf/config.yaml, hydra.searchpath)
+TRIAL = "trial.json"
+TUNED_DIR = "outputs/tuned"
+TUNING_DIR = "tuning"             # in a sweep's folder: the records of the tuned presets it ran
+
 # config nodes that do not change what a run computes (not in its identity, its folder name or
 # metrics.parquet's columns); Hydra's own node is one too
-NON_RUN_NODES = ("sweep", "cache")
-NON_RUN_PREFIXES = ("hydra", *NON_RUN_NODES)
+NON_RUN_NODES = ("sweep", "cache", "tune")
+NON_RUN_PREFIXES = ("hydra", "controllers", *NON_RUN_NODES)  # controllers=NAME only sets sweep.controllers
 
 
 def is_non_run_key(key: str) -> bool:
@@ -36,4 +42,4 @@ def is_non_run_key(key: str) -> bool:
 
 def non_run_override_keys() -> list[str]:
     """Hydra's ``override_dirname.exclude_keys`` (conf/config.yaml reads it via a resolver)."""
-    return ["sweep", "sweep.report", "sweep.name", "cache.force", "hydra.sweep.dir"]
+    return ["sweep", "sweep.report", "sweep.name", "cache.force", "hydra.sweep.dir", "controllers"]

@@ -24,7 +24,8 @@ if not OmegaConf.has_resolver("wmr_conf"):
 if not OmegaConf.has_resolver("wmr_non_run_keys"):
     # Hydra's override_dirname.exclude_keys (conf/config.yaml): the keys that do not change a run
     OmegaConf.register_new_resolver("wmr_non_run_keys", non_run_override_keys)
-GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
+GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep", "tune",
+          "controllers")
 
 
 def group_options(group: str) -> list[str]:
@@ -46,6 +47,8 @@ def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
     if isinstance(exc, MissingConfigException) or m:
         path = m.group(1) if m else ""
         group, _, option = path.rpartition("/")
+        if path.startswith("controller/tuned/"):
+            return ConfigError("controller", path.partition("/")[2], _tuned_hint())
         if group in GROUPS or (CONF_DIR / group).is_dir() or group.startswith("hydra/"):
             return ConfigError(group, option, f"unknown option; allowed: {', '.join(group_options(group))}")
     m = re.search(r"Could not override '([^']+)'", msg)
@@ -62,6 +65,14 @@ def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
         return ConfigError(m.group(1), None, "cannot parse this override (use key=value)")
     first = msg.strip().splitlines()[0] if msg.strip() else type(exc).__name__
     return ConfigError("overrides", " ".join(overrides), first)
+
+
+def _tuned_hint() -> str:
+    from ..names import TUNED_DIR
+
+    have = sorted(p.stem for p in Path(TUNED_DIR).glob("*.yaml"))
+    return (f"no such tuned preset in {TUNED_DIR}/ (tuned: {', '.join('tuned/' + h for h in have) or 'none yet'}); "
+            f"write one with python -m wmr_exp +tune=NAME")
 
 
 def _allowed_keys(parent: str, overrides: list[str], bad_key: str) -> str:

@@ -25,6 +25,9 @@ class ConfigError(ValueError):
         self.key, self.value, self.allowed = key, value, allowed
         super().__init__(f"config error: {key} = {value!r}: {allowed}")
 
+    def __reduce__(self):  # picklable, so a launcher's worker can send it back
+        return type(self), (self.key, self.value, self.allowed)
+
 
 @dataclass
 class PlantConfig:
@@ -173,9 +176,21 @@ def _check_trajectory(data):
     return kind, params, traj
 
 
+def _check_held_out(tuned, seed: int) -> None:
+    """A tuned preset (``controller.tuned``, written by ``+tune=NAME``) runs only on seeds it
+    was not tuned on: evaluation seeds are held out."""
+    if tuned is None:
+        return
+    if not isinstance(tuned, dict) or not isinstance(tuned.get("train_seeds"), list):
+        raise ConfigError("controller.tuned", tuned, "must be the tuning record of a tuned preset (with train_seeds)")
+    if seed in tuned["train_seeds"]:
+        raise ConfigError("seed", seed, f"the tuned preset was tuned on seeds {tuned['train_seeds']}; "
+                                        f"evaluate it on held-out seeds")
+
+
 def validate(cfg: dict) -> tuple[RunConfig, Any]:
     """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
-    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache"}
+    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache", "tune"}
     for key in cfg:
         if key not in allowed_top:
             raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")
@@ -188,8 +203,10 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
             value = ctrl.get(part, {}).get("kind") if isinstance(ctrl.get(part), dict) else ctrl.get(part)
             raise ConfigError(f"controller.{part}.kind", value, f"allowed: {', '.join(registry)}")
     for key in ctrl:
-        if key not in ("name", "outer", "inner"):
-            raise ConfigError(f"controller.{key}", ctrl[key], "unknown key; allowed keys in controller: name, outer, inner")
+        if key not in ("name", "outer", "inner", "tuned"):
+            raise ConfigError(f"controller.{key}", ctrl[key],
+                              "unknown key; allowed keys in controller: name, outer, inner, tuned")
+    _check_held_out(ctrl.get("tuned"), seed)
     outer_kind, inner_kind = ctrl["outer"]["kind"], ctrl["inner"]["kind"]
     outer = check_dataclass(OUTER_PARAMS[outer_kind], {k: v for k, v in ctrl["outer"].items() if k != "kind"},
                             "controller.outer")

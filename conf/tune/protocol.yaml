@@ -1,0 +1,53 @@
+# @package _global_
+# The tuning protocol, the same for every controller (python -m wmr_exp +tune=NAME): one
+# budget, one seeded TPE sampler, one training set, one objective. conf/tune/NAME.yaml picks
+# the controller and the gains it keeps fixed; the search ranges are declared by the loops'
+# parameter dataclasses (num(..., search=(low, high, scale))), not here.
+# Hydra's Optuna sweeper (TPE, its default sampler, seeded below) is selected by the command
+# line: wmr_exp.cli adds hydra/sweeper=optuna to a +tune=NAME command, since conf/config.yaml's
+# own choice of sweeper would win over an override in this file.
+defaults:
+  - override /hydra/launcher: joblib
+
+tune:
+  n_trials: 100       # trials per controller: the same budget for every controller
+  seed: 0             # seed of the TPE sampler (a re-run proposes the same gains: it resumes)
+  batch: 2            # trials asked and launched at once (the launcher runs them in parallel)
+  fixed: []           # controller keys kept at the preset's value (structural choices)
+  train:
+    # every training run draws its plant (m, I, r) per seed, so no training run is an
+    # evaluation run; seeds >= 1000, every evaluation sweep uses seeds below 1000
+    scenarios:
+      mismatch_random: ["disturbance=[param_mismatch,random]"]
+      mismatch_step: ["disturbance=[param_mismatch,step]"]
+      mismatch_sinusoidal: ["disturbance=[param_mismatch,sinusoidal]"]
+      mismatch_noise: ["disturbance=[param_mismatch,measurement_noise]"]
+    seeds: [1000, 1001, 1002]
+  objective:
+    # J_run = sum of weight x metric (SPEC §6.1) for an ok run; penalty for a diverged, lost
+    # or failed one; a trial's objective is the mean of J_run over its training runs
+    terms:
+      iae_pos: 1.0       # m s: post-transient tracking
+      energy: 1.0e-4  # (m s) per (N^2 m^2 s)
+      chattering_tv: 0.0001       # (m s) per (N m)
+    penalty: 100.0
+
+sweep:
+  name: tune_${controller.name}
+  report: false       # the study's product is the tuned preset (outputs/tuned/); evaluate it with a sweep
+output:
+  mcap: false         # training runs keep their parquet series and metrics; no Foxglove file
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: outputs/tune/${controller.name}
+    subdir: trial_${hydra.job.num}
+  sweeper:
+    direction: minimize
+    n_trials: ${tune.n_trials}
+    n_jobs: ${tune.batch}
+    sampler:
+      seed: ${tune.seed}
+    # the search space: the gains the loops' dataclasses declare (wmr_exp.experiment.tune.space)
+    custom_search_space: wmr_exp.experiment.tune.space.suggest

@@ -1,0 +1,1 @@
+"""Hydra config source ``wmr-tuned://DIR``: the tuned presets in DIR as ``controller=tuned/NAME``."""

@@ -1,0 +1,86 @@
+"""The search space of a controller: the gains its loops' dataclasses mark with ``search=``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ...core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from ..config import ConfigError
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One tunable gain: its config key, range, scale, unit and the dataclass default."""
+
+    key: str
+    low: float
+    high: float
+    scale: str
+    unit: str
+    default: float
+
+    def contains(self, value: float) -> bool:
+        slack = 1e-12 * max(abs(self.low), abs(self.high))
+        return isinstance(value, (int, float)) and math.isfinite(value) and \
+            self.low - slack <= value <= self.high + slack
+
+
+def loop_gains(part: str, kind: str) -> list[Gain]:
+    """Every gain of the ``part`` ("outer"/"inner") loop ``kind`` that declares a search range."""
+    cls = (OUTER_PARAMS if part == "outer" else INNER_PARAMS)[kind]
+    out = []
+    for f in fields(cls):
+        search = f.metadata.get("search")
+        if search:
+            low, high, scale = search
+            out.append(Gain(f"controller.{part}.{f.name}", float(low), float(high), scale,
+                            f.metadata.get("unit", ""), f.default))
+    return out
+
+
+def search_space(cfg: dict) -> dict[str, Gain]:
+    """The gains tuned for the composed config ``cfg``: its outer and inner loops' searchable
+    gains minus ``tune.fixed`` (structural choices a preset keeps, e.g. no boundary layer)."""
+    ctrl = cfg.get("controller") or {}
+    gains = {}
+    for part, registry in (("outer", OUTER_PARAMS), ("inner", INNER_PARAMS)):
+        kind = (ctrl.get(part) or {}).get("kind")
+        if kind not in registry:
+            raise ConfigError(f"controller.{part}.kind", kind, f"allowed: {', '.join(registry)}")
+        gains.update({g.key: g for g in loop_gains(part, kind)})
+    fixed = ((cfg.get("tune") or {}).get("fixed")) or []
+    for key in fixed:
+        if key not in gains:
+            raise ConfigError("tune.fixed", key, f"not a tunable gain of this controller; allowed: "
+                                                 f"{', '.join(gains) or '(none)'}")
+        del gains[key]
+    if not gains:
+        raise ConfigError("tune.fixed", list(fixed), "leaves nothing to tune")
+    return gains
+
+
+def suggest(config, trial) -> None:
+    """Hydra's Optuna sweeper hook (``hydra.sweeper.custom_search_space``): suggest every
+    declared gain of the controller being tuned, within its range and on its scale."""
+    from omegaconf import OmegaConf
+
+    part = {k: OmegaConf.to_container(config[k], resolve=True) for k in ("controller", "tune") if k in config}
+    for key, g in search_space(part).items():
+        trial.suggest_float(key, g.low, g.high, log=g.scale == "log")
+
+
+def value_at(cfg: dict, key: str):
+    node = cfg
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
+def check_inside(cfg: dict, space: dict[str, Gain]) -> None:
+    """Raise ConfigError when a tuned gain of ``cfg`` lies outside its declared range."""
+    for key, g in space.items():
+        value = value_at(cfg, key)
+        if not g.contains(value):
+            raise ConfigError(key, value, f"outside its search range [{g.low:g}, {g.high:g}] ({g.scale}) "
+                                          f"declared by the loop's parameters; a tuned run may not leave it")

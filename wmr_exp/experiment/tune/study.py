@@ -1,0 +1,68 @@
+"""A tuning command before and after Hydra runs it: its validation, and ``+tune=all``."""
+
+from __future__ import annotations
+
+from ..compose import CONF_DIR, _PARSER, compose_plain
+from ..config import ConfigError, validate
+from .protocol import RESERVED, SWEEPER, tune_config
+from .space import search_space
+from .trial import train_overrides
+
+ALL = "all"
+NOT_A_CONTROLLER = ("protocol", ALL)
+
+
+def tune_names() -> list[str]:
+    """The controllers ``+tune=all`` tunes: every file of conf/tune/ but protocol and all."""
+    return sorted(p.stem for p in (CONF_DIR / "tune").glob("*.yaml") if p.stem not in NOT_A_CONTROLLER)
+
+
+def tune_choice(argv: list[str]) -> str | None:
+    """The NAME of a ``+tune=NAME`` (or ``tune=NAME``) in ``argv``, else None."""
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if sep and key.lstrip("+") == "tune":
+            return value
+    return None
+
+
+def with_sweeper(argv: list[str]) -> list[str]:
+    """``argv`` with Hydra's Optuna sweeper selected (unless the command selects a sweeper)."""
+    if any(a.partition("=")[0].lstrip("+~") == "hydra/sweeper" for a in argv):
+        return list(argv)
+    return [*argv, SWEEPER]
+
+
+def for_each(argv: list[str], name: str) -> list[str]:
+    """``argv`` of ``+tune=all`` with ``+tune=name`` instead."""
+    return [f"+tune={name}" if tune_choice([a]) == ALL else a for a in argv]
+
+
+def validate_study(overrides: list[str]) -> int:
+    """Check a ``+tune=NAME`` command before it starts; return the number of trials.
+
+    Every training run's config is validated, with every gain at its default and at both ends
+    of its range; the command line may not sweep (the sampler chooses the gains) nor set a key
+    that the training set fixes."""
+    for o in _PARSER.parse_overrides(list(overrides)):
+        key = o.key_or_group.lstrip("+~")
+        if o.is_sweep_override():
+            raise ConfigError(key, o.input_line.split("=", 1)[-1],
+                              "a tuning study sweeps the gains its loops declare; no other sweep here")
+        if key in RESERVED or key.startswith("disturbance."):
+            raise ConfigError(key, o.input_line.split("=", 1)[-1],
+                              "set by the training set (tune.train.scenarios and seeds)")
+    cfg = compose_plain(overrides)
+    tc = tune_config(cfg)
+    space = search_space(cfg)
+    from .space import check_inside
+
+    check_inside(cfg, space)  # the preset's gains: the default is a point of the space
+    runs = tc.train_runs
+    for _, extra, seed in runs:
+        validate(compose_plain(train_overrides(overrides, extra, seed)))
+    _, extra, seed = runs[0]
+    for key, g in space.items():
+        for value in (g.low, g.high):
+            validate(compose_plain(train_overrides([*overrides, f"{key}={value!r}"], extra, seed)))
+    return tc.n_trials
