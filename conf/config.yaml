@@ -5,6 +5,7 @@ defaults:
   - disturbance: none
   - plant: paper
   - sim: default
+  - controllers: default      # the controllers a sweep compares (controllers=tuned adds the tuned presets)
   - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
   - _self_
 
@@ -18,6 +19,8 @@ output:
 sweep:
   name: null              # set by conf/sweep/NAME.yaml (python -m wmr_exp +sweep=NAME)
   report: true            # render report.html / report.pdf when a multirun ends
+  presets: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc   # the controller presets compared
+  # sweep.controllers, what the sweep files sweep, is set by conf/controllers/ (controllers=...)
 
 cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones

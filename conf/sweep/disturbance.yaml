@@ -11,6 +11,6 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       disturbance: none,constant,sinusoidal,step,random,param_mismatch,payload,friction,measurement_noise,saturation
       seed: 0,1,2

@@ -11,5 +11,5 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       trajectory: circle,figure_eight,line,sinusoid,csv_example

@@ -16,6 +16,6 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       disturbance.param_mismatch.bound_m: 0.1,0.3,0.5
       seed: 0,1,2,3,4

@@ -45,9 +45,14 @@ hydra:
     subdir: trial_${hydra.job.num}
   sweeper:
     direction: minimize
+    study_name: tune_${controller.name}
     n_trials: ${tune.n_trials}
     n_jobs: ${tune.batch}
     sampler:
       seed: ${tune.seed}
     # the search space: the gains the loops' dataclasses declare (wmr_exp.experiment.tune.space)
     custom_search_space: wmr_exp.experiment.tune.space.suggest
+  hydra_logging:
+    loggers:
+      alembic:          # imported by optuna; its plugin set-up is not news
+        level: WARNING

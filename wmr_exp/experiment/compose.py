@@ -24,6 +24,10 @@ if not OmegaConf.has_resolver("wmr_conf"):
 if not OmegaConf.has_resolver("wmr_non_run_keys"):
     # Hydra's override_dirname.exclude_keys (conf/config.yaml): the keys that do not change a run
     OmegaConf.register_new_resolver("wmr_non_run_keys", non_run_override_keys)
+if not OmegaConf.has_resolver("wmr_with_tuned"):
+    # conf/controllers/tuned.yaml: "a,b" -> "a,tuned/a,b,tuned/b"
+    OmegaConf.register_new_resolver("wmr_with_tuned", lambda presets: ",".join(
+        f"{p},tuned/{p}" for p in (x.strip() for x in str(presets).split(",")) if p))
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep", "tune",
           "controllers")
 

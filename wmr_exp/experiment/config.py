@@ -184,8 +184,8 @@ def _check_held_out(tuned, seed: int) -> None:
     if not isinstance(tuned, dict) or not isinstance(tuned.get("train_seeds"), list):
         raise ConfigError("controller.tuned", tuned, "must be the tuning record of a tuned preset (with train_seeds)")
     if seed in tuned["train_seeds"]:
-        raise ConfigError("seed", seed, f"the tuned preset was tuned on seeds {tuned['train_seeds']}; "
-                                        f"evaluate it on held-out seeds")
+        raise ConfigError("seed", seed, f"tuned {tuned.get('of', 'controller')} was tuned on seeds "
+                                        f"{tuned['train_seeds']}; evaluate it on held-out seeds")
 
 
 def validate(cfg: dict) -> tuple[RunConfig, Any]:

@@ -19,7 +19,7 @@ def sweep_params(hcfg) -> dict:
     from omegaconf import OmegaConf
 
     params = hcfg.hydra.sweeper.get("params")
-    return OmegaConf.to_container(params) if params is not None else {}
+    return OmegaConf.to_container(params, resolve=True) if params is not None else {}
 
 
 def expand(params: dict, overrides: list[str]) -> list[list[str]]:
