@@ -28,6 +28,10 @@ if not OmegaConf.has_resolver("wmr_with_tuned"):
     # conf/controllers/tuned.yaml: "a,b" -> "a,tuned/a,b,tuned/b"
     OmegaConf.register_new_resolver("wmr_with_tuned", lambda presets: ",".join(
         f"{p},tuned/{p}" for p in (x.strip() for x in str(presets).split(",")) if p))
+if not OmegaConf.has_resolver("wmr_loops"):
+    # conf/sweep/factorial.yaml: every option of controller/outer or controller/inner
+    OmegaConf.register_new_resolver("wmr_loops", lambda part: ",".join(
+        sorted(p.stem for p in (CONF_DIR / "controller" / str(part)).glob("*.yaml"))))
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep", "tune",
           "controllers")
 
