@@ -63,7 +63,7 @@ def compile_times(repeats: int = 5) -> tuple[list[float], float]:
 
 
 def engine_section() -> float:
-    from wmr_exp.experiment.runner import compose_plain
+    from wmr_exp.experiment.compose import compose_plain
     from wmr_exp.experiment.config import validate
     from wmr_exp.core import simulate as S
 
@@ -127,7 +127,8 @@ def split_section(tmp: Path) -> None:
     import pandas as pd
     import yaml
 
-    from wmr_exp.experiment.runner import compose_plain, write_run
+    from wmr_exp.experiment.compose import compose_plain
+    from wmr_exp.experiment.runner import write_run
     from wmr_exp.experiment.config import validate
     from wmr_exp.core.simulate import simulate
     from wmr_exp.experiment.io.mcap_writer import write_run_mcap

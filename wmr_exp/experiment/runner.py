@@ -1,4 +1,10 @@
-"""Running one simulation from a config, and writing its folder (SPEC §7)."""
+"""Running one run and writing its folder (SPEC §7).
+
+:func:`run` is the Python entry point (compose, validate, simulate, optionally write);
+:func:`execute` validates and simulates a composed config; :func:`write_run` and
+:func:`write_failed` write a run folder atomically, ``metrics.json`` last, so that a folder
+with a ``metrics.json`` is complete. The CLI and the sweep launchers call these per job.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +18,7 @@ import pandas as pd
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from .compose import CONF_DIR, _PARSER, compose_config, compose_plain, to_plain  # noqa: F401 - re-exported
+from .compose import compose_plain
 from .config import RunConfig, validate
 from ..core.metrics import METRIC_NAMES
 from ..core.simulate import SimResult, simulate

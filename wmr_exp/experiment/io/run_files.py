@@ -17,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ...names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES  # noqa: F401 - re-exported
+from ...names import HYDRA_DIR, METRICS, TIMESERIES
 
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
