@@ -280,21 +280,57 @@ def write_run_mcap(
     Raises ValueError for a missing required column or bad times.
     """
     path = os.fspath(path)
-    t_all = np.asarray(_column(ts, "t", np.arange(len(ts)), required=True))
-    if t_all.size and (not np.all(np.isfinite(t_all)) or t_all[0] < 0):
-        raise ValueError("write_run_mcap: column 't' must be finite and >= 0")
-    if t_all.size > 1 and np.any(np.diff(t_all) < 0):
-        raise ValueError("write_run_mcap: column 't' must be non-decreasing")
-
+    t_all = _checked_times(ts)
     idx = decimation_indices(t_all, log_rate_hz)
     n = int(idx.size)
     t = t_all[idx]
     t_ns = np.maximum.accumulate(np.rint(t * 1e9).astype(np.int64)) if n else np.zeros(0, np.int64)
     ns_list = t_ns.tolist()
-    sec_nsec = ((t_ns // 1_000_000_000).tolist(), (t_ns % 1_000_000_000).tolist())
+    stamps = [_STAMP % p for p in zip((t_ns // 1_000_000_000).tolist(), (t_ns % 1_000_000_000).tolist())]
+    foxglove = _foxglove_messages(ts, idx, stamps, frame_id)
+    plain = _plain_messages(ts, idx, stamps, t)
+    info = {
+        "format_version": FORMAT_VERSION,
+        "time": "log_time = publish_time = round(t * 1e9) ns of simulated time",
+        "frame_id": frame_id,
+        "robot_frame_id": ROBOT_FRAME,
+        "log_rate_hz": "all" if not log_rate_hz or log_rate_hz <= 0 else repr(float(log_rate_hz)),
+        "rows_in": str(len(t_all)),
+        "rows_logged": str(n),
+        "omitted_topics": ",".join(tp for tp in _PLAIN_TOPICS if tp not in plain),
+    }
+    tmp = path + ".tmp"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    try:
+        with open(tmp, "wb") as fh:
+            _write_records(fh, foxglove, plain, ns_list, config_yaml, provenance, info)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
 
-    # ---- Foxglove topics: pose strings built once, shared by /robot/pose, /tf and the paths
-    stamps = [_STAMP % p for p in zip(*sec_nsec)]
+
+def _checked_times(ts: Any) -> np.ndarray:
+    t_all = np.asarray(_column(ts, "t", np.arange(len(ts)), required=True))
+    if t_all.size and (not np.all(np.isfinite(t_all)) or t_all[0] < 0):
+        raise ValueError("write_run_mcap: column 't' must be finite and >= 0")
+    if t_all.size > 1 and np.any(np.diff(t_all) < 0):
+        raise ValueError("write_run_mcap: column 't' must be non-decreasing")
+    return t_all
+
+
+# Foxglove topics, in channel order, and their schema names
+_FOXGLOVE_TOPICS = {"/robot/pose": "PoseInFrame", "/reference/pose": "PoseInFrame", "/tf": "FrameTransform",
+                    "/paths": "SceneUpdate", "/reference/path": "PosesInFrame"}
+
+
+def _foxglove_messages(ts: Any, idx: np.ndarray, stamps: list[str], frame_id: str) -> dict[str, list[str | None]]:
+    """The Foxglove-schema topics' messages per logged row (None: nothing at that row); pose
+    strings are built once and shared by /robot/pose, /tf and the paths."""
+    n = len(stamps)
     frame_json = json.dumps(frame_id)
     robot_json = json.dumps(ROBOT_FRAME)
 
@@ -309,38 +345,39 @@ def write_run_mcap(
 
     rob_pos, rob_quat, rob_ok = pose_parts("x", "y", "theta")
     ref_pos, ref_quat, ref_ok = pose_parts("x_ref", "y_ref", "theta_ref")
-    robot_msgs: list[str | None] = [None] * n
-    tf_msgs: list[str | None] = [None] * n
-    ref_msgs: list[str | None] = [None] * n
+    msgs: dict[str, list[str | None]] = {topic: [None] * n for topic in _FOXGLOVE_TOPICS}
     pose_tmpl = '{"timestamp":%s,"frame_id":' + _esc(frame_json) + ',"pose":{"position":%s,"orientation":%s}}'
     tf_tmpl = ('{"timestamp":%s,"parent_frame_id":' + _esc(frame_json) + ',"child_frame_id":'
                + _esc(robot_json) + ',"translation":%s,"rotation":%s}')
+    robot, tf, ref = msgs["/robot/pose"], msgs["/tf"], msgs["/reference/pose"]
     for i in rob_ok:
-        robot_msgs[i] = pose_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
-        tf_msgs[i] = tf_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
+        robot[i] = pose_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
+        tf[i] = tf_tmpl % (stamps[i], rob_pos[i], rob_quat[i])
     for i in ref_ok:
-        ref_msgs[i] = pose_tmpl % (stamps[i], ref_pos[i], ref_quat[i])
-
-    refpath_msgs: list[str | None] = [None] * n
-    paths_msgs: list[str | None] = [None] * n
+        ref[i] = pose_tmpl % (stamps[i], ref_pos[i], ref_quat[i])
     if n:
         ref_sel = _thin(ref_ok, _MAX_PATH_POINTS)
         ref_line = ",".join([ref_pos[i] for i in ref_sel])
         poses = ",".join(['{"position":%s,"orientation":%s}' % (ref_pos[i], ref_quat[i]) for i in ref_sel])
-        refpath_msgs[0] = '{"timestamp":%s,"frame_id":%s,"poses":[%s]}' % (stamps[0], frame_json, poses)
+        msgs["/reference/path"][0] = '{"timestamp":%s,"frame_id":%s,"poses":[%s]}' % (stamps[0], frame_json, poses)
         rob_ok_arr = np.asarray(rob_ok, dtype=np.int64)
+        paths = msgs["/paths"]
         for i in sorted({0, n - 1, *np.linspace(0, n - 1, _PATH_MESSAGES + 1).round().astype(int).tolist()}):
             upto = rob_ok[: int(np.searchsorted(rob_ok_arr, i, side="right"))]
             rob_line = ",".join([rob_pos[j] for j in _thin(upto, _MAX_PATH_POINTS)])
             ents = (_ENTITY % (stamps[i], frame_json, "reference_path", ref_line, _REF_COLOR) + ","
                     + _ENTITY % (stamps[i], frame_json, "robot_path", rob_line, _ROBOT_COLOR))
-            paths_msgs[i] = '{"deletions":[],"entities":[%s]}' % ents
+            paths[i] = '{"deletions":[],"entities":[%s]}' % ents
+    return msgs
 
-    # ---- plain topics (omitted when every field is missing or all non-finite)
-    plain_msgs: dict[str, list[str | None]] = {}
+
+def _plain_messages(ts: Any, idx: np.ndarray, stamps: list[str], t: np.ndarray) -> dict[str, list[str]]:
+    """The plain topics' messages per logged row; a topic whose every field is missing or
+    non-finite is left out."""
+    plain_msgs: dict[str, list[str]] = {}
     cols: dict[str, np.ndarray | None] = {}
     prefix = ['{"timestamp":%s,"t":%s,' % p for p in zip(stamps, _tokens(t))]
-    nulls = ["null"] * n
+    nulls = ["null"] * len(stamps)
     for topic, (_title, _desc, fields) in _PLAIN_TOPICS.items():
         arrays: list[np.ndarray | None] = []
         for name, _unit in fields:
@@ -356,77 +393,44 @@ def write_run_mcap(
         tmpl = "%s" + ",".join('"%s":%%s' % name for name, _ in fields) + "}"
         toks = [_tokens(a) if a is not None else nulls for a in arrays]
         plain_msgs[topic] = [tmpl % row for row in zip(prefix, *toks)]
+    return plain_msgs
 
-    tmp = path + ".tmp"
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    try:
-        with open(tmp, "wb") as fh:
-            writer = Writer(fh)
-            writer.start(profile="", library=_library_string())
 
-            def schema(name: str, data: bytes) -> int:
-                return writer.register_schema(name=name, encoding="jsonschema", data=data)
+def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_yaml: str,
+                   provenance: Mapping[str, str], info: dict[str, str]) -> None:
+    """Schemas, channels, the messages in time order (sequence = logged row), the config and
+    layout attachments and the metadata records, into the open file ``fh``."""
+    writer = Writer(fh)
+    writer.start(profile="", library=_library_string())
 
-            def channel(topic: str, sid: int) -> int:
-                return writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+    def schema(name: str, data: bytes) -> int:
+        return writer.register_schema(name=name, encoding="jsonschema", data=data)
 
-            pose_sid = schema("foxglove.PoseInFrame", foxglove_schema_text("PoseInFrame"))
-            tf_sid = schema("foxglove.FrameTransform", foxglove_schema_text("FrameTransform"))
-            scene_sid = schema("foxglove.SceneUpdate", foxglove_schema_text("SceneUpdate"))
-            poses_sid = schema("foxglove.PosesInFrame", foxglove_schema_text("PosesInFrame"))
-            channels = [
-                channel("/robot/pose", pose_sid),
-                channel("/reference/pose", pose_sid),
-                channel("/tf", tf_sid),
-                channel("/paths", scene_sid),
-                channel("/reference/path", poses_sid),
-            ]
-            per_row = [robot_msgs, ref_msgs, tf_msgs, paths_msgs, refpath_msgs]
-            for topic, msgs in plain_msgs.items():
-                sch = plain_topic_schema(topic)
-                channels.append(channel(topic, schema(sch["title"], json.dumps(sch, indent=2).encode())))
-                per_row.append(msgs)
-
-            # messages in time order; sequence = index of the logged row
-            messages = [
-                (ch, ns, m.encode(), i)
-                for i, ns, row in zip(range(n), ns_list, zip(*per_row))
-                for ch, m in zip(channels, row)
-                if m is not None
-            ]
-            mcap_records.add_messages(writer, messages)
-
-            first_ns = ns_list[0] if n else 0
-            writer.add_attachment(
-                create_time=0, log_time=first_ns, name="config.yaml",
-                media_type="application/yaml", data=config_yaml.encode("utf-8"),
-            )
-            writer.add_attachment(
-                create_time=0, log_time=first_ns, name="foxglove_layout.json",
-                media_type="application/json", data=json.dumps(foxglove_layout(), indent=2).encode("utf-8"),
-            )
-            writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
-            writer.add_metadata(
-                "wmr_exp",
-                {
-                    "format_version": FORMAT_VERSION,
-                    "time": "log_time = publish_time = round(t * 1e9) ns of simulated time",
-                    "frame_id": frame_id,
-                    "robot_frame_id": ROBOT_FRAME,
-                    "log_rate_hz": "all" if not log_rate_hz or log_rate_hz <= 0 else repr(float(log_rate_hz)),
-                    "rows_in": str(len(t_all)),
-                    "rows_logged": str(n),
-                    "omitted_topics": ",".join(tp for tp in _PLAIN_TOPICS if tp not in plain_msgs),
-                },
-            )
-            writer.finish()
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    sids = {name: schema(f"foxglove.{name}", foxglove_schema_text(name)) for name in dict.fromkeys(_FOXGLOVE_TOPICS.values())}
+    channels, per_row = [], []
+    for topic, name in _FOXGLOVE_TOPICS.items():
+        channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sids[name]))
+        per_row.append(foxglove[topic])
+    for topic, msgs in plain.items():
+        sch = plain_topic_schema(topic)
+        sid = schema(sch["title"], json.dumps(sch, indent=2).encode())
+        channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sid))
+        per_row.append(msgs)
+    messages = [
+        (ch, ns, m.encode(), i)
+        for i, ns, row in zip(range(len(ns_list)), ns_list, zip(*per_row))
+        for ch, m in zip(channels, row)
+        if m is not None
+    ]
+    mcap_records.add_messages(writer, messages)
+    first_ns = ns_list[0] if ns_list else 0
+    writer.add_attachment(create_time=0, log_time=first_ns, name="config.yaml",
+                          media_type="application/yaml", data=config_yaml.encode("utf-8"))
+    writer.add_attachment(create_time=0, log_time=first_ns, name="foxglove_layout.json",
+                          media_type="application/json", data=json.dumps(foxglove_layout(), indent=2).encode("utf-8"))
+    writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
+    writer.add_metadata("wmr_exp", info)
+    writer.finish()
 
 
 def _library_string() -> str:
