@@ -5,6 +5,8 @@ defaults:
   - disturbance: none
   - plant: paper
   - sim: default
+  - scenario: fixed
+  - metrics: default
   - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
   - _self_
 

@@ -183,7 +183,8 @@ def test_first_step_acceleration_and_parameter_mismatch_scale():
     assert col(nom, "omega")[1] == pytest.approx(DT * b * (tau1 - tau2) / (r_ * inertia), rel=1e-12)
     mis = run(["sim.duration=0.01", "disturbance=param_mismatch", "disturbance.param_mismatch.m_scale=1.5",
                "disturbance.param_mismatch.I_scale=0.8", "disturbance.param_mismatch.r_scale=1.1"])
-    assert mis.sim.drawn == pytest.approx({"m_scale": 1.5, "I_scale": 0.8, "r_scale": 1.1})
+    assert mis.sim.drawn == pytest.approx({"param_mismatch_m_scale": 1.5, "param_mismatch_I_scale": 0.8,
+                                           "param_mismatch_r_scale": 1.1})
     assert col(mis, "tau_1")[0] == tau1 and col(mis, "tau_2")[0] == tau2  # same nominal controller
     assert col(mis, "v")[1] == pytest.approx(col(nom, "v")[1] / (1.5 * 1.1), rel=1e-12)
     assert col(mis, "omega")[1] == pytest.approx(col(nom, "omega")[1] / (0.8 * 1.1), rel=1e-12)
@@ -223,9 +224,9 @@ def test_seeds_differ_and_noiseless_runs_do_not_depend_on_seed():
 def test_plain_adaptation_diverges_over_60s_without_raising():
     r = run(["sim.duration=60"])
     assert r.status == "diverged"
-    t_div = r.metrics["t_diverged"]
+    t_div = r.metrics["t_diverge"]
     assert math.isfinite(t_div) and 0.0 < t_div < 60.0
-    assert all(math.isnan(r.metrics[k]) for k in METRIC_NAMES)
+    assert all(math.isnan(r.metrics[k]) for k in METRIC_NAMES if k != "t_diverge")
     # the series stops at the sample that diverged
     assert col(r, "t")[-1] == pytest.approx(t_div)
     assert len(r.timeseries) < 60000
@@ -242,7 +243,7 @@ def test_deadzone_adaptation_stays_ok_over_60s():
 def test_param_mismatch_changes_the_plant():
     nom = run(["sim.duration=5"])
     mis = run(["sim.duration=5", "disturbance=param_mismatch"])
-    drawn = mis.sim.drawn
+    drawn = {k.removeprefix("param_mismatch_"): v for k, v in mis.sim.drawn.items()}
     assert set(drawn) == {"m_scale", "I_scale", "r_scale"}
     for key, bound in (("m_scale", 0.2), ("I_scale", 0.2), ("r_scale", 0.05)):
         assert 1.0 - bound <= drawn[key] <= 1.0 + bound

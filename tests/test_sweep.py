@@ -132,7 +132,7 @@ def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     assert proc.returncode == 0, proc.stderr
     df = pd.read_parquet(d / "metrics.parquet").set_index("controller")
     assert df.loc["paper", "status"] == "diverged"  # plain adaptation blows up at ~33 s (README)
-    assert 30.0 < df.loc["paper", "t_diverged"] < 40.0 and math.isnan(df.loc["paper", "iae_pos"])
+    assert 30.0 < df.loc["paper", "t_diverge"] < 40.0 and math.isnan(df.loc["paper", "iae_pos"])
     assert df.loc["classic_smc", "status"] == "failed"
     assert "IsADirectoryError" in df.loc["classic_smc", "error"]
     assert (blocker.parent / "error.txt").is_file()

@@ -47,7 +47,7 @@ def execute(cfg: dict) -> tuple[RunConfig, SimResult]:
 
 def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: str = "") -> dict:
     rec = {**sim.metrics, "status": sim.status, "controller_name": run_cfg.controller.name,
-           "seed": run_cfg.seed, "wall_time": wall_time, "error": error}
+           "seed": run_cfg.seed, "wall_time": wall_time, "error": error, **sim.info}
     rec.update({f"drawn_{k}": v for k, v in sim.drawn.items()})
     return rec
 

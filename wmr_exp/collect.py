@@ -17,6 +17,7 @@ import yaml
 from pyarrow import ArrowException as ArrowError
 
 from .core.metrics import METRIC_NAMES
+from .core.simulate import INFO_KEYS
 
 SUMMARY = "metrics.parquet"
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
@@ -65,8 +66,11 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
             df[c] = pd.NA if c in override_keys or c in ("error", "run_id", "controller_name") else float("nan")
     extra = [c for c in df.columns if c not in columns]
     df = df[columns + sorted(extra)]
-    for c in [*METRIC_NAMES, "wall_time"]:
+    for c in [*METRIC_NAMES, "wall_time", *(c for c in df.columns if c.startswith("drawn_"))]:
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    for c, dtype in INFO_KEYS.items():
+        if c in df:
+            df[c] = df[c].astype(dtype) if dtype == "boolean" else pd.to_numeric(df[c], errors="coerce")
     for c in dict.fromkeys(["error", "run_id", "controller_name", "status", *override_keys]):
         if c != "seed":
             df[c] = df[c].astype("string")

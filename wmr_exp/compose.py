@@ -20,7 +20,7 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
     # ${wmr_conf:} is the conf/ folder, for data files shipped with the configs
     OmegaConf.register_new_resolver("wmr_conf", lambda: str(CONF_DIR))
-GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
+GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario", "metrics", "sweep")
 
 
 def group_options(group: str) -> list[str]:

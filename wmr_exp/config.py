@@ -56,6 +56,30 @@ class SimConfig:
 
 
 @dataclass
+class MetricsConfig:
+    """Windows and thresholds of the metrics (SPEC §6.1, the ``lost`` status of §6)."""
+
+    t_transient: float = num(5.0, ge=0.0, unit="s")
+    onset_window: float = num(5.0, gt=0.0, unit="s")
+    hf_cutoff_hz: float = num(50.0, gt=0.0, unit="Hz")
+    lost_pos: float = num(0.5, gt=0.0, unit="m")
+
+
+@dataclass
+class ScenarioConfig:
+    """How a seed places and draws the task (SPEC §5): the disturbance parts' draws, their size,
+    the initial condition's distribution around plant.q0, and the frame offset."""
+
+    randomize: bool = field(default=False, metadata=dict(boolean=True))
+    scale: float = num(1.0, gt=0.0)
+    ic_pos: float = num(0.0, ge=0.0, unit="m")
+    ic_heading: float = num(0.0, ge=0.0, le=math.pi, unit="rad")
+    offset_x: float = num(0.0, unit="m")
+    offset_y: float = num(0.0, unit="m")
+    tau_authority: float = num(2.0, gt=0.0, unit="N m")
+
+
+@dataclass
 class OutputConfig:
     """What a run writes: series precision in timeseries.parquet, the MCAP and its log rate."""
 
@@ -85,6 +109,8 @@ class RunConfig:
     sim: SimConfig
     output: OutputConfig = field(default_factory=OutputConfig)
     seed: int = 0
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
     extra: dict = field(default_factory=dict)
 
 
@@ -110,6 +136,30 @@ def _check_number(key, value, meta):
     return value if meta.get("integer") else float(value)
 
 
+def _check_ranges(cls, key, value) -> dict:
+    """A part's ``ranges``: parameter -> [low, high], each end within the parameter's bounds."""
+    from .core.disturbances import drawable
+
+    if value is None:
+        return {}
+    allowed = drawable(cls)
+    if not isinstance(value, dict):
+        raise ConfigError(key, value, f"must be a mapping parameter -> [low, high] of {', '.join(allowed)}")
+    out = {}
+    known = {f.name: f for f in fields(cls)}
+    for name, pair in value.items():
+        if name not in allowed:
+            raise ConfigError(f"{key}.{name}", pair, f"no range for this key; allowed: {', '.join(allowed)}")
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise ConfigError(f"{key}.{name}", pair, "must be [low, high]")
+        meta = {**known[name].metadata, "optional": False}
+        lo, hi = (_check_number(f"{key}.{name}[{i}]", v, meta) for i, v in enumerate(pair))
+        if lo > hi:
+            raise ConfigError(f"{key}.{name}", pair, "must be [low, high] with low <= high")
+        out[name] = [lo, hi]
+    return out
+
+
 def check_dataclass(cls, data, path: str):
     """Build ``cls`` from the mapping ``data``, checking keys, types and ranges."""
     if data is None:
@@ -130,6 +180,8 @@ def check_dataclass(cls, data, path: str):
         if meta.get("boolean"):
             if not isinstance(value, bool):
                 raise ConfigError(key, value, "must be true or false")
+        elif meta.get("ranges"):
+            value = _check_ranges(cls, key, value)
         elif "choices" in meta:
             if value not in meta["choices"]:
                 raise ConfigError(key, value, f"allowed: {', '.join(meta['choices'])}")
@@ -175,7 +227,8 @@ def _check_trajectory(data):
 
 def validate(cfg: dict) -> tuple[RunConfig, Any]:
     """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
-    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache"}
+    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache",
+                   "scenario", "metrics"}
     for key in cfg:
         if key not in allowed_top:
             raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")
@@ -223,8 +276,19 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
         raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")
     if abs(sim.n_steps * sim.dt - sim.duration) > 1e-9 * max(1.0, sim.duration):
         raise ConfigError("sim.duration", sim.duration, f"must be a whole number of steps sim.dt = {sim.dt:g} s")
+    scenario = check_dataclass(ScenarioConfig, cfg.get("scenario"), "scenario")
+    metrics = _check_metrics(check_dataclass(MetricsConfig, cfg.get("metrics"), "metrics"), sim)
     extra = {k: cfg[k] for k in ("sweep", "run", "cache") if k in cfg}
-    run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, extra)
+    run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, scenario=scenario,
+                    metrics=metrics, extra=extra)
     return run, traj
 
 
+def _check_metrics(m: MetricsConfig, sim: SimConfig) -> MetricsConfig:
+    """The high-pass cut-off must lie below the Nyquist rate of the control samples. (A run
+    shorter than ``t_transient`` is allowed: its post-transient metrics are NaN.)"""
+    nyquist = 0.5 / sim.dt
+    if m.hf_cutoff_hz >= nyquist:
+        raise ConfigError("metrics.hf_cutoff_hz", m.hf_cutoff_hz,
+                          f"must be < {nyquist:g} Hz (the Nyquist rate of sim.dt = {sim.dt:g} s)")
+    return m

@@ -5,3 +5,7 @@ random:
   std_T: 0.25      # N m
   cutoff_hz: 5.0
   order: 4
+  ranges:
+    std_F: [2.0, 8.0]      # N
+    std_T: [0.5, 2.0]      # N m
+    cutoff_hz: [1.0, 10.0] # Hz

@@ -11,18 +11,30 @@ from .controllers import INNER_KINDS, OUTER_KINDS
 from .disturbances import Scenario, apply_disturbances
 from .engine import COLUMNS, MU_C_DOT_BACKWARD, MU_C_DOT_EXACT, simulate_kernel
 from .ideal_engine import simulate_ideal_kernel
-from .metrics import METRIC_NAMES, run_metrics
+from .initial import initial_offsets, initial_state, shift_reference
+from .metrics import diverged_metrics, run_metrics
+
+
+#: What a run records about its scenario besides its metrics (SimResult.info), and the dtype
+#: of each column in metrics.parquet.
+INFO_KEYS = {"stochastic": "boolean", "t_onset": "float64", "dist_frac": "float64"}
 
 
 @dataclass
 class SimResult:
-    """Series at every control sample (keys: engine.COLUMNS), status and metrics."""
+    """Series at every control sample (keys: engine.COLUMNS), status and metrics.
+
+    ``drawn``: the values this seed drew (disturbance parameters ``part_param``, initial
+    offsets ``ic_dx, ic_dy, ic_dtheta``); ``info``: what the run's scenario was
+    (``stochastic``: whether a seed changes it; ``t_onset``; ``dist_frac``).
+    """
 
     series: dict
     status: str
     metrics: dict
     drawn: dict = field(default_factory=dict)
     n_steps: int = 0
+    info: dict = field(default_factory=dict)
 
 
 def reference_array(traj, dt: float, n: int, stride: int) -> np.ndarray:
@@ -48,18 +60,34 @@ def fill_input_columns(out: np.ndarray, keep: int, dt: float, ref: np.ndarray, d
         out[25, :keep] = d_ext[0:2 * keep:2, 1] + (fric[2] * w + fric[3] * np.sign(w))
 
 
+def authority(tau_a: float, b: float, r: float) -> tuple[float, float]:
+    """Control authority: the force (N) and torque (N m) that both wheels at ``tau_a`` per
+    wheel produce through B_bar = (1/r) [[1, 1], [b, -b]] (10): ``(2 tau_a / r, 2 b tau_a / r)``."""
+    return 2.0 * tau_a / r, 2.0 * b * tau_a / r
+
+
+def dist_fraction(d_1, d_2, f_a: float, t_a: float) -> float:
+    """Peak of the applied disturbance as a share of the authority, ``max_k max(|d_1|/F_A, |d_2|/T_A)``."""
+    with np.errstate(invalid="ignore"):
+        peak = max(float(np.nanmax(np.abs(d_1), initial=0.0)) / f_a, float(np.nanmax(np.abs(d_2), initial=0.0)) / t_a)
+    return peak
+
+
 def simulate(run, traj) -> SimResult:
     """Simulate one run (SPEC §3) and compute its metrics (SPEC §6) from full-rate signals."""
-    sim, plant, ctrl = run.sim, run.plant, run.controller
+    sim, plant, ctrl, scen, mcfg = run.sim, run.plant, run.controller, run.scenario, run.metrics
     n, dt = sim.n_steps, sim.dt
     ideal = ctrl.inner_kind == "ideal"
     stride = 2 if ideal else 1
-    ref = reference_array(traj, dt, n, stride)
+    frame = (scen.offset_x, scen.offset_y)
+    ref = shift_reference(reference_array(traj, dt, n, stride), frame)
     sc = Scenario.nominal(dt, n, plant.m, plant.I, plant.b, plant.r)
-    apply_disturbances(sc, run.disturbance, run.seed)
+    apply_disturbances(sc, run.disturbance, run.seed, scen.randomize, scen.scale)
+    ic = initial_offsets(run.seed, scen.ic_pos, scen.ic_heading)
+    drawn = {**sc.drawn, **{f"ic_{k}": v for k, v in ic.items()}}
     noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
     xi_init = np.array(getattr(ctrl.inner, "xi_init", [0.0, 0.0, 0.0]), dtype=float)
-    state0 = np.array([*plant.q0, *plant.mu0], dtype=float)
+    state0 = initial_state(plant.q0, plant.mu0, ic, frame)
     out = np.empty((len(COLUMNS), n))
     outer = OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array()
     if ideal:
@@ -80,9 +108,14 @@ def simulate(run, traj) -> SimResult:
         out[20:23, :keep] = xi_init[:, None]
         out[23, :keep] = np.nan
     series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
+    f_a, t_a = authority(min(scen.tau_authority, sc.tau_max), plant.b, plant.r)
+    info = {"stochastic": bool(sc.stochastic or ic),
+            "t_onset": min(sc.onsets) if sc.onsets else math.nan,
+            "dist_frac": dist_fraction(series["d_1"], series["d_2"], f_a, t_a)}
     if status:
-        metrics = {name: math.nan for name in METRIC_NAMES}
-        metrics["t_diverged"] = float(series["t"][-1])
-        return SimResult(series, "diverged", metrics, sc.drawn, n)
-    metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s)
-    return SimResult(series, "ok", metrics, sc.drawn, n)
+        return SimResult(series, "diverged", diverged_metrics(float(series["t"][-1])), drawn, n, info)
+    metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s,
+                          t_transient=mcfg.t_transient, onset_window=mcfg.onset_window,
+                          hf_cutoff_hz=mcfg.hf_cutoff_hz, lost_pos=mcfg.lost_pos, onsets=sc.onsets)
+    status_name = "lost" if math.isfinite(metrics["t_diverge"]) else "ok"
+    return SimResult(series, status_name, metrics, drawn, n, info)

@@ -30,7 +30,8 @@ METRICS_FILE = "metrics.parquet"
 SERIES_FILE = "timeseries.parquet"
 REQUIRED = ("run_dir", "status")
 #: Columns collect() writes that are not overrides (besides the metrics).
-NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "t_diverged"}
+NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
+                "dist_frac"}
 
 
 def metric_names() -> tuple[str, ...]:
