@@ -17,7 +17,7 @@ import yaml
 from pyarrow import ArrowException as ArrowError
 
 from .core.metrics import METRIC_NAMES
-from .core.simulate import INFO_KEYS
+from .core.status import INFO_KEYS, STATUSES
 
 SUMMARY = "metrics.parquet"
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
@@ -94,8 +94,7 @@ def _same_as_on_disk(df: pd.DataFrame, path: Path) -> bool:
 
 def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
     counts = df["status"].value_counts()
-    return (f"{name}: {len(df)} runs: {int(counts.get('ok', 0))} ok, {int(counts.get('diverged', 0))} diverged, "
-            f"{int(counts.get('failed', 0))} failed")
+    return f"{name}: {len(df)} runs: " + ", ".join(f"{int(counts.get(s, 0))} {s}" for s in STATUSES)
 
 
 def main(argv=None) -> int:

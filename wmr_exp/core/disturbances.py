@@ -302,9 +302,9 @@ def apply_disturbances(sc: Scenario, parts: dict, seed: int, randomize: bool = F
     record the drawn values (``sc.drawn['name_param']``), the onsets and whether a seed matters."""
     for name in sorted(parts):
         part, drawn = instance(parts[name], name, seed, randomize, s)
+        sc.stochastic |= bool(drawn) or part.stochastic()
         drawn.update(part.apply(sc, part_rng(seed, name)) or {})  # apply returns what it drew itself
         sc.drawn.update({f"{name}_{k}": v for k, v in drawn.items()})
         if part.onset() is not None:
             sc.onsets.append(float(part.onset()))
-        sc.stochastic |= bool(drawn) or part.stochastic()
     return sc

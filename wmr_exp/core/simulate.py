@@ -13,11 +13,7 @@ from .engine import COLUMNS, MU_C_DOT_BACKWARD, MU_C_DOT_EXACT, simulate_kernel
 from .ideal_engine import simulate_ideal_kernel
 from .initial import initial_offsets, initial_state, shift_reference
 from .metrics import diverged_metrics, run_metrics
-
-
-#: What a run records about its scenario besides its metrics (SimResult.info), and the dtype
-#: of each column in metrics.parquet.
-INFO_KEYS = {"stochastic": "boolean", "t_onset": "float64", "dist_frac": "float64"}
+from .status import DIVERGED, LOST, OK
 
 
 @dataclass
@@ -113,9 +109,9 @@ def simulate(run, traj) -> SimResult:
             "t_onset": min(sc.onsets) if sc.onsets else math.nan,
             "dist_frac": dist_fraction(series["d_1"], series["d_2"], f_a, t_a)}
     if status:
-        return SimResult(series, "diverged", diverged_metrics(float(series["t"][-1])), drawn, n, info)
+        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info)
     metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s,
                           t_transient=mcfg.t_transient, onset_window=mcfg.onset_window,
                           hf_cutoff_hz=mcfg.hf_cutoff_hz, lost_pos=mcfg.lost_pos, onsets=sc.onsets)
-    status_name = "lost" if math.isfinite(metrics["t_diverge"]) else "ok"
+    status_name = LOST if math.isfinite(metrics["t_diverge"]) else OK
     return SimResult(series, status_name, metrics, drawn, n, info)

@@ -17,6 +17,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..core.status import FINISHED
+
 TIMESERIES, METRICS, PROVENANCE = "timeseries.parquet", "metrics.json", "provenance.json"
 MCAP, LAYOUT, CONFIG = "run.mcap", "foxglove_layout.json", "config.yaml"
 
@@ -64,12 +66,12 @@ def _has_parquet_footer(path: Path) -> bool:
 
 
 def finished_record(run_dir: Path) -> dict | None:
-    """A run folder's metrics.json when the run is complete (status ok or diverged, and its
+    """A run folder's metrics.json when the run is complete (status ok, lost or diverged, and its
     timeseries.parquet ends in a parquet footer), else None."""
     try:
         rec = json.loads((Path(run_dir) / METRICS).read_text())
     except (OSError, ValueError):
         return None
-    if rec.get("status") not in ("ok", "diverged") or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
+    if rec.get("status") not in FINISHED or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
         return None
     return rec

@@ -15,6 +15,8 @@ import threading
 import time
 from pathlib import Path
 
+from ..core.status import STATUSES
+
 PROGRESS_FILE = ".progress.jsonl"
 
 
@@ -42,7 +44,7 @@ class Progress:
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty()
         self.interval = interval
-        self.counts = {"ok": 0, "diverged": 0, "failed": 0}
+        self.counts = dict.fromkeys(STATUSES, 0)
         self.reused = 0
         self.done = 0
         self._offset = 0
@@ -71,7 +73,7 @@ class Progress:
         left = self.total - self.done
         eta = "--" if fresh == 0 else _hms(elapsed / fresh * left)
         return (f"[{self.name}] {self.done}/{self.total} done, {self.counts['failed']} failed, "
-                f"{self.counts['diverged']} diverged, {self.reused} reused | "
+                f"{self.counts['lost']} lost, {self.counts['diverged']} diverged, {self.reused} reused | "
                 f"elapsed {_hms(elapsed)}, ETA {eta}")
 
     def poll(self) -> None:
