@@ -6,6 +6,8 @@ defaults:
   - plant: paper
   - sim: default
   - controllers: default      # the controllers a sweep compares (controllers=tuned adds the tuned presets)
+  - scenario: fixed
+  - metrics: default
   - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
   - _self_
 

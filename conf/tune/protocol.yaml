@@ -27,9 +27,9 @@ tune:
     # J_run = sum of weight x metric (SPEC §6.1) for an ok run; penalty for a diverged, lost
     # or failed one; a trial's objective is the mean of J_run over its training runs
     terms:
-      iae_pos: 1.0       # m s: post-transient tracking
-      energy: 1.0e-4  # (m s) per (N^2 m^2 s)
-      chattering_tv: 0.0001       # (m s) per (N m)
+      iae_pos_post: 1.0       # m s: post-transient tracking
+      control_effort: 1.0e-4  # (m s) per (N^2 m^2 s)
+      chatter_rms: 0.01       # (m s) per (N m)
     penalty: 100.0
 
 sweep:

@@ -45,12 +45,12 @@ class TunedConfigSource(ConfigSource):
                                 header=header)
 
     def available(self) -> bool:
-        return os.path.isdir(self.path)
+        return True  # a folder not written yet is an empty group, not a problem
 
     def is_group(self, config_path: str) -> bool:
         p = config_path.strip("/")
-        if p in ("", "controller"):
-            return self.available()
+        if p in ("", "controller", GROUP):
+            return True
         full = self._inside(p)
         return full is not None and os.path.isdir(full)
 
@@ -62,7 +62,7 @@ class TunedConfigSource(ConfigSource):
         p = config_path.strip("/")
         if p in ("", "controller"):
             names = ["controller"] if p == "" else ["tuned"]
-            return names if results_filter in (None, ObjectType.GROUP) and self.available() else []
+            return names if results_filter in (None, ObjectType.GROUP) else []
         full = self._inside(p)
         files: List[str] = []
         if full is None or not os.path.isdir(full):

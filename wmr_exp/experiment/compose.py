@@ -32,8 +32,8 @@ if not OmegaConf.has_resolver("wmr_loops"):
     # conf/sweep/factorial.yaml: every option of controller/outer or controller/inner
     OmegaConf.register_new_resolver("wmr_loops", lambda part: ",".join(
         sorted(p.stem for p in (CONF_DIR / "controller" / str(part)).glob("*.yaml"))))
-GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep", "tune",
-          "controllers")
+GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario", "metrics",
+          "sweep", "tune", "controllers")
 
 
 def group_options(group: str) -> list[str]:

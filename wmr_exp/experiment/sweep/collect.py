@@ -19,6 +19,7 @@ from pyarrow import ArrowException as ArrowError
 from ...core.metrics import METRIC_NAMES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
 from ..io.run_files import run_dirs
+from ...core.status import INFO_KEYS, STATUSES
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
 
@@ -60,8 +61,11 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
             df[c] = pd.NA if c in override_keys or c in ("error", "run_id", "controller_name") else float("nan")
     extra = [c for c in df.columns if c not in columns]
     df = df[columns + sorted(extra)]
-    for c in [*METRIC_NAMES, "wall_time"]:
+    for c in [*METRIC_NAMES, "wall_time", *(c for c in df.columns if c.startswith("drawn_"))]:
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    for c, dtype in INFO_KEYS.items():
+        if c in df:
+            df[c] = df[c].astype(dtype) if dtype == "boolean" else pd.to_numeric(df[c], errors="coerce")
     for c in dict.fromkeys(["error", "run_id", "controller_name", "status", *override_keys]):
         if c != "seed":
             df[c] = df[c].astype("string")
@@ -85,8 +89,7 @@ def _same_as_on_disk(df: pd.DataFrame, path: Path) -> bool:
 
 def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
     counts = df["status"].value_counts()
-    return (f"{name}: {len(df)} runs: {int(counts.get('ok', 0))} ok, {int(counts.get('diverged', 0))} diverged, "
-            f"{int(counts.get('failed', 0))} failed")
+    return f"{name}: {len(df)} runs: " + ", ".join(f"{int(counts.get(s, 0))} {s}" for s in STATUSES)
 
 
 def main(argv=None) -> int:
