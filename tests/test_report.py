@@ -29,7 +29,7 @@ from wmr_exp.report import ReportInputError, render_report
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
+                 "chattering_hf", "control_effort", "peak_torque")
 SECTION_TITLES = ("1. Summary", "2. Where the setup departs from the paper", "3. Results per scenario",
                   "4. Across scenarios", "Method", "Provenance")
 PAPER_CAPTIONS = ("Fig. 3. Circular track tracking.", "Fig. 4. Circular trajectory tracking error.",
@@ -377,7 +377,7 @@ def test_pdf_text_pages_and_numbers(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     ok = df[(df["status"] == "ok") & (df["disturbance"] == "random")]
     for ctrl in ("paper", "classic_smc"):
-        for m in ("iae_pos", "energy", "peak_torque"):
+        for m in ("iae_pos", "control_effort", "peak_torque"):
             mean = ok.loc[ok["controller"] == ctrl, m].mean()
             assert f"{mean:.4g}" in flat, (ctrl, m, f"{mean:.4g}")
     # the figures are in the PDF: vector ones as Form XObjects, the per-run ones as images

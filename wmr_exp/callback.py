@@ -15,6 +15,7 @@ from omegaconf import DictConfig
 
 from .experiment.sweep.collect import collect, summary_line
 from .experiment.sweep.progress import Progress
+from .experiment.tune.attach import attach_tuning
 from .names import REPORT_HTML, REPORT_PDF, SUMMARY
 
 STATE: dict = {}
@@ -52,6 +53,7 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
     if progress is not None:
         progress.stop()
     df = collect(sweep_dir)
+    attach_tuning(sweep_dir, df)
     n_ok = int((df["status"] != "failed").sum())
     nothing_ran = reused is not None
     if reused is None:

@@ -18,7 +18,7 @@ MAX_LISTED = 200  # failed/diverged runs listed by name
 METRIC_TITLES = {
     "iae_pos": "IAE pos.", "itae_pos": "ITAE pos.", "conv_time": "conv. time", "reach_time": "reach time",
     "ss_err_pos": "s.s. error", "chattering_tv": "chatter TV", "chattering_hf": "chatter HF",
-    "energy": "energy", "peak_torque": "peak torque",
+    "control_effort": "control effort", "peak_torque": "peak torque",
 }
 METRIC_HELP = {
     "iae_pos": "sum |e_pos| dt", "itae_pos": "sum t |e_pos| dt",
@@ -27,7 +27,7 @@ METRIC_HELP = {
     "ss_err_pos": "RMS of e_pos over the last 20 %",
     "chattering_tv": "torque total variation per second over the second half",
     "chattering_hf": "share of the torque power above 50 Hz over the second half",
-    "energy": "sum ||tau||^2 dt", "peak_torque": "max |tau_i|",
+    "control_effort": "sum ||tau||^2 dt", "peak_torque": "max |tau_i|",
 }
 
 

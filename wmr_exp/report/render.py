@@ -23,13 +23,15 @@ from .content import (controller_configs, fmt, metric_headers, notes, provenance
 from ..experiment.io.run_files import atomic_write_bytes
 from ..names import REPORT_HTML, REPORT_PDF
 from .load import SeriesError, Sweep, load_sweep, read_series
+from .factorial import factorial_section
 from .paper_figs import paper_figures, pick_run
+from .tuning import tuning_section
 from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, TABLE_METRICS, all_scenarios
 
 TEMPLATE_DIR_ENV = "WMR_EXP_REPORT_TEMPLATES"
 MAX_FIGURE_SCENARIOS = 12   # per-run figures for at most this many scenarios (the cost stays bounded)
 PRINT_PNG_FROM = 4          # from this many scenarios with figures on, the PDF gets their PNG copies
-HEATMAP_METRICS = ("iae_pos", "chattering_tv", "energy")
+HEATMAP_METRICS = ("iae_pos", "chattering_tv", "control_effort")
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
 
@@ -140,7 +142,11 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "min_pairs": MIN_PAIRS,
         "scenario_keys": sweep.scenario_keys,
     }
-    all_figs = [f for s in sections for f in s["figs"]] + ([box] if box else []) + heat + paper["figs"]
+    # optional sections, each its own module and template partial
+    ctx["tuning"] = tuning_section(sweep.root, sweep.df, sweep.controllers)
+    ctx["factorial"] = factorial_section(sweep.df)
+    extra = [f for part in (ctx["tuning"], ctx["factorial"]) if part for f in part["figs"]]
+    all_figs = [f for s in sections for f in s["figs"]] + ([box] if box else []) + heat + paper["figs"] + extra
     return ctx, all_figs
 
 

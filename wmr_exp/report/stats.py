@@ -28,7 +28,7 @@ from scipy import stats
 
 #: The comparison table's metrics, in column order; every one is lower-is-better.
 TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
+                 "chattering_hf", "control_effort", "peak_torque")
 #: Metrics of the boxplots.
 BOX_METRICS = TABLE_METRICS
 REFERENCE = "paper"

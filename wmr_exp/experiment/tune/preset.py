@@ -23,7 +23,7 @@ from ..identity import code_hash
 from ..io.run_files import atomic_write_bytes, write_json
 from ..provenance import code_version, environment
 from .protocol import tune_config
-from .space import search_space
+from .space import search_space, value_at
 from .trial import run_trial
 
 TUNED_SUFFIX = "_tuned"     # controller.name of a tuned preset
@@ -99,7 +99,7 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
         "train": {"scenarios": tc.scenarios, "seeds": list(tc.seeds),
                   "horizon_s": cfg.get("sim", {}).get("duration")},
         "space": {k: {"low": g.low, "high": g.high, "scale": g.scale, "unit": g.unit} for k, g in space.items()},
-        "fixed": tc.fixed,
+        "fixed": {k: value_at(cfg, k) for k in tc.fixed},
         "default": {"params": defaults, **{k: v for k, v in default_rec.items() if k not in ("params", "runs")}},
         "best": {k: v for k, v in best.items() if k != "runs"},
         "code": {**code_version(), "code_hash": code_hash(),
