@@ -117,7 +117,10 @@ def pareto_figure(records: list[dict], x_metric: str, key: str, colors: dict) ->
             continue
         c = colors.get(name, "k")
         x, y = tr[x_metric].to_numpy(float), tr[TRACKING].to_numpy(float)
-        ax.scatter(x, y, s=6, color=c, alpha=0.3, linewidths=0)
+        clean = (tr["n_ok"] == tr["n_runs"]).to_numpy() if "n_ok" in tr else np.ones(len(tr), bool)
+        ax.scatter(x[clean], y[clean], s=6, color=c, alpha=0.3, linewidths=0)
+        ax.scatter(x[~clean], y[~clean], s=8, color=c, alpha=0.5, marker="x", linewidths=0.6)
+        x, y = np.where(clean, x, np.nan), np.where(clean, y, np.nan)
         idx = front(x, y)
         if len(idx):
             ax.step(x[idx], y[idx], where="post", color=c, lw=1.2, label=name)
@@ -127,16 +130,25 @@ def pareto_figure(records: list[dict], x_metric: str, key: str, colors: dict) ->
             ax.scatter([dx], [dy], marker="s", s=28, facecolors="none", edgecolors=c, linewidths=1.2)
         if bx is not None and by is not None:
             ax.scatter([bx], [by], marker="*", s=60, color=c, edgecolors="k", linewidths=0.4)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    pts = np.concatenate([np.asarray(c.get_offsets(), dtype=float).reshape(-1, 2) for c in ax.collections]
+                         or [np.zeros((0, 2))])
+    pts = pts[np.isfinite(pts).all(axis=1)]  # matplotlib draws only points finite in both
+    if len(pts) == 0:
+        ax.text(0.5, 0.5, "no trial with a finite point", transform=ax.transAxes, ha="center", va="center")
+    else:
+        if (pts[:, 0] > 0).all():
+            ax.set_xscale("log")
+        if (pts[:, 1] > 0).all():
+            ax.set_yscale("log")
     ax.set_xlabel(f"{x_metric} ({units.get(x_metric, '')}), mean over the training runs")
     ax.set_ylabel(f"{TRACKING} ({units.get(TRACKING, '')})")
     F.top_legend(fig, ax)
     what = "control effort" if x_metric == EFFORT else "chattering"
     return F.finish(fig, key, f"Pareto fronts: tracking against {what}",
-                    f"Every trial of each study (dots: the means over its training runs of its ok runs), the "
+                    f"Every trial of each study (dots: the means over its training runs; ×: a trial with a "
+                    f"diverged, lost or failed run, its means over the ok runs, left out of the front), the "
                     f"non-dominated front of each controller (line), its default gains (square) and the tuned "
-                    f"gains (star, the best objective, which weighs both axes). Log axes.")
+                    f"gains (star, the best objective, which weighs both axes). Log axes where the data allow.")
 
 
 def tuning_section(root: Path, df: pd.DataFrame, controllers: list[str]) -> dict | None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..compose import CONF_DIR, _PARSER, compose_plain
 from ..config import ConfigError, validate
 from .protocol import RESERVED, SWEEPER, tune_config
-from .space import search_space
+from .space import check_inside, search_space
 from .trial import train_overrides
 
 ALL = "all"
@@ -49,14 +49,15 @@ def validate_study(overrides: list[str]) -> int:
         if o.is_sweep_override():
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "a tuning study sweeps the gains its loops declare; no other sweep here")
+        if key.startswith(("hydra.sweeper.params", "hydra.sweeper.search_space", "hydra.sweeper.custom_search_space")):
+            raise ConfigError(key, o.input_line.split("=", 1)[-1],
+                              "the search space is declared by the loops' parameter dataclasses (search=...)")
         if key in RESERVED or key.startswith("disturbance."):
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "set by the training set (tune.train.scenarios and seeds)")
     cfg = compose_plain(overrides)
     tc = tune_config(cfg)
     space = search_space(cfg)
-    from .space import check_inside
-
     check_inside(cfg, space)  # the preset's gains: the default is a point of the space
     runs = tc.train_runs
     for _, extra, seed in runs:
