@@ -3,8 +3,8 @@
     python benchmarks/bench.py            # everything (a few minutes on 2 cores)
     python benchmarks/bench.py --quick    # engine, baseline, run(), per-run split only
 
-Targets (issues 2-4): engine <= 0.8 us/step and >= 100x the plain numpy baseline; cold
-compile <= 2 s (cached after); wmr_exp.run on a 200 s horizon at the same speed end to end;
+Targets (issues 2-4, 12): engine <= 0.8 us/step and >= 100x the plain numpy baseline, no
+slower with the loops generic (issue 12); cold compile <= 2 s (cached after), per pair of loops; wmr_exp.run on a 200 s horizon at the same speed end to end;
 default disturbance sweep <= 60 s with joblib on 2 cores; outputs <= 1 MB per run; sweep
 cost linear in the number of runs; a 1,000-run report in <= 30 s.
 """
@@ -43,16 +43,22 @@ def load_baseline():
     return mod
 
 
-def compile_times(repeats: int = 5) -> tuple[list[float], float]:
-    """Cold compiles (each in a fresh process with an empty Numba cache) and a cached load."""
+EXAMPLE = ROOT / "examples" / "my_controller"  # a loop of one's own, outside the package
+OWN_LOOP = {"kind": "power_rate", "module": "my_controller.power_rate"}
+
+
+def compile_times(inner: dict, repeats: int = 5) -> tuple[list[float], float]:
+    """Cold compiles of the engine for outer loop (15) and ``inner`` (each in a fresh process
+    with an empty Numba cache) and a cached load."""
     code = ("import time; from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
-            "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
+            f"r = validate({{'controller': {{'outer': {{'kind': 'paper'}}, 'inner': {inner!r}}},"
             " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.01}});"
             "t = time.perf_counter(); simulate(*r); print(time.perf_counter() - t)")
     colds, warm = [], 0.0
     for i in range(repeats):
         cache = tempfile.mkdtemp(prefix="numba-cache-")
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache,
+               "PYTHONPATH": os.pathsep.join(filter(None, [str(EXAMPLE), os.environ.get("PYTHONPATH")]))}
         colds.append(float(subprocess.run([PY, "-c", code], env=env, capture_output=True, text=True,
                                           check=True).stdout))
         if i == 0:
@@ -62,31 +68,54 @@ def compile_times(repeats: int = 5) -> tuple[list[float], float]:
     return colds, warm
 
 
-def engine_section() -> float:
-    from wmr_exp.app import compose_plain
+def kernel_speed(cfg: dict, repeat: int = 7) -> tuple[float, float]:
+    """(engine kernel, simulate() including the reference and metrics), in us per step, best of
+    ``repeat``; the kernel is timed around :func:`wmr_exp.core.engine_build.call`."""
     from wmr_exp.config import validate
+    from wmr_exp.core import engine_build
     from wmr_exp.core import simulate as S
 
-    run_cfg, traj = validate(compose_plain([]))
-    S.simulate(run_cfg, traj)  # load the compiled kernel
+    run_cfg, traj = validate(cfg)
+    S.simulate(run_cfg, traj)  # compile or load the pair's engine
     n = run_cfg.sim.n_steps
-    t_kernel = {}
-    kernel = S.simulate_kernel
+    best = [float("inf")]
+    call = engine_build.call
 
-    def timed_kernel(*args):
+    def timed_call(*args):
         t0 = time.perf_counter()
-        out = kernel(*args)
-        t_kernel["t"] = min(t_kernel.get("t", 1e9), time.perf_counter() - t0)
+        out = call(*args)
+        best[0] = min(best[0], time.perf_counter() - t0)
         return out
 
-    S.simulate_kernel = timed_kernel
+    engine_build.call = timed_call
     try:
-        t_sim = best_of(lambda: S.simulate(run_cfg, traj), 7)
+        t_sim = best_of(lambda: S.simulate(run_cfg, traj), repeat)
     finally:
-        S.simulate_kernel = kernel
-    us_kernel = t_kernel["t"] / n * 1e6
-    print(f"engine   paper preset, 20 s at 1 kHz ({n} steps): kernel {us_kernel:.3f} us/step "
-          f"(target <= 0.8); simulate() incl. reference and metrics {t_sim / n * 1e6:.3f} us/step")
+        engine_build.call = call
+    return best[0] / n * 1e6, t_sim / n * 1e6
+
+
+def engine_section() -> float:
+    from wmr_exp.app import compose_plain
+
+    us_kernel, us_sim = kernel_speed(compose_plain([]))
+    print(f"engine   paper preset, 20 s at 1 kHz: kernel {us_kernel:.3f} us/step "
+          f"(target <= 0.8; 0.25-0.29 before the engine was generated per pair of loops); simulate() incl. "
+          f"reference and metrics {us_sim:.3f} us/step")
+    sys.path.insert(0, str(EXAMPLE))
+    pairs = []
+    for label, overrides, inner in (("paper+smc", ["controller=classic_smc"], None),
+                                    ("kanayama+velocity", ["controller=kanayama_only"], None),
+                                    ("paper+super_twisting", ["controller=super_twisting"], None),
+                                    ("paper+power_rate (examples/my_controller, outside the package)", [], OWN_LOOP)):
+        try:
+            cfg = compose_plain(overrides)
+        except Exception:  # noqa: BLE001 - a preset this checkout does not have
+            continue
+        if inner is not None:
+            cfg["controller"]["inner"] = dict(inner)
+        pairs.append(f"{label} {kernel_speed(cfg)[0]:.3f}")
+    print(f"engine   other pairs of loops, kernel us/step: {'; '.join(pairs)}")
     return us_kernel
 
 
@@ -217,10 +246,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the sweeps and the report")
     args = ap.parse_args()
-    colds, warm = compile_times()
-    print(f"compile  Numba engine, cold (empty cache, fresh process) x{len(colds)}: best {min(colds):.2f} s "
+    colds, warm = compile_times({"kind": "asmc"})
+    print(f"compile  Numba engine paper+asmc, cold (empty cache, fresh process) x{len(colds)}: best {min(colds):.2f} s "
           f"(target <= 2 s; best-of, like every figure here), median {np.median(colds):.2f} s, worst "
           f"{max(colds):.2f} s; cached load {warm:.2f} s")
+    colds, warm = compile_times(OWN_LOOP)
+    print(f"compile  a loop of one's own (examples/my_controller: paper+power_rate), cold x{len(colds)}: best "
+          f"{min(colds):.2f} s, median {np.median(colds):.2f} s (once per pair of loops and version of their "
+          f"sources; cached after: {warm:.2f} s)")
     us = engine_section()
     baseline_section(us)
     run_section()

@@ -6,6 +6,7 @@ import io
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -16,7 +17,7 @@ import pandas as pd
 import pytest
 
 from sweep_util import ROOT, cli, metrics_files, read_json
-from wmr_exp.core.engine import COLUMNS
+from wmr_exp.core.columns import COLUMNS
 from wmr_exp.core.metrics import METRIC_NAMES
 from wmr_exp.sweep.progress import Progress, record
 
@@ -236,8 +237,10 @@ def test_joblib_launcher_and_compiled_core_loaded_not_recompiled(tmp_path):
     lines = (proc.stdout + proc.stderr).splitlines()
     saved = [ln for ln in lines if "data saved" in ln and "simulate_kernel" in ln]
     loaded = [ln for ln in lines if "data loaded" in ln and "simulate_kernel" in ln]
-    # compiled once, by the launching process; the workers load it from the cache
-    assert len(saved) == 1, saved
+    # one engine per pair of loops (paper+asmc for paper and no_adapt, paper+smc, kanayama+velocity),
+    # each compiled once, by the launching process; the workers load them from the cache
+    pairs = [re.search(r"(torque_[a-z_]+)_[0-9a-f]{16}\.simulate_kernel", ln).group(1) for ln in saved]
+    assert sorted(pairs) == ["torque_kanayama_velocity", "torque_paper_asmc", "torque_paper_smc"], saved
     assert len(loaded) >= 1, lines[-20:]
 
 

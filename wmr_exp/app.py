@@ -13,10 +13,11 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from .compose import CONF_DIR, _PARSER, compose_config, compose_plain, to_plain  # noqa: F401 - re-exported
-from .config import RunConfig, validate
+from .config import RunConfig, loop_compile_error, validate
 from .core.metrics import METRIC_NAMES
+from .core.engine_build import LoopCompileError
 from .core.simulate import SimResult, simulate
-from .identity import code_hash, run_id
+from .identity import external_loop_provenance, run_code_hash, run_id
 from .io.run_files import (CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES, atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
 from .provenance import provenance
@@ -40,9 +41,13 @@ class RunResult:
 
 
 def execute(cfg: dict) -> tuple[RunConfig, SimResult]:
-    """Validate then simulate a composed config (plain dict)."""
+    """Validate then simulate a composed config (plain dict); ConfigError for any mistake,
+    a loop Numba cannot compile included."""
     run_cfg, traj = validate(cfg)
-    return run_cfg, simulate(run_cfg, traj)
+    try:
+        return run_cfg, simulate(run_cfg, traj)
+    except LoopCompileError as exc:
+        raise loop_compile_error(exc) from None
 
 
 def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: str = "") -> dict:
@@ -66,7 +71,8 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
         atomic_write_bytes(hydra_dir / "overrides.yaml", yaml.safe_dump(list(overrides)).encode())
     rid = rid or run_id(cfg)
     atomic_write_bytes(out_dir / CONFIG, cfg_yaml.encode())
-    prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
+    prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": run_code_hash(cfg)}
+    prov.update(external_loop_provenance(cfg))
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     if run_cfg.output.mcap:
         from .io.mcap_writer import write_run_mcap

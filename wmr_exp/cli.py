@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from .app import execute, write_failed, write_run
 from .compose import CONF_DIR, compose_plain, to_plain
-from .config import ConfigError, validate
+from .config import ConfigError, compile_check, validate
 from .identity import run_id
 from .io.run_files import METRICS, finished_record
 from .sweep import progress
@@ -37,8 +37,10 @@ def _overrides(argv: list[str]) -> list[str]:
 
 
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
-    """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config))."""
+    """Validate every job of this command and compile (or load) the engine of each pair of
+    loops it uses, so the workers load it from the disk cache and a loop Numba cannot compile
+    stops here; print the first error and return (2, None), else (0, (jobs, composed hydra
+    config))."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
@@ -49,7 +51,8 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
             if job_values in seen:
                 continue
             seen.add(job_values)
-            validate(compose_plain(job_config_overrides(job)))
+            run_cfg, _ = validate(compose_plain(job_config_overrides(job)))
+            compile_check(run_cfg)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None

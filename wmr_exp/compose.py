@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException, MissingConfigException
@@ -15,12 +16,27 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from .config import ConfigError
+from .core.controllers.registry import all_loops, is_builtin
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
     # ${wmr_conf:} is the conf/ folder, for data files shipped with the configs
     OmegaConf.register_new_resolver("wmr_conf", lambda: str(CONF_DIR))
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
+
+
+def register_loop_configs() -> None:
+    """The options of controller/outer and controller/inner: one config node per registered
+    loop (built-in or installed with an entry point), generated from its parameter dataclass,
+    so its defaults are written once, in the dataclass. A loop from outside wmr_exp also
+    records its ``module``, so a config names the code it needs."""
+    store = ConfigStore.instance()
+    for loop in all_loops():
+        node = {"kind": loop.name, **({} if is_builtin(loop) else {"module": loop.module}), **loop.defaults()}
+        store.store(group=f"controller/{loop.part}", name=loop.name, node=node, provider="wmr_exp")
+
+
+register_loop_configs()
 
 
 def group_options(group: str) -> list[str]:

@@ -12,8 +12,10 @@ import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from .core.controllers.loop import MU_C_DOT, PARTS
+from .core.controllers.registry import LoopError, find
 from .core.disturbances import DISTURBANCES
+from .core.engine_build import LoopCompileError
 from .core.fields import choice, num, vector
 from .core.trajectories import TRAJECTORIES
 
@@ -44,7 +46,7 @@ class SimConfig:
 
     dt: float = num(1e-3, gt=0.0, le=0.1, unit="s")
     duration: float = num(20.0, gt=0.0, unit="s")
-    mu_c_dot: str = choice("exact", ("exact", "backward"))
+    mu_c_dot: str = choice("exact", MU_C_DOT)
     divergence_limit: float = num(1e4, gt=0.0)
     tol_pos: float = num(0.02, gt=0.0, unit="m")
     tol_theta: float = num(0.02, gt=0.0, unit="rad")
@@ -66,11 +68,15 @@ class OutputConfig:
 
 @dataclass
 class ControllerConfig:
+    """The two loops (:class:`wmr_exp.core.controllers.loop.Loop`) and their validated parameters."""
+
     name: str
     outer_kind: str
     outer: Any
     inner_kind: str
     inner: Any
+    outer_loop: Any = None
+    inner_loop: Any = None
 
 
 @dataclass
@@ -173,6 +179,52 @@ def _check_trajectory(data):
     return kind, params, traj
 
 
+# keys of a loop's config node besides its parameters: its registered name, and the module that
+# defines it (for a loop of one's own that is not installed with an entry point)
+LOOP_KEYS = ("kind", "module")
+
+
+def _check_loop(ctrl: dict, part: str):
+    node = ctrl.get(part)
+    if not isinstance(node, dict):
+        raise ConfigError(f"controller.{part}", node, "must select a loop (controller/" + part + "=NAME)")
+    try:
+        loop = find(part, node.get("kind"), node.get("module"))
+    except LoopError as exc:
+        raise ConfigError(f"controller.{part}.{exc.key}", exc.value, exc.allowed) from None
+    params = check_dataclass(loop.params, {k: v for k, v in node.items() if k not in LOOP_KEYS},
+                             f"controller.{part}")
+    return loop, params
+
+
+def _check_controller(ctrl: dict) -> ControllerConfig:
+    if not isinstance(ctrl, dict):
+        raise ConfigError("controller", ctrl, "must be a mapping with keys name, outer, inner")
+    for key in ctrl:
+        if key not in ("name", *PARTS):
+            raise ConfigError(f"controller.{key}", ctrl[key], "unknown key; allowed keys in controller: name, outer, inner")
+    outer_loop, outer = _check_loop(ctrl, "outer")
+    inner_loop, inner = _check_loop(ctrl, "inner")
+    name = str(ctrl.get("name", f"{outer_loop.name}+{inner_loop.name}"))
+    return ControllerConfig(name, outer_loop.name, outer, inner_loop.name, inner, outer_loop, inner_loop)
+
+
+def compile_check(run: RunConfig) -> None:
+    """Compile (or load from the disk cache) the engine of the run's loops, so that a loop
+    Numba cannot compile stops the command before any run: ConfigError naming its function."""
+    from .core.simulate import compile_engine
+
+    try:
+        compile_engine(run)
+    except LoopCompileError as exc:
+        raise loop_compile_error(exc) from None
+
+
+def loop_compile_error(exc: LoopCompileError) -> ConfigError:
+    """The ConfigError of a loop Numba cannot compile: key controller.outer / controller.inner."""
+    return ConfigError(f"controller.{exc.part}" if exc.part else "controller", exc.name, str(exc))
+
+
 def validate(cfg: dict) -> tuple[RunConfig, Any]:
     """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
     allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache"}
@@ -182,21 +234,7 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     seed = cfg.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError("seed", seed, "must be a whole number >= 0")
-    ctrl = cfg.get("controller") or {}
-    for part, registry in (("outer", OUTER_PARAMS), ("inner", INNER_PARAMS)):
-        if not isinstance(ctrl.get(part), dict) or ctrl[part].get("kind") not in registry:
-            value = ctrl.get(part, {}).get("kind") if isinstance(ctrl.get(part), dict) else ctrl.get(part)
-            raise ConfigError(f"controller.{part}.kind", value, f"allowed: {', '.join(registry)}")
-    for key in ctrl:
-        if key not in ("name", "outer", "inner"):
-            raise ConfigError(f"controller.{key}", ctrl[key], "unknown key; allowed keys in controller: name, outer, inner")
-    outer_kind, inner_kind = ctrl["outer"]["kind"], ctrl["inner"]["kind"]
-    outer = check_dataclass(OUTER_PARAMS[outer_kind], {k: v for k, v in ctrl["outer"].items() if k != "kind"},
-                            "controller.outer")
-    inner = check_dataclass(INNER_PARAMS[inner_kind], {k: v for k, v in ctrl["inner"].items() if k != "kind"},
-                            "controller.inner")
-    controller = ControllerConfig(str(ctrl.get("name", f"{outer_kind}+{inner_kind}")),
-                                  outer_kind, outer, inner_kind, inner)
+    controller = _check_controller(cfg.get("controller") or {})
     traj_data = cfg.get("trajectory")
     if not isinstance(traj_data, dict):
         raise ConfigError("trajectory", traj_data, f"must select a trajectory; allowed: {', '.join(TRAJECTORIES)}")

@@ -41,9 +41,49 @@ def code_hash() -> str:
                          if rel in RUN_CODE or rel.split("/")[0] in RUN_CODE})
 
 
+def external_loops(cfg: dict) -> list:
+    """The loops from outside wmr_exp that ``cfg`` selects (importing their modules); a loop
+    that cannot be found is left out (validation reports it)."""
+    from .core.controllers.registry import LoopError, find, is_builtin
+
+    ctrl = cfg.get("controller") if isinstance(cfg, dict) else None
+    loops = []
+    for part in ("outer", "inner"):
+        node = ctrl.get(part) if isinstance(ctrl, dict) else None
+        if isinstance(node, dict):
+            try:
+                loop = find(part, node.get("kind"), node.get("module"))
+            except LoopError:
+                continue
+            if not is_builtin(loop):
+                loops.append(loop)
+    return loops
+
+
+def run_code_hash(cfg: dict) -> str:
+    """The hash of the code a run of ``cfg`` runs: :func:`code_hash`, combined with the sources
+    of the loops from outside wmr_exp it selects (so an edit there counts too)."""
+    from .core.controllers.registry import loop_source_hash
+
+    loops = external_loops(cfg)
+    if not loops:
+        return code_hash()
+    text = code_hash() + "".join(f"\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def external_loop_provenance(cfg: dict) -> dict[str, str]:
+    """Provenance of the loops from outside wmr_exp ``cfg`` selects: loop_outer / loop_inner =
+    "NAME (MODULE, sha256 HASH of its package's sources)"."""
+    from .core.controllers.registry import loop_source_hash
+
+    return {f"loop_{lp.part}": f"{lp.name} ({lp.module}, sha256 {loop_source_hash(lp)})" for lp in external_loops(cfg)}
+
+
 def run_id(cfg: dict, code: str | None = None) -> str:
     """16 hex digits identifying (resolved config without sweep/cache nodes, code); ``code`` is
-    a code hash, this checkout's by default (an archive checks a run under its own)."""
+    a code hash, :func:`run_code_hash` of this checkout by default (an archive checks a run
+    under its own)."""
     body = {k: v for k, v in cfg.items() if k not in NOT_IDENTITY}
-    text = json.dumps(body, sort_keys=True, default=str) + (code_hash() if code is None else code)
+    text = json.dumps(body, sort_keys=True, default=str) + (run_code_hash(cfg) if code is None else code)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

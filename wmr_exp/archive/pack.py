@@ -14,6 +14,7 @@ from pathlib import Path
 
 import yaml
 
+from ..core.controllers.registry import loop_source_hash, loop_sources
 from ..io.run_files import CONFIG, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
 from . import envinfo, zipio
 
@@ -28,6 +29,7 @@ TOLERANCES = {
 }
 SKIP_NAMES = {".progress.jsonl"}
 HYDRA_CONFIG = ".hydra/config.yaml"
+LOOPS_DIR = "code/loops"  # the sources of loops from outside wmr_exp that the runs used
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
 
@@ -149,6 +151,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     sweeps = plan(sweep_dirs, mcap=mcap, summary_only=summary_only, exclude=(output,))
     entries: dict[str, object] = {}
     sweep_info, runs = [], []
+    loops = {}  # the loops from outside wmr_exp the runs used: module -> Loop
     for name, d, files in sweeps:
         prefix = f"sweeps/{name}"
         for rel, p in files.items():
@@ -163,6 +166,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 overrides = []
             status = str(rec.get("status", "unknown"))
             statuses[status] += 1
+            if any(k.startswith("loop_") for k in prov):
+                loops.update((lp.module, lp) for lp in _external_loops(rd))
             runs.append({
                 "sweep": name, "run_dir": rel, "path": f"{prefix}/{rel}", "run_id": str(rec.get("run_id", "")),
                 "status": status, "error": str(rec.get("error", "") or ""), "overrides": overrides,
@@ -182,6 +187,11 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     src = {rel: p.read_bytes() for rel, p in envinfo.source_files().items()}
     for rel, data in src.items():
         entries[f"code/src/{rel}"] = data
+    loop_hashes = {}
+    for module, lp in sorted(loops.items()):
+        for rel, path in loop_sources(lp).items():
+            entries[f"{LOOPS_DIR}/{rel}"] = path  # a re-run puts this folder on sys.path
+        loop_hashes[module] = loop_source_hash(lp)
     run_hashes = Counter(r["code_hash"] or "unknown" for r in runs)
     snapshot_hash = envinfo.snapshot_code_hash(src)
     version = {
@@ -189,6 +199,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
         "package_version": code["package_version"], "code_hash": code["code_hash"],
         "snapshot_code_hash": snapshot_hash,
         "snapshot_is_the_code_of_every_run": set(run_hashes) == {snapshot_hash},
+        "loops": {m: {"sha256": h, "path": LOOPS_DIR} for m, h in loop_hashes.items()},
         "runs": {"code_hashes": dict(run_hashes), "git_commits": dict(Counter(r["git_commit"] or "unknown"
                                                                              for r in runs))},
         "note": ("git_* and code_hash describe the tree at packing time; each run's own code hash and commit are "
@@ -229,6 +240,18 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     digest = sha256_file(output)
     return {"path": str(output), "sha256": digest, "bytes": size, "n_files": len(entries), "n_runs": len(runs),
             "sweeps": [s["name"] for s in sweep_info], "seconds": time.perf_counter() - t0}
+
+
+def _external_loops(run_dir: Path) -> list:
+    """The loops from outside wmr_exp a run's config selects (their modules must import now)."""
+    from ..identity import external_loops
+
+    cfg_path = run_dir / CONFIG if (run_dir / CONFIG).exists() else run_dir / HYDRA_CONFIG
+    try:
+        cfg = yaml.safe_load(cfg_path.read_text())
+    except (OSError, yaml.YAMLError):
+        return []
+    return external_loops(cfg)
 
 
 def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -99,9 +100,13 @@ def rerun_one(task: dict) -> dict:
 
     from ..app import execute, failed_record, metrics_record
     from ..io.run_files import write_json, write_timeseries
+    from .pack import LOOPS_DIR
 
     root, run = Path(task["root"]), task["run"]
     run_dir = root / run["path"]
+    loops_dir = root / LOOPS_DIR  # the archived sources of loops from outside wmr_exp
+    if loops_dir.is_dir() and str(loops_dir) not in sys.path:
+        sys.path.insert(0, str(loops_dir))
     row = {"path": run["path"], "error": "", "config": "ok", "config_note": ""}
     t0 = time.perf_counter()
     try:

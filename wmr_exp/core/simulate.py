@@ -7,16 +7,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controllers import INNER_KINDS, OUTER_KINDS
+from . import engine_build
+from .columns import COLUMNS, D_1, D_2, LOOP_COLUMNS, OMEGA, T, TORQUE_COLUMNS, V, X_REF
+from .controllers.loop import MU_C_DOT, param_values
 from .disturbances import Scenario, apply_disturbances
-from .engine import COLUMNS, MU_C_DOT_BACKWARD, MU_C_DOT_EXACT, simulate_kernel
-from .ideal_engine import simulate_ideal_kernel
 from .metrics import METRIC_NAMES, run_metrics
 
 
 @dataclass
 class SimResult:
-    """Series at every control sample (keys: engine.COLUMNS), status and metrics."""
+    """Series at every control sample (keys: columns.COLUMNS), status and metrics."""
 
     series: dict
     status: str
@@ -40,45 +40,70 @@ def fill_input_columns(out: np.ndarray, keep: int, dt: float, ref: np.ndarray, d
     """Fill the columns that follow from the inputs and the recorded (v, omega), for samples
     0..keep-1: t = k dt, the reference posture (ref at the samples), and the disturbance
     d = d_ext + friction(v, omega) (the arithmetic of :func:`wmr_exp.core.model.friction`)."""
-    out[0, :keep] = np.arange(keep) * dt
-    out[4:7, :keep] = ref[:keep, :3].T
-    v, w = out[10, :keep], out[11, :keep]
+    out[T, :keep] = np.arange(keep) * dt
+    out[X_REF:X_REF + 3, :keep] = ref[:keep, :3].T  # x_ref, y_ref, theta_ref
+    v, w = out[V, :keep], out[OMEGA, :keep]
     with np.errstate(all="ignore"):  # a diverged last sample may hold inf
-        out[24, :keep] = d_ext[0:2 * keep:2, 0] + (fric[0] * v + fric[1] * np.sign(v))
-        out[25, :keep] = d_ext[0:2 * keep:2, 1] + (fric[2] * w + fric[3] * np.sign(w))
+        out[D_1, :keep] = d_ext[0:2 * keep:2, 0] + (fric[0] * v + fric[1] * np.sign(v))
+        out[D_2, :keep] = d_ext[0:2 * keep:2, 1] + (fric[2] * w + fric[3] * np.sign(w))
+
+
+def fill_absent_columns(out: np.ndarray, keep: int, inner) -> None:
+    """The rows the inner loop does not fill: LOOP_COLUMNS' values (NaN, or 0 for xi_hat),
+    and NaN torques under the ideal loop."""
+    absent = [c for c in LOOP_COLUMNS if c not in inner.columns]
+    absent += list(TORQUE_COLUMNS) if inner.kinematic else []
+    for name in absent:
+        out[COLUMNS.index(name), :keep] = LOOP_COLUMNS.get(name, np.nan)
+
+
+def loop_args(ctrl) -> tuple:
+    """(op, oz0, ip, iz0): the outer and inner loop's parameters and initial states as the
+    plain tuples the engines take."""
+    o, i = ctrl.outer_loop, ctrl.inner_loop
+    return (param_values(ctrl.outer), o.initial_state(ctrl.outer),
+            param_values(ctrl.inner), i.initial_state(ctrl.inner))
+
+
+def _engine_args(run, ref, sc: Scenario, out: np.ndarray, largs: tuple) -> tuple:
+    sim, plant = run.sim, run.plant
+    op, oz, ip, iz = largs
+    noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
+    state0 = np.array([*plant.q0, *plant.mu0], dtype=float)
+    if run.controller.inner_loop.kinematic:
+        return (sc.n, sim.dt, ref, noise, sc.noise is not None, op, oz, state0, sim.divergence_limit, out)
+    return (sc.n, sim.dt, ref, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
+            sc.friction, sc.tau_max, noise, sc.noise is not None,
+            np.array([plant.m, plant.I, plant.b, plant.r]), op, oz, ip, iz,
+            MU_C_DOT.index(sim.mu_c_dot), state0, sim.divergence_limit, out)
+
+
+def compile_engine(run) -> None:
+    """Compile (or load from the disk cache) the engine of the run's pair of loops, without
+    simulating: a LoopCompileError names the loop function Numba cannot compile."""
+    plant, ctrl = run.plant, run.controller
+    sc = Scenario.nominal(run.sim.dt, 0, plant.m, plant.I, plant.b, plant.r)
+    ref = np.zeros((1, 8))
+    largs = loop_args(ctrl)
+    engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
+                      _engine_args(run, ref, sc, np.empty((len(COLUMNS), 0)), largs), largs)
 
 
 def simulate(run, traj) -> SimResult:
     """Simulate one run (SPEC §3) and compute its metrics (SPEC §6) from full-rate signals."""
     sim, plant, ctrl = run.sim, run.plant, run.controller
     n, dt = sim.n_steps, sim.dt
-    ideal = ctrl.inner_kind == "ideal"
-    stride = 2 if ideal else 1
+    stride = 2 if ctrl.inner_loop.kinematic else 1  # the kinematic engine's reference is on half steps
     ref = reference_array(traj, dt, n, stride)
     sc = Scenario.nominal(dt, n, plant.m, plant.I, plant.b, plant.r)
     apply_disturbances(sc, run.disturbance, run.seed)
-    noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
-    xi_init = np.array(getattr(ctrl.inner, "xi_init", [0.0, 0.0, 0.0]), dtype=float)
-    state0 = np.array([*plant.q0, *plant.mu0], dtype=float)
     out = np.empty((len(COLUMNS), n))
-    outer = OUTER_KINDS[ctrl.outer_kind], ctrl.outer.array()
-    if ideal:
-        n_done, status = simulate_ideal_kernel(n, dt, ref, noise, sc.noise is not None, *outer, state0,
-                                               sim.divergence_limit, out)
-    else:
-        n_done, status = simulate_kernel(
-            n, dt, ref, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,
-            sc.friction, sc.tau_max, noise, sc.noise is not None,
-            np.array([plant.m, plant.I, plant.b, plant.r]),
-            *outer, INNER_KINDS[ctrl.inner_kind], ctrl.inner.array(),
-            MU_C_DOT_BACKWARD if sim.mu_c_dot == "backward" else MU_C_DOT_EXACT,
-            state0, xi_init, sim.divergence_limit, out)
+    largs = loop_args(ctrl)
+    n_done, status = engine_build.call(ctrl.outer_loop, ctrl.inner_loop, _engine_args(run, ref, sc, out, largs),
+                                       largs)
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
     fill_input_columns(out, keep, dt, ref[::stride], sc.d_ext, sc.friction)
-    if ideal:  # no torque loop: no torque, sliding variables or estimate; xi_hat stays put
-        out[16:20, :keep] = np.nan
-        out[20:23, :keep] = xi_init[:, None]
-        out[23, :keep] = np.nan
+    fill_absent_columns(out, keep, ctrl.inner_loop)
     series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
     if status:
         metrics = {name: math.nan for name in METRIC_NAMES}

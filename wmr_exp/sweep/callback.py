@@ -19,17 +19,6 @@ from .progress import Progress
 STATE: dict = {}
 
 
-def warm_compiled_core(ideal: bool = False) -> None:
-    """Compile (or load) the Numba engine once here, so workers load it from the cache;
-    the kinematic engine too when ``ideal`` (some job uses the ideal inner loop)."""
-    from ..config import validate
-    from ..core.simulate import simulate
-
-    for inner in ("asmc", "ideal") if ideal else ("asmc",):
-        simulate(*validate({"controller": {"outer": {"kind": "paper"}, "inner": {"kind": inner}},
-                            "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
-
-
 def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
     """The sweep's name (its sweep file's, else the folder's) and whether to render a report."""
     node = config.get("sweep") or {}
@@ -81,7 +70,6 @@ class SweepCallback(Callback):
         sweep_dir = Path(config.hydra.sweep.dir)
         jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
         name, report = sweep_settings(config, sweep_dir)
-        warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
         STATE.update(sweep_dir=sweep_dir, name=name, report=report)
         STATE["progress"] = Progress(sweep_dir, len(jobs), name).start()
 

@@ -1,12 +1,13 @@
-"""Outer (kinematic) and inner (torque) loops; any outer loop combines with any inner loop.
+"""Outer (kinematic) and inner (torque) loops, one module each; any outer loop combines with
+any inner loop. :mod:`.loop` says what a loop is, :mod:`.registry` where loops are found.
 
-The integer codes select a loop inside the compiled engines; ``ideal`` (mu = mu_c) runs the
-kinematic engine instead of a torque loop.
+For a loop of your own (README, "Add your own controller")::
+
+    from wmr_exp.core.controllers import InnerIn, inner_loop, num, scalar
 """
 
-from .asmc import ADAPT_DEADZONE, ADAPT_FROZEN, ADAPT_PLAIN
-from .outer import OUTER_KANAYAMA, OUTER_PAPER
+from ..fields import choice, num, vector
+from ..jit import scalar
+from .loop import InnerIn, OuterIn, inner_loop, outer_loop
 
-OUTER_KINDS = {"paper": OUTER_PAPER, "kanayama": OUTER_KANAYAMA}
-INNER_KINDS = {"asmc": 0, "smc": 1, "velocity": 2, "ideal": 3}
-ADAPTATION_MODES = {"plain": ADAPT_PLAIN, "deadzone": ADAPT_DEADZONE, "frozen": ADAPT_FROZEN}
+__all__ = ["InnerIn", "OuterIn", "choice", "inner_loop", "num", "outer_loop", "scalar", "vector"]

@@ -1,11 +1,39 @@
-"""The paper's adaptive sliding-mode torque loop (18)-(23), adaptation (22) or (31)-(33)."""
+"""The paper's adaptive sliding-mode torque loop (18)-(23), adaptation (22) or (31)-(33):
+inner loop ``asmc``."""
 
+from dataclasses import dataclass
 from math import sqrt
 
+from ..fields import choice, num, vector
 from ..jit import scalar
-from ..model import sig, sign
+from ..model import g_inverse, sig, sign
+from .loop import inner_loop
 
-ADAPT_PLAIN, ADAPT_DEADZONE, ADAPT_FROZEN = 0, 1, 2
+ADAPTATION = ("plain", "deadzone", "frozen")  # (22) | (31)-(33) | xi_hat held at xi_init
+ADAPT_PLAIN, ADAPT_DEADZONE, ADAPT_FROZEN = (ADAPTATION.index(m) for m in ADAPTATION)
+
+
+@dataclass
+class AsmcInner:
+    """ASMC (18)-(23) with the paper's section-5 gains. eps_i, eta_i default to the paper's
+    simulated values, which lie outside the ranges 0 < eps_i, eta_i < 1 its proof assumes
+    (SPEC §1); they are accepted. ``iota`` is the dead zone on ||s|| of (31)-(33)."""
+
+    beta1: float = num(5.0, gt=0.0)
+    beta2: float = num(1.0, gt=0.0)
+    sigma1: float = num(2.0, gt=0.0)
+    sigma2: float = num(1.0, gt=0.0)
+    eps1: float = num(4.0 / 3.0, gt=0.0)
+    eps2: float = num(0.5, gt=0.0)
+    eta1: float = num(1.5, gt=0.0)
+    eta2: float = num(1.1, gt=0.0)
+    adaptation: str = choice("plain", ADAPTATION)
+    iota: float = num(0.01, gt=0.0)
+    xi_init: list = vector([0.0, 0.0, 0.0], 3, ge=0.0)
+
+
+# surface integrals of sig^eps1(mu_e), sig^eps2(mu_e) per channel, mu_e(0), and xi_hat
+STATE = ("int1_v", "int1_omega", "int2_v", "int2_omega", "v_e0", "omega_e0", "xi_0", "xi_1", "xi_2")
 
 
 @scalar
@@ -34,3 +62,30 @@ def adaptation_rate(s1, s2, qn, dqn2, mode, iota):
     if mode == ADAPT_FROZEN or (mode == ADAPT_DEADZONE and ns < iota):
         return 0.0, 0.0, 0.0
     return ns, ns * qn, ns * dqn2
+
+
+def initial_state(p: AsmcInner) -> tuple:
+    """Zero integrals, mu_e(0) set at the first sample, xi_hat(0) = xi_init (SPEC §1)."""
+    return (0.0,) * 6 + tuple(p.xi_init)
+
+
+@inner_loop("asmc", AsmcInner, state=STATE, init=initial_state,
+            columns=("s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat"))
+def step(p, z, u):
+    """Surface (18) s = mu_e - mu_e(0) + beta1 int sig^eps1(mu_e) + beta2 int sig^eps2(mu_e),
+    torque (23) tau = G^-1 a (:func:`asmc_accel`); the integrals and xi_hat (22)/(31)-(33)
+    advance by forward Euler over dt (SPEC §3)."""
+    ve, we, dt = u.v_e, u.omega_e, u.dt
+    ve0, we0 = (ve, we) if u.k == 0 else (z.v_e0, z.omega_e0)
+    s1 = ve - ve0 + p.beta1 * z.int1_v + p.beta2 * z.int2_v
+    s2 = we - we0 + p.beta1 * z.int1_omega + p.beta2 * z.int2_omega
+    qn = sqrt(u.x * u.x + u.y * u.y + u.theta * u.theta)  # ||q||, theta unwrapped (SPEC §1)
+    dqn2 = u.v * u.v + u.omega * u.omega                  # ||q'||^2 = v^2 + omega^2
+    a_v, a_w, d_hat = asmc_accel(ve, we, s1, s2, u.dv_c, u.domega_c, z.xi_0, z.xi_1, z.xi_2, qn, dqn2,
+                                 p.beta1, p.beta2, p.sigma1, p.sigma2, p.eps1, p.eps2, p.eta1, p.eta2)
+    tau_1, tau_2 = g_inverse(a_v, a_w, u.m, u.I, u.b, u.r)
+    r0, r1, r2 = adaptation_rate(s1, s2, qn, dqn2, p.adaptation, p.iota)
+    z_next = (z.int1_v + dt * sig(ve, p.eps1), z.int1_omega + dt * sig(we, p.eps1),
+              z.int2_v + dt * sig(ve, p.eps2), z.int2_omega + dt * sig(we, p.eps2), ve0, we0,
+              z.xi_0 + dt * r0, z.xi_1 + dt * r1, z.xi_2 + dt * r2)
+    return tau_1, tau_2, z_next, (s1, s2, z.xi_0, z.xi_1, z.xi_2, d_hat)

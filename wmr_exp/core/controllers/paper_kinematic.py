@@ -1,8 +1,19 @@
-"""The paper's kinematic (outer) loop (15) and its exact time derivative."""
+"""The paper's kinematic (outer) loop (15) and its exact time derivative: outer loop ``paper``."""
 
+from dataclasses import dataclass
 from math import atan, cos, sin
 
+from ..fields import num
 from ..jit import scalar
+from .loop import outer_loop
+
+
+@dataclass
+class PaperOuter:
+    """Kinematic loop (15): gains k1 (1/s), k2 (rad/s); the paper's k1 = k2 = 1 (section 5)."""
+
+    k1: float = num(1.0, gt=0.0, unit="1/s")
+    k2: float = num(1.0, gt=0.0, unit="rad/s")
 
 
 @scalar
@@ -50,6 +61,14 @@ def paper_outer(x_e, y_e, th_e, v, w, v_r, dv_r, ddv_r, w_r, dw_r, k1, k2):
     dv_c = (dv_r * cte - v_r * ste * dth_e
             + dp * sh * w_c + p * ch * dh * w_c + p * sh * dw_c + k1 * dx_e)
     return v_c, w_c, dv_c, dw_c
+
+
+@outer_loop("paper", PaperOuter)
+def step(p, z, u):
+    """(15) with the gains ``p`` at the sample ``u`` (see :func:`paper_outer`); no state."""
+    v_c, w_c, dv_c, dw_c = paper_outer(u.x_e, u.y_e, u.theta_e, u.v, u.omega,
+                                       u.v_r, u.dv_r, u.ddv_r, u.omega_r, u.domega_r, p.k1, p.k2)
+    return v_c, w_c, dv_c, dw_c, z
 
 
 @scalar
