@@ -61,5 +61,6 @@ def validation_jobs(params: dict, overrides: list[str], limit: int = 64) -> list
 
 
 def job_config_overrides(job: list[str]) -> list[str]:
-    """A job's overrides without the hydra.* ones, which do not change its config."""
-    return [o for o in job if not o.startswith("hydra")]
+    """A job's overrides without the hydra.* ones, which do not change its config, but for
+    hydra.searchpath, which says where its config groups are found (e.g. a loop of one's own)."""
+    return [o for o in job if not o.startswith("hydra") or o.lstrip("+~").startswith("hydra.searchpath")]

@@ -167,8 +167,17 @@ def _check_returns(loop, rt) -> str:
               and all(isinstance(t, types.Number) for t in rt[2]) and all(isinstance(t, types.Number) for t in rt[3]))
     if ok:
         return ""
-    return (f"it returns {rt}; an {loop.part} loop with {len(loop.state)} state values and "
+    return (f"it returns {_describe(rt)}; an {loop.part} loop with {len(loop.state)} state values and "
             f"{len(loop.columns)} columns returns {RETURNS[loop.part]}")
+
+
+def _describe(t) -> str:
+    """A Numba type, tuples spelled out: (float64, float64, ())."""
+    from numba.core import types
+
+    if isinstance(t, types.BaseTuple):
+        return "(" + ", ".join(_describe(x) for x in t) + ("," if len(t) == 1 else "") + ")"
+    return str(t)
 
 
 def diagnose(outer, inner, loop_args: tuple, exc: Exception) -> LoopCompileError:

@@ -1,0 +1,1 @@
+"""Presets shipped by packages with wmr_exp loops (see :mod:`.searchpath`)."""

@@ -1,0 +1,207 @@
+"""A controller of one's own, from a package outside wmr_exp (README, "Add your own controller").
+
+The worked example ``examples/my_controller`` (a power-rate reaching law, Gao & Hung 1993) is
+installed with pip into a folder of its own, like a user's package, and run through
+``python -m wmr_exp`` from outside the repository: one run (checked against the closed-loop
+recursion of its surface and its finite reaching time), a multirun with the joblib launcher
+and its report, and an archive that re-runs where the package is not installed. A loop that
+Numba cannot compile, or a module that does not import, stops the command before any run
+with one line; an edit to the loop's source changes the run identity.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLE = REPO / "examples" / "my_controller"
+DT = 1e-3
+LAM, K, ALPHA = 5.0, 2.0, 0.5  # my_controller.power_rate.PowerRate defaults
+
+
+def python(args, cwd, pythonpath=None, timeout=600):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if pythonpath:
+        env["PYTHONPATH"] = os.pathsep.join(map(str, pythonpath))
+    return subprocess.run([sys.executable, *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def ok(proc):
+    assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    """examples/my_controller installed by pip (with its entry point) into a folder of its own."""
+    base = tmp_path_factory.mktemp("own")
+    src = base / "src"
+    shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    target = base / "site"
+    ok(python(["-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", target, src], cwd=base))
+    assert (target / "my_controller" / "power_rate.py").is_file()
+    assert "wmr_exp.controllers" in next(target.glob("my_controller-*.dist-info")).joinpath("entry_points.txt").read_text()
+    return target
+
+
+@pytest.fixture()
+def outside(tmp_path) -> Path:
+    """A working folder outside the repository."""
+    d = tmp_path / "work"
+    d.mkdir()
+    return d
+
+
+def test_own_loop_runs_from_outside_the_package(site, outside):
+    run_dir = outside / "run"
+    ok(python(["-m", "wmr_exp", "controller=power_rate", "sim.duration=4", "output.series_dtype=float64",
+               f"hydra.run.dir={run_dir}"], cwd=outside, pythonpath=[site]))
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["status"] == "ok" and metrics["controller_name"] == "power_rate"
+    inner = yaml.safe_load((run_dir / "config.yaml").read_text())["controller"]["inner"]
+    assert inner == {"kind": "power_rate", "module": "my_controller.power_rate", "lam": LAM, "k": K, "alpha": ALPHA}
+    prov = json.loads((run_dir / "provenance.json").read_text())
+    assert prov["loop_inner"].startswith("power_rate (my_controller.power_rate, sha256 ")
+    ts = pd.read_parquet(run_dir / "timeseries.parquet")
+    t = ts["t"].to_numpy()
+    for s_name, c_name, dc_name in (("s_1", "v_c", "dv_c"), ("s_2", "omega_c", "domega_c")):
+        s, mc, dmc = (ts[c].to_numpy() for c in (s_name, c_name, dc_name))
+        # nominal plant, torque held: s_{k+1} = s_k + (mu_c,k+1 - mu_c,k) - dt mu_c'_k - dt K |s_k|^alpha sgn(s_k)
+        pred = s[:-1] + np.diff(mc) - DT * dmc[:-1] - DT * K * np.abs(s[:-1]) ** ALPHA * np.sign(s[:-1])
+        assert np.abs(pred - s[1:]).max() < 1e-12 * max(1.0, np.abs(s).max()), s_name
+        # s' = -K |s|^alpha sgn(s) reaches 0 at T = |s(0)|^(1 - alpha) / (K (1 - alpha)); sampled,
+        # s then stays in a band of order (K dt)^(1 / (1 - alpha)) = 4e-6. The sampled mu_c adds
+        # (mu_c,k+1 - mu_c,k - dt mu_c'_k) ~ dt^2 mu_c'' / 2 a step, which shifts T by a few %
+        t_reach = abs(s[0]) ** (1 - ALPHA) / (K * (1 - ALPHA))
+        outside_band = np.nonzero(np.abs(s) > 1e-5)[0]
+        assert abs(t[outside_band[-1] + 1] - t_reach) < 0.1 * t_reach, s_name
+
+
+def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_the_package(site, outside):
+    sweep = outside / "sweep"
+    proc = ok(python(["-m", "wmr_exp", "-m", "controller=classic_smc,power_rate", "controller.inner.k=2,3",
+                      "sim.duration=2", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+                      f"hydra.sweep.dir={sweep}"], cwd=outside, pythonpath=[site]))
+    assert "4 runs: 4 ok" in proc.stdout + proc.stderr
+    df = pd.read_parquet(sweep / "metrics.parquet")
+    assert sorted(df["controller_name"]) == ["classic_smc", "classic_smc", "power_rate", "power_rate"]
+    assert set(df["status"]) == {"ok"}
+    own = df[df["controller_name"] == "power_rate"]
+    assert own["iae_pos"].nunique() == 2  # k = 2 and k = 3 are different runs
+    assert "power_rate" in (sweep / "report.html").read_text()
+
+    zip_path = outside / "own.zip"
+    ok(python(["-m", "wmr_exp.archive", sweep, "-o", zip_path], cwd=outside, pythonpath=[site]))
+    with zipfile.ZipFile(zip_path) as zf:
+        names = set(zf.namelist())
+        version = json.loads(zf.read("code/version.json"))
+    assert "code/loops/my_controller/power_rate.py" in names
+    assert set(version["loops"]) == {"my_controller.power_rate"}
+    # where the package is not installed, the archive's copy of its source is re-run
+    check = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside)
+    assert check.returncode == 0, check.stdout[-3000:] + check.stderr[-2000:]
+    assert "MISMATCH" not in check.stdout + check.stderr
+
+    # without it, re-running a run's config names the missing module in one line
+    cfg = next(p for p in sweep.rglob("config.yaml") if "power_rate" in p.parent.name and ".hydra" not in p.parts)
+    code = ("import sys, yaml\nfrom wmr_exp.app import execute\nfrom wmr_exp.config import ConfigError\n"
+            "try:\n    execute(yaml.safe_load(open(sys.argv[1])))\nexcept ConfigError as exc:\n"
+            "    print(exc, file=sys.stderr); sys.exit(2)\n")
+    miss = python(["-c", code, cfg], cwd=outside)
+    assert miss.returncode == 2
+    assert miss.stderr.strip().splitlines() == [
+        "config error: controller.inner.module = 'my_controller.power_rate': cannot import it "
+        "(ModuleNotFoundError: No module named 'my_controller'); install the package that provides it "
+        "or put it on PYTHONPATH"]
+
+
+BAD_LOOPS = '''
+from dataclasses import dataclass
+
+from wmr_exp.core.controllers import inner_loop, num
+
+
+@dataclass
+class Gains:
+    k_p: float = num(10.0, gt=0.0)
+
+
+def not_compiled(x):  # a plain Python helper: Numba cannot call it
+    return x
+
+
+@inner_loop("bad_attr", Gains)
+def step_attr(p, z, u):
+    return p.k_q * u.v_e, 0.0, z, ()
+
+
+@inner_loop("bad_return", Gains)
+def step_return(p, z, u):
+    return p.k_p * u.v_e, p.k_p * u.omega_e, z
+
+
+@inner_loop("bad_helper", Gains)
+def step_helper(p, z, u):
+    return not_compiled(p.k_p * u.v_e), 0.0, z, ()
+'''
+
+
+@pytest.mark.parametrize("name, function, reason", [
+    ("bad_attr", "bad_loops.step_attr", "Unknown attribute 'k_q'"),
+    ("bad_return", "bad_loops.step_return", "it returns (float64, float64, ()); an inner loop with 0 state "
+                                            "values and 0 columns returns (tau_1, tau_2, z_next, "),
+    ("bad_helper", "bad_loops.step_helper", "Untyped global name 'not_compiled'"),
+])
+def test_a_loop_numba_cannot_compile_stops_the_command_in_one_line(outside, name, function, reason):
+    """Not installed: the module is named in the loop's YAML (``module:``) and found on PYTHONPATH."""
+    (outside / "bad_loops.py").write_text(BAD_LOOPS)
+    conf = outside / "conf" / "controller" / "inner"
+    conf.mkdir(parents=True)
+    (conf / f"{name}.yaml").write_text(f"kind: {name}\nmodule: bad_loops\n")
+    sweep = outside / "sweep"
+    for mode in ([], ["-m", f"hydra.sweep.dir={sweep}"]):
+        proc = python(["-m", "wmr_exp", *mode, f"hydra.searchpath=[file://{outside / 'conf'}]",
+                       f"controller/inner={name}", "+controller.inner.k_p=5", f"hydra.run.dir={outside / 'run'}"],
+                      cwd=outside, pythonpath=[outside])
+        assert proc.returncode == 2, proc.stderr[-2000:]
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1, lines
+        assert lines[0].startswith(f"wmr_exp: config error: controller.inner = '{name}': Numba cannot compile "
+                                   f"{function}: "), lines[0]
+        assert reason in lines[0]
+        assert not (outside / "run").exists() and not sweep.exists()  # nothing ran
+
+
+def test_a_module_that_does_not_import_is_named_in_one_line(outside):
+    proc = python(["-m", "wmr_exp", "controller.inner.kind=mine", "+controller.inner.module=no_such_pkg.loop"],
+                  cwd=outside)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "wmr_exp: config error: controller.inner.module = 'no_such_pkg.loop': cannot import it "
+        "(ModuleNotFoundError: No module named 'no_such_pkg'); install the package that provides it or put "
+        "it on PYTHONPATH"]
+
+
+def test_an_edit_to_the_loop_changes_the_run_identity_not_the_package_hash(site, tmp_path):
+    copy = tmp_path / "site"
+    shutil.copytree(site, copy)
+    code = ("from wmr_exp.compose import compose_plain\nfrom wmr_exp.identity import code_hash, run_id\n"
+            "print(run_id(compose_plain(['controller=power_rate'])), code_hash())")
+    before = ok(python(["-c", code], cwd=tmp_path, pythonpath=[copy])).stdout.split()
+    loop = copy / "my_controller" / "power_rate.py"
+    loop.write_text(loop.read_text().replace("return k * abs(s) ** alpha * sign(s)",
+                                             "return 1.01 * k * abs(s) ** alpha * sign(s)"))
+    after = ok(python(["-c", code], cwd=tmp_path, pythonpath=[copy])).stdout.split()
+    assert before[0] != after[0] and before[1] == after[1]
