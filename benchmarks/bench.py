@@ -50,7 +50,7 @@ OWN_LOOP = {"kind": "power_rate", "module": "my_controller.power_rate"}
 def compile_times(inner: dict, repeats: int = 5) -> tuple[list[float], float]:
     """Cold compiles of the engine for outer loop (15) and ``inner`` (each in a fresh process
     with an empty Numba cache) and a cached load."""
-    code = ("import time; from wmr_exp.config import validate; from wmr_exp.core.simulate import simulate;"
+    code = ("import time; from wmr_exp.experiment.config import validate; from wmr_exp.core.simulate import simulate;"
             f"r = validate({{'controller': {{'outer': {{'kind': 'paper'}}, 'inner': {inner!r}}},"
             " 'trajectory': {'kind': 'circle'}, 'sim': {'duration': 0.01}});"
             "t = time.perf_counter(); simulate(*r); print(time.perf_counter() - t)")
@@ -71,7 +71,7 @@ def compile_times(inner: dict, repeats: int = 5) -> tuple[list[float], float]:
 def kernel_speed(cfg: dict, repeat: int = 7) -> tuple[float, float]:
     """(engine kernel, simulate() including the reference and metrics), in us per step, best of
     ``repeat``; the kernel is timed around :func:`wmr_exp.core.engine_build.call`."""
-    from wmr_exp.config import validate
+    from wmr_exp.experiment.config import validate
     from wmr_exp.core import engine_build
     from wmr_exp.core import simulate as S
 
@@ -96,7 +96,7 @@ def kernel_speed(cfg: dict, repeat: int = 7) -> tuple[float, float]:
 
 
 def engine_section() -> float:
-    from wmr_exp.app import compose_plain
+    from wmr_exp.experiment.compose import compose_plain
 
     us_kernel, us_sim = kernel_speed(compose_plain([]))
     print(f"engine   paper preset, 20 s at 1 kHz: kernel {us_kernel:.3f} us/step "
@@ -156,11 +156,12 @@ def split_section(tmp: Path) -> None:
     import pandas as pd
     import yaml
 
-    from wmr_exp.app import compose_plain, write_run
-    from wmr_exp.config import validate
+    from wmr_exp.experiment.compose import compose_plain
+    from wmr_exp.experiment.runner import write_run
+    from wmr_exp.experiment.config import validate
     from wmr_exp.core.simulate import simulate
-    from wmr_exp.io.mcap_writer import write_run_mcap
-    from wmr_exp.io.run_files import write_timeseries
+    from wmr_exp.experiment.io.mcap_writer import write_run_mcap
+    from wmr_exp.experiment.io.run_files import write_timeseries
 
     ov = ["controller=paper", "disturbance=random"]
     cfg = compose_plain([*ov, "seed=1"])

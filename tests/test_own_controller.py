@@ -116,7 +116,7 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
 
     # without it, re-running a run's config names the missing module in one line
     cfg = next(p for p in sweep.rglob("config.yaml") if "power_rate" in p.parent.name and ".hydra" not in p.parts)
-    code = ("import sys, yaml\nfrom wmr_exp.app import execute\nfrom wmr_exp.config import ConfigError\n"
+    code = ("import sys, yaml\nfrom wmr_exp.experiment.runner import execute\nfrom wmr_exp.experiment.config import ConfigError\n"
             "try:\n    execute(yaml.safe_load(open(sys.argv[1])))\nexcept ConfigError as exc:\n"
             "    print(exc, file=sys.stderr); sys.exit(2)\n")
     miss = python(["-c", code, cfg], cwd=outside)
@@ -197,7 +197,7 @@ def test_a_module_that_does_not_import_is_named_in_one_line(outside):
 def test_an_edit_to_the_loop_changes_the_run_identity_not_the_package_hash(site, tmp_path):
     copy = tmp_path / "site"
     shutil.copytree(site, copy)
-    code = ("from wmr_exp.compose import compose_plain\nfrom wmr_exp.identity import code_hash, run_id\n"
+    code = ("from wmr_exp.experiment.compose import compose_plain\nfrom wmr_exp.experiment.identity import code_hash, run_id\n"
             "print(run_id(compose_plain(['controller=power_rate'])), code_hash())")
     before = ok(python(["-c", code], cwd=tmp_path, pythonpath=[copy])).stdout.split()
     loop = copy / "my_controller" / "power_rate.py"

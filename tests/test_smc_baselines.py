@@ -23,7 +23,7 @@ The tests check that recursion on the recorded series, then the theory of each l
 import numpy as np
 import pytest
 
-from wmr_exp.app import run
+from wmr_exp.experiment.runner import run
 
 DT = 1e-3
 M, INERTIA = 4.0, 2.5  # plant.paper

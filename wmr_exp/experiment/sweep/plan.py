@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 
-from .compose import _PARSER, compose_config
+from ..compose import _PARSER, compose_config
 
 def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     """Return (one override list per job, composed hydra config of the base)."""
@@ -63,4 +63,4 @@ def validation_jobs(params: dict, overrides: list[str], limit: int = 64) -> list
 def job_config_overrides(job: list[str]) -> list[str]:
     """A job's overrides without the hydra.* ones, which do not change its config, but for
     hydra.searchpath, which says where its config groups are found (e.g. a loop of one's own)."""
-    return [o for o in job if not o.startswith("hydra") or o.lstrip("+~").startswith("hydra.searchpath")]
+    return [o for o in job if not o.lstrip("+~").startswith("hydra") or o.lstrip("+~").startswith("hydra.searchpath")]

@@ -12,12 +12,12 @@ import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .core.controllers.loop import MU_C_DOT, PARTS
-from .core.controllers.registry import LoopError, find
-from .core.disturbances import DISTURBANCES
-from .core.engine_build import LoopCompileError
-from .core.fields import choice, num, vector
-from .core.trajectories import TRAJECTORIES
+from ..core.controllers.loop import MU_C_DOT, PARTS
+from ..core.controllers.registry import LoopError, find
+from ..core.disturbances import DISTURBANCES
+from ..core.engine_build import LoopCompileError
+from ..core.fields import choice, num, vector
+from ..core.trajectories import TRAJECTORIES
 
 
 class ConfigError(ValueError):
@@ -212,7 +212,7 @@ def _check_controller(ctrl: dict) -> ControllerConfig:
 def compile_check(run: RunConfig) -> None:
     """Compile (or load from the disk cache) the engine of the run's loops, so that a loop
     Numba cannot compile stops the command before any run: ConfigError naming its function."""
-    from .core.simulate import compile_engine
+    from ..core.simulate import compile_engine
 
     try:
         compile_engine(run)
