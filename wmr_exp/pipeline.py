@@ -41,7 +41,7 @@ from pathlib import Path
 
 import yaml
 
-from .experiment.identity import PACKAGE_DIR, code_hash
+from .experiment.identity import PACKAGE_DIR, code_hash, installed_loops_hash
 from .experiment.provenance import REPO
 
 PIPELINES_DIR = REPO / "pipelines"
@@ -223,7 +223,7 @@ class Runner:
                                           PACKAGE_DIR)
         return _sha({"kind": "sweep", "sweep": step.sweep, "overrides": step.overrides,
                      "dir": str(self.sweep_dir(step.sweep_id)), "conf": self._conf, "run_code": code_hash(),
-                     "sweep_code": self._sweep_code})
+                     "loops_code": installed_loops_hash(), "sweep_code": self._sweep_code})
 
     def report_fingerprint(self, step: Step) -> str:
         if self._report_code is None:

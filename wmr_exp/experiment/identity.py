@@ -75,6 +75,16 @@ def run_code_hash(cfg: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def installed_loops_hash() -> str:
+    """sha256 over the sources of every loop installed from outside wmr_exp (entry points), for
+    fingerprints that cannot tell which loops a step selects ("" when there are none)."""
+    from ..core.controllers.registry import all_loops, is_builtin, loop_source_hash
+
+    loops = [lp for lp in all_loops() if not is_builtin(lp)]
+    text = "".join(f"\0{lp.part}\0{lp.name}\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
+    return hashlib.sha256(text.encode()).hexdigest() if loops else ""
+
+
 def external_loop_provenance(cfg: dict) -> dict[str, str]:
     """Provenance of the loops from outside wmr_exp ``cfg`` selects: loop_outer / loop_inner =
     "NAME (MODULE, sha256 HASH of its package's sources)"."""
