@@ -101,8 +101,8 @@ def find(part: str, name, module: str | None = None):
             raise LoopError("module", module, "must be the dotted name of a Python module")
         import_loop_module(module)
         loop = _LOOPS[part].get(name)
-        if loop is None or loop.module != module:
-            here = sorted(n for n, lp in _LOOPS[part].items() if lp.module == module)
+        if loop is None or not _within(loop.module, module):
+            here = sorted(n for n, lp in _LOOPS[part].items() if _within(lp.module, module))
             raise LoopError("kind", name, f"module {module} defines no {part} loop of that name"
                                           f" (it defines: {', '.join(here) or 'none'})")
         return loop
@@ -113,6 +113,11 @@ def find(part: str, name, module: str | None = None):
         raise LoopError("kind", name, f"allowed: {', '.join(available(part))} (a loop of your own: "
                                       f"set controller.{part}.module to the module that defines it)")
     return _LOOPS[part][name]
+
+
+def _within(loop_module: str, module: str) -> bool:
+    """Whether a loop defined in ``loop_module`` comes with importing ``module`` (it or a submodule)."""
+    return loop_module == module or loop_module.startswith(module + ".")
 
 
 def loop_sources(loop) -> dict[str, Path]:
