@@ -21,7 +21,7 @@ output:
 sweep:
   name: null              # set by conf/sweep/NAME.yaml (python -m wmr_exp +sweep=NAME)
   report: true            # render report.html / report.pdf when a multirun ends
-  presets: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc   # the controller presets compared
+  presets: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc,classic_smc_bl,super_twisting   # the presets compared
   # sweep.controllers, what the sweep files sweep, is set by conf/controllers/ (controllers=...)
 
 cache:

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from sweep_util import ROOT, cli
-from wmr_exp.core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from wmr_exp.core.controllers.registry import all_loops
 from wmr_exp.experiment.compose import CONF_DIR, compose_plain
 from wmr_exp.experiment.config import ConfigError, validate
 from wmr_exp.experiment.sweep.plan import plan_jobs
@@ -29,7 +29,7 @@ TUNE = ["+tune=classic_smc", SWEEPER]
 
 
 def _loops():
-    return [("outer", k, c) for k, c in OUTER_PARAMS.items()] + [("inner", k, c) for k, c in INNER_PARAMS.items()]
+    return [(loop.part, loop.name, loop.params) for loop in all_loops()]
 
 
 def test_search_ranges_lie_inside_each_fields_bounds():
@@ -157,11 +157,11 @@ def test_main_effects_of_an_additive_design():
 
 def test_factorial_sweep_crosses_every_outer_with_every_inner_loop():
     jobs, _ = plan_jobs(["+sweep=factorial"])
-    outers = {p.stem for p in (CONF_DIR / "controller" / "outer").glob("*.yaml")}
-    inners = {p.stem for p in (CONF_DIR / "controller" / "inner").glob("*.yaml")}
+    outers = {lp.name for lp in all_loops() if lp.part == "outer"}
+    inners = {lp.name for lp in all_loops() if lp.part == "inner"}
     pairs = {(next(o for o in j if o.startswith("controller/outer=")).split("=")[1],
               next(o for o in j if o.startswith("controller/inner=")).split("=")[1]) for j in jobs}
-    assert "ideal" in inners and pairs == {(o, i) for o in outers for i in inners}
+    assert {"ideal", "super_twisting"} <= inners and pairs == {(o, i) for o in outers for i in inners}
     cfg = compose_plain(["+sweep=factorial", "controller/outer=kanayama", "controller/inner=ideal"])
     assert cfg["controller"]["name"] == "kanayama+ideal"
 

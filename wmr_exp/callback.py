@@ -21,17 +21,6 @@ from .names import REPORT_HTML, REPORT_PDF, SUMMARY
 STATE: dict = {}
 
 
-def warm_compiled_core(ideal: bool = False) -> None:
-    """Compile (or load) the Numba engine once here, so workers load it from the cache;
-    the kinematic engine too when ``ideal`` (some job uses the ideal inner loop)."""
-    from .experiment.config import validate
-    from .core.simulate import simulate
-
-    for inner in ("asmc", "ideal") if ideal else ("asmc",):
-        simulate(*validate({"controller": {"outer": {"kind": "paper"}, "inner": {"kind": inner}},
-                            "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
-
-
 def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
     """The sweep's name (its sweep file's, else the folder's) and whether to render a report."""
     node = config.get("sweep") or {}
@@ -98,11 +87,8 @@ class SweepCallback(Callback):
         name, report = sweep_settings(config, sweep_dir)
         if config.get("tune"):  # a tuning study: Optuna's trials, each a job
             total = int(config.tune.n_trials)
-            warm_compiled_core(ideal=config.controller.inner.kind == "ideal")
         else:
-            jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
-            total = len(jobs)
-            warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
+            total = len(expand(sweep_params(config), list(config.hydra.overrides.task)))
         STATE.update(sweep_dir=sweep_dir, name=name, report=report, tune=bool(config.get("tune")))
         STATE["progress"] = Progress(sweep_dir, total, name).start()
 

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException, MissingConfigException
@@ -16,6 +17,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ..names import non_run_override_keys
 from .config import ConfigError
+from ..core.controllers.registry import all_loops, is_builtin
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
@@ -29,11 +31,24 @@ if not OmegaConf.has_resolver("wmr_with_tuned"):
     OmegaConf.register_new_resolver("wmr_with_tuned", lambda presets: ",".join(
         f"{p},tuned/{p}" for p in (x.strip() for x in str(presets).split(",")) if p))
 if not OmegaConf.has_resolver("wmr_loops"):
-    # conf/sweep/factorial.yaml: every option of controller/outer or controller/inner
-    OmegaConf.register_new_resolver("wmr_loops", lambda part: ",".join(
-        sorted(p.stem for p in (CONF_DIR / "controller" / str(part)).glob("*.yaml"))))
+    # conf/sweep/factorial.yaml: every registered outer or inner loop
+    OmegaConf.register_new_resolver("wmr_loops", lambda part: ",".join(available(str(part))))
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario", "metrics",
           "sweep", "tune", "controllers")
+
+
+def register_loop_configs() -> None:
+    """The options of controller/outer and controller/inner: one config node per registered
+    loop (built-in or installed with an entry point), generated from its parameter dataclass,
+    so its defaults are written once, in the dataclass. A loop from outside wmr_exp also
+    records its ``module``, so a config names the code it needs."""
+    store = ConfigStore.instance()
+    for loop in all_loops():
+        node = {"kind": loop.name, **({} if is_builtin(loop) else {"module": loop.module}), **loop.defaults()}
+        store.store(group=f"controller/{loop.part}", name=loop.name, node=node, provider="wmr_exp")
+
+
+register_loop_configs()
 
 
 def group_options(group: str) -> list[str]:

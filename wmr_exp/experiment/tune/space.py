@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ...core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from ...core.controllers.registry import LoopError, find
 from ..config import ConfigError
 
 
@@ -26,9 +26,13 @@ class Gain:
             self.low - slack <= value <= self.high + slack
 
 
-def loop_gains(part: str, kind: str) -> list[Gain]:
-    """Every gain of the ``part`` ("outer"/"inner") loop ``kind`` that declares a search range."""
-    cls = (OUTER_PARAMS if part == "outer" else INNER_PARAMS)[kind]
+def loop_gains(part: str, kind: str, module: str | None = None) -> list[Gain]:
+    """Every gain of the ``part`` ("outer"/"inner") loop ``kind`` that declares a search range
+    (a loop of one's own, from ``module``, too)."""
+    try:
+        cls = find(part, kind, module).params
+    except LoopError as exc:
+        raise ConfigError(f"controller.{part}.{exc.key}", exc.value, exc.allowed) from None
     out = []
     for f in fields(cls):
         search = f.metadata.get("search")
@@ -44,11 +48,9 @@ def search_space(cfg: dict) -> dict[str, Gain]:
     gains minus ``tune.fixed`` (structural choices a preset keeps, e.g. no boundary layer)."""
     ctrl = cfg.get("controller") or {}
     gains = {}
-    for part, registry in (("outer", OUTER_PARAMS), ("inner", INNER_PARAMS)):
-        kind = (ctrl.get(part) or {}).get("kind")
-        if kind not in registry:
-            raise ConfigError(f"controller.{part}.kind", kind, f"allowed: {', '.join(registry)}")
-        gains.update({g.key: g for g in loop_gains(part, kind)})
+    for part in ("outer", "inner"):
+        node = ctrl.get(part) or {}
+        gains.update({g.key: g for g in loop_gains(part, node.get("kind"), node.get("module"))})
     fixed = ((cfg.get("tune") or {}).get("fixed")) or []
     for key in fixed:
         if key not in gains:

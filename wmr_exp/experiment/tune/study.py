@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..compose import CONF_DIR, _PARSER, compose_plain
-from ..config import ConfigError, validate
+from ..config import ConfigError, compile_check, validate
 from .protocol import RESERVED, SWEEPER, tune_config
 from .space import check_inside, search_space
 from .trial import train_overrides
@@ -42,7 +42,7 @@ def validate_study(overrides: list[str]) -> int:
     """Check a ``+tune=NAME`` command before it starts; return the number of trials.
 
     Every training run's config is validated, with every gain at its default and at both ends
-    of its range; the command line may not sweep (the sampler chooses the gains) nor set a key
+    of its range, and the controller's engine compiled; the command line may not sweep (the sampler chooses the gains) nor set a key
     that the training set fixes."""
     for o in _PARSER.parse_overrides(list(overrides)):
         key = o.key_or_group.lstrip("+~")
@@ -60,8 +60,10 @@ def validate_study(overrides: list[str]) -> int:
     space = search_space(cfg)
     check_inside(cfg, space)  # the preset's gains: the default is a point of the space
     runs = tc.train_runs
-    for _, extra, seed in runs:
-        validate(compose_plain(train_overrides(overrides, extra, seed)))
+    for i, (_, extra, seed) in enumerate(runs):
+        run_cfg, _ = validate(compose_plain(train_overrides(overrides, extra, seed)))
+        if i == 0:
+            compile_check(run_cfg)  # the controller's engine, compiled once here, loaded by the trials
     _, extra, seed = runs[0]
     for key, g in space.items():
         for value in (g.low, g.high):
