@@ -17,7 +17,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ..names import non_run_override_keys
 from .config import ConfigError
-from ..core.controllers.registry import all_loops, is_builtin
+from ..core.controllers.registry import all_loops, available, is_builtin
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
