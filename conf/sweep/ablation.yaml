@@ -1,12 +1,17 @@
 # @package _global_
-# Plain vs dead-zone vs frozen adaptation under measurement noise, long enough to show drift.
+# Plain vs dead-zone vs frozen adaptation under measurement noise, long enough to show drift,
+# over the dead-zone width iota (controller.inner.iota; only paper_deadzone uses it: the other
+# two are the same runs on every iota and stand as references). Drawn noise levels and q(0).
 defaults:
+  - override /scenario: drawn
   - override /hydra/launcher: joblib
 sweep:
   name: ablation
   report: true
 sim:
   duration: 60.0
+output:
+  mcap: false
 hydra:
   mode: MULTIRUN
   sweep:
@@ -15,4 +20,5 @@ hydra:
     params:
       controller: paper,paper_deadzone,no_adapt
       disturbance: measurement_noise
-      seed: 0,1,2
+      controller.inner.iota: 0.005,0.01,0.02,0.05,0.1
+      seed: range(10)

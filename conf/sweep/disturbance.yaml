@@ -1,10 +1,21 @@
 # @package _global_
-# Every controller preset under every disturbance kind, on the paper's circle, 3 seeds.
+# The main job: every controller preset on the paper's circle, without a disturbance, under six
+# disturbance kinds and one combination, as evidence: every scenario stochastic (each seed
+# draws the disturbance's parameters from their ranges and q(0) around the paper's), 13 seeds
+# (the fewest with which Holm-corrected p < 0.05 is reachable over the report's ~140 tests:
+# 2^-12 x 144 = 0.035), 60 s (long enough for the plain adaptation's drift to show). The other
+# kinds (constant, payload, friction) are in +sweep=stress. No MCAP (timeseries.parquet has
+# every sample; re-run one run with output.mcap=true to view it in Foxglove).
 defaults:
+  - override /scenario: drawn
   - override /hydra/launcher: joblib
 sweep:
   name: disturbance
   report: true
+sim:
+  duration: 60.0
+output:
+  mcap: false
 hydra:
   mode: MULTIRUN
   sweep:
@@ -12,5 +23,5 @@ hydra:
   sweeper:
     params:
       controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
-      disturbance: none,constant,sinusoidal,step,random,param_mismatch,payload,friction,measurement_noise,saturation
-      seed: 0,1,2
+      disturbance: none,step,sinusoidal,random,param_mismatch,measurement_noise,saturation,[step,random,param_mismatch]
+      seed: range(13)

@@ -5,6 +5,8 @@ OK, LOST, DIVERGED, FAILED = "ok", "lost", "diverged", "failed"
 STATUSES = (OK, LOST, DIVERGED, FAILED)
 #: Runs that simulated to their end or to the sample that diverged: complete, reusable.
 FINISHED = (OK, LOST, DIVERGED)
+#: Runs that reached the end of their horizon: their metrics are numbers.
+COMPLETE = (OK, LOST)
 
 #: What a run records about its scenario besides its metrics (SimResult.info), with the dtype
 #: of its column in metrics.parquet: whether a seed changes the run, the earliest disturbance

@@ -11,23 +11,34 @@ import pandas as pd
 
 from ..core.metrics import METRIC_UNITS
 from .load import Sweep, finite, one_line, run_config, run_provenance
-from .stats import MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, ScenarioStats, min_p, pairs_needed
+from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
+                    pairs_needed)
 
 MAX_LISTED = 200  # failed/diverged runs listed by name
 
 METRIC_TITLES = {
+    "iae_pos_post": "IAE pos. after T_tr", "peak_err_post": "peak error after T_tr", "onset_peak": "onset peak",
+    "recovery_time": "recovery time", "chatter_rms": "chatter RMS", "control_effort": "control effort",
+    "switch_rate": "switch rate", "xi_drift": "ξ̂ drift",
     "iae_pos": "IAE pos.", "itae_pos": "ITAE pos.", "conv_time": "conv. time", "reach_time": "reach time",
     "ss_err_pos": "s.s. error", "chattering_tv": "chatter TV", "chattering_hf": "chatter HF",
-    "energy": "energy", "peak_torque": "peak torque",
+    "peak_torque": "peak torque",
 }
 METRIC_HELP = {
+    "iae_pos_post": "sum of e_pos dt over W = [T_tr, T), after the start-up transient",
+    "peak_err_post": "max e_pos over W", "onset_peak": "max e_pos within the onset window after the "
+    "disturbance onset, minus e_pos at the onset (n/a: no onset)",
+    "recovery_time": "first t - t_on from which e_pos stays within tol_pos to the end (n/a: no onset)",
+    "chatter_rms": "RMS over W of the torque above the cut-off (zero-phase Butterworth high-pass, order 4)",
+    "control_effort": "sum ||tau||^2 dt over the run", "switch_rate": "sign changes of tau_(k+1) - tau_k per "
+    "second over W, mean of the wheels", "xi_drift": "||xi_hat(T) - xi_hat(T/2)|| / (T/2)",
     "iae_pos": "sum |e_pos| dt", "itae_pos": "sum t |e_pos| dt",
     "conv_time": "first t from which e_pos and |theta_e| stay within tolerance to the end",
     "reach_time": "first t from which ||s|| stays within tolerance to the end",
     "ss_err_pos": "RMS of e_pos over the last 20 %",
     "chattering_tv": "torque total variation per second over the second half",
     "chattering_hf": "share of the torque power above 50 Hz over the second half",
-    "energy": "sum ||tau||^2 dt", "peak_torque": "max |tau_i|",
+    "peak_torque": "max |tau_i|",
 }
 
 
@@ -94,15 +105,19 @@ def summary(sweep: Sweep) -> dict:
     bad = df[df["status"] != "ok"].sort_values(["status", "run_dir"], kind="stable")
     rows = []
     for _, r in bad.head(MAX_LISTED).iterrows():
+        t = r.get("t_diverge", math.nan)
         if r["status"] == "diverged":
-            t = r.get("t_diverged", math.nan)
             reason = (f"diverged at t = {fmt(t)} s: the state left the divergence limit" if finite(t)
                       else "diverged")
+        elif r["status"] == "lost":
+            reason = (f"lost from t = {fmt(t)} s: e_pos stayed above metrics.lost_pos to the end" if finite(t)
+                      else "lost")
         else:
             reason = one_line(r.get("error", "") or "") or "no message recorded"
         rows.append({"run_dir": r["run_dir"], "controller": r["controller_label"], "scenario": r["scenario"],
                      "seed": "" if pd.isna(r["seed"]) else int(r["seed"]), "status": r["status"], "reason": reason})
-    return {"n_runs": len(df), "ok": counts.get("ok", 0), "diverged": counts.get("diverged", 0),
+    return {"n_runs": len(df), "ok": counts.get("ok", 0), "lost": counts.get("lost", 0),
+            "diverged": counts.get("diverged", 0),
             "failed": counts.get("failed", 0), "swept": swept, "fixed": sweep.fixed, "bad": rows,
             "bad_more": max(0, len(bad) - MAX_LISTED), "n_controllers": len(sweep.controllers),
             "n_scenarios": len(sweep.scenarios), "n_seeds": len(sweep.seeds)}
@@ -183,52 +198,70 @@ def _cell(cell) -> dict:
         ci = "" if cell.n_inf == cell.n else f"{cell.n_inf}/{cell.n} never"
     else:
         main = fmt(cell.mean)
-        if not finite(cell.half):
+        if cell.single:
+            ci = "n = 1 (one run)"
+        elif not (finite(cell.lo) and finite(cell.hi)):
             ci = f"n = {cell.n}"
-        elif cell.half <= 1e-9 * abs(cell.mean):  # the same on every seed up to rounding
-            ci = "± 0"
         else:
-            ci = f"± {fmt(cell.half, 2)}"
+            ci = f"[{fmt(cell.lo, 3)}, {fmt(cell.hi, 3)}]"
     return {"main": main, "ci": ci, "best": cell.best, "mean": attr(cell.mean), "lo": attr(cell.lo),
-            "hi": attr(cell.hi), "half": attr(cell.half), "n": cell.n}
+            "hi": attr(cell.hi), "n": cell.n, "single": int(cell.single)}
 
 
-def _test_cell(t) -> dict:
+def _test_cell(t, unit: str) -> dict:
     if t.n == 0:
-        text, sub = "no finite pairs", ""
+        text, sub = "no pairs", ""
     elif t.n < MIN_PAIRS:
         text, sub = f"too few seeds (n = {t.n})", ""
     else:
         text = f"p = {fmt(t.p, 3)}"
-        sub = f"r = {t.r:+.2f}" if finite(t.r) else ""
+        sub = f"p_Holm = {fmt(t.p_holm, 3)}" if finite(t.p_holm) else ""
+        if finite(t.r):
+            sub += f", r = {t.r:+.2f}"
     delta = ""
-    if finite(t.median_diff):
-        delta = f"Δ̃ {fmt(t.median_diff, 3)}"
+    if t.median_diff == t.median_diff:  # not NaN
+        delta = f"Δ̃ {fmt(t.median_diff, 3)} {unit}".rstrip()
+        if finite(t.lo):
+            delta += f" [{fmt(t.lo, 3)}, {fmt(t.hi, 3)}]"
         if finite(t.rel_diff):
             pct = 100 * t.rel_diff
             delta += f" ({pct:+.0f} %)" if abs(pct) >= 10 else f" ({pct:+.2g} %)"
-    return {"text": text, "sub": sub, "p": attr(t.p), "r": attr(t.r), "n": t.n, "delta": delta,
-            "note": t.note, "significant": finite(t.p) and t.p < SIGNIFICANCE}
+    note = t.note
+    if t.n_worst:
+        note = (note + "; " if note else "") + f"{t.n_worst} pair(s) with one side diverged (counted as worst)"
+    return {"text": text, "sub": sub, "p": attr(t.p), "p_holm": attr(t.p_holm), "r": attr(t.r), "n": t.n,
+            "delta": delta, "median_diff": attr(t.median_diff), "diff_lo": attr(t.lo), "diff_hi": attr(t.hi),
+            "note": note, "significant": t.significant}
 
 
-def test_note(st: ScenarioStats) -> str:
+def test_note(st: ScenarioStats, family: Family) -> str:
     n = st.max_pairs
     if REFERENCE not in st.controllers:
         return f"No {REFERENCE} controller in this scenario: no paired tests."
     if len(st.controllers) == 1:
         return f"Only {REFERENCE} in this scenario: nothing to compare."
+    if not st.stochastic:
+        return ("Deterministic scenario: every seed gives the same run, so each controller is shown once "
+                "(n = 1) and nothing is tested.")
+    if REFERENCE in st.copies:
+        return (f"{REFERENCE}'s runs are the same on every seed here (one run): no paired tests on copies.")
+    copies = [c for c in st.copies if c != REFERENCE]
+    extra = (f" {', '.join(copies)}: the same run on every seed (n = 1), not tested." if copies else "")
     if n < MIN_PAIRS:
         return (f"Too few seeds for a test: at most {n} paired seed(s) per controller. The signed-rank test is not "
                 f"run below {MIN_PAIRS} pairs, and p < {SIGNIFICANCE:g} needs at least {pairs_needed()} pairs "
-                f"that differ.")
-    if min_p(n) > SIGNIFICANCE:
+                f"that differ.{extra}")
+    if min_p(n) * max(family.size, 1) >= SIGNIFICANCE:
         return (f"Too few seeds for a significant result: with {n} paired seeds the smallest two-sided p a "
-                f"signed-rank test can give is {min_p(n):.3g} > {SIGNIFICANCE:g} (at least {pairs_needed()} pairs "
-                f"are needed), so these p-values cannot show a difference; they are listed for completeness.")
-    return f"{n} paired seeds; p < {SIGNIFICANCE:g} in bold."
+                f"signed-rank test can give is {min_p(n):.3g}, and Holm's correction over the report's "
+                f"{family.size} tests needs p < {SIGNIFICANCE / max(family.size, 1):.3g} for the first of them "
+                f"(at least {pairs_needed(SIGNIFICANCE, max(family.size, 1))} pairs), so none of these can be "
+                f"significant; they are listed for completeness.{extra}")
+    return (f"{n} paired seeds; significant after Holm's correction over the report's {family.size} tests "
+            f"(p_Holm < {SIGNIFICANCE:g}) in bold.{extra}")
 
 
-def scenario_tables(st: ScenarioStats, colors: dict) -> dict:
+def scenario_tables(st: ScenarioStats, colors: dict, family: Family) -> dict:
     rows = []
     for c in st.controllers:
         cells = [{"metric": m, **_cell(st.table[c][m])} for m in TABLE_METRICS]
@@ -236,14 +269,30 @@ def scenario_tables(st: ScenarioStats, colors: dict) -> dict:
                   "best": c in st.worst_best[m]} for m in TABLE_METRICS]
         rows.append({"controller": c, "color": hex_color(colors[c]), "counts": st.counts[c], "cells": cells,
                      "worst": worst})
-    tests = [{"controller": c, "cells": [{"metric": m, **_test_cell(by_metric[m])} for m in TABLE_METRICS]}
+    tests = [{"controller": c, "cells": [{"metric": m, **_test_cell(by_metric[m], METRIC_UNITS.get(m, ""))}
+                                         for m in TEST_METRICS]}
              for c, by_metric in st.tests.items()]
-    return {"rows": rows, "tests": tests, "test_note": test_note(st), "has_tests": bool(tests)}
+    drawn = ", ".join(f"{k} {fmt(lo, 3)}…{fmt(hi, 3)}" for k, (lo, hi) in st.drawn.items())
+    return {"rows": rows, "tests": tests, "test_note": test_note(st, family), "has_tests": bool(tests),
+            "stochastic": st.stochastic, "drawn": drawn}
 
 
-def metric_headers() -> list[dict]:
+def family_note(family: Family) -> str:
+    """One sentence on the report's family of tests."""
+    if not family.size:
+        return "No paired test in this report (no stochastic scenario with the reference and another controller)."
+    sig = (f"{family.significant} of them reach p_Holm < {SIGNIFICANCE:g} (smallest p_Holm = "
+           f"{fmt(family.best_holm, 3)})" if family.significant else
+           f"none of them reaches p_Holm < {SIGNIFICANCE:g}: the smallest raw p is {fmt(family.best_p, 3)}, "
+           f"its Holm-adjusted value {fmt(family.best_holm, 3)}")
+    return (f"Family of tests: {family.size} paired Wilcoxon tests in this report (every stochastic scenario × "
+            f"controller × tested metric: {', '.join(TEST_METRICS)}), corrected together by Holm's method; "
+            f"{sig}.")
+
+
+def metric_headers(metrics=TABLE_METRICS) -> list[dict]:
     return [{"key": m, "title": METRIC_TITLES[m], "unit": METRIC_UNITS.get(m, ""), "help": METRIC_HELP[m]}
-            for m in TABLE_METRICS]
+            for m in metrics]
 
 
 # --------------------------------------------------------------------------- provenance

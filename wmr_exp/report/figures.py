@@ -22,6 +22,8 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from ..core.status import COMPLETE
+
 
 def metric_units() -> dict[str, str]:
     # imported when needed: the figure workers do without scipy (which core.metrics imports)
@@ -336,7 +338,7 @@ BOX_PRINT_PNG_RUNS = 300
 
 
 def fig_boxplots(df: pd.DataFrame, controllers: list[str], metrics, col) -> Fig | None:
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"].isin(COMPLETE)]
     if ok.empty:
         return None
     ncol = 3
@@ -371,14 +373,14 @@ def fig_boxplots(df: pd.DataFrame, controllers: list[str], metrics, col) -> Fig 
     for ax in axes[len(metrics):]:
         ax.set_axis_off()
     return finish(fig, "boxplots", "Main metrics by controller",
-                  "Boxplots over every finished run (all scenarios and seeds) of each controller; "
+                  "Boxplots over every run that reached its horizon (status ok or lost; all scenarios and seeds) of each controller; "
                   "log scale where the values span more than two decades; 'never' (∞) values left out.",
                   print_png=len(df) > BOX_PRINT_PNG_RUNS)
 
 
 def fig_heatmap(df: pd.DataFrame, controllers: list[str], columns: list[str], column_key: str, metric: str,
                 key: str) -> Fig:
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"].isin(COMPLETE)]
     table = (ok.groupby(["controller_label", column_key])[metric].mean()
              .unstack(column_key).reindex(index=controllers, columns=columns))
     vals = table.to_numpy(dtype=float)

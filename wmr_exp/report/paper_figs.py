@@ -28,7 +28,7 @@ CAPTIONS = {
 
 def pick_run(df: pd.DataFrame) -> pd.Series | None:
     """The run the figures come from: controller paper, disturbance sinusoidal if there is one."""
-    ok = df[(df["controller_label"] == "paper") & df["status"].isin(["ok", "diverged"])]
+    ok = df[(df["controller_label"] == "paper") & df["status"].isin(["ok", "lost", "diverged"])]
     if ok.empty:
         return None
     if "disturbance" in ok:

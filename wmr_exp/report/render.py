@@ -18,17 +18,17 @@ import jinja2
 
 from . import figures as F
 from . import jobs as J
-from .content import (controller_configs, fmt, metric_headers, notes, provenance, scenario_tables, slugify,
-                      summary)
+from .content import (controller_configs, family_note, fmt, metric_headers, notes, provenance, scenario_tables,
+                      slugify, summary)
 from ..io.run_files import atomic_write_bytes
 from .load import SeriesError, Sweep, load_sweep, read_series
 from .paper_figs import paper_figures, pick_run
-from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, TABLE_METRICS, all_scenarios
+from .stats import ALPHA_CVAR, BOX_METRICS, MIN_PAIRS, N_RESAMPLES, REFERENCE, TEST_METRICS, all_scenarios
 
 TEMPLATE_DIR_ENV = "WMR_EXP_REPORT_TEMPLATES"
 MAX_FIGURE_SCENARIOS = 12   # per-run figures for at most this many scenarios (the cost stays bounded)
 PRINT_PNG_FROM = 4          # from this many scenarios with figures on, the PDF gets their PNG copies
-HEATMAP_METRICS = ("iae_pos", "chattering_tv", "energy")
+HEATMAP_METRICS = ("iae_pos_post", "chatter_rms", "control_effort")
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
 
@@ -36,7 +36,7 @@ PAPER_SWEEP = "paper"
 def scenario_jobs(sweep: Sweep, colors: dict) -> list[J.ScenarioJob]:
     """One figure job per scenario shown (the first MAX_FIGURE_SCENARIOS)."""
     df = sweep.df
-    usable = df[df["status"].isin(["ok", "diverged"])].sort_values(["seed", "run_dir"], kind="stable")
+    usable = df[df["status"].isin(["ok", "lost", "diverged"])].sort_values(["seed", "run_dir"], kind="stable")
     by = {key: g for key, g in usable.groupby(["scenario", "controller_label"], sort=False)}
     jobs = []
     shown = sweep.scenarios[:MAX_FIGURE_SCENARIOS]
@@ -92,10 +92,10 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     workers = J.Workers(str(sweep.root), jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats = all_scenarios(sweep)
+        scen_stats, family = all_scenarios(sweep)
         configs = controller_configs(sweep)
         with F.style():
-            box = F.fig_boxplots(sweep.df, sweep.controllers, TABLE_METRICS, colors)
+            box = F.fig_boxplots(sweep.df, sweep.controllers, BOX_METRICS, colors)
             heat, heat_note = heatmaps(sweep)
             paper = paper_section(sweep) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
         prov = provenance(sweep)
@@ -104,7 +104,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         workers.close()
     sections = []
     for i, st in enumerate(scen_stats):
-        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors),
+        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
                "figs": [], "fig_note": ""}
         if i < len(results):
             res = results[i]
@@ -127,6 +127,10 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "more_scenarios": max(0, len(sections) - MAX_FIGURE_SCENARIOS),
         "max_fig_scenarios": MAX_FIGURE_SCENARIOS,
         "metrics": metric_headers(),
+        "test_metrics": metric_headers(TEST_METRICS),
+        "family": family,
+        "family_note": family_note(family),
+        "n_resamples": N_RESAMPLES,
         "box": box,
         "heatmaps": heat,
         "heat_note": heat_note,

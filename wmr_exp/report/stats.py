@@ -1,19 +1,27 @@
-"""Statistics over seeds: mean with a t-based 95 % CI, CVaR, the paired Wilcoxon test vs ``paper``.
+"""Statistics over seeds (SPEC §6.2): bootstrap CIs, CVaR, paired Wilcoxon tests against
+``paper`` with Holm's correction over the report's family.
 
 Conventions (stated in the report too):
 
-* Means and CIs are over the seeds whose run finished (status ``ok``) and whose metric is
-  not NaN (NaN = not applicable). ``inf`` ("never", e.g. a convergence time) makes the
-  mean ``inf`` and the CI undefined; how many seeds were ``inf`` is kept.
-* CI: ``mean ± t_{0.975, n-1} · s / sqrt(n)`` (``scipy.stats.t``, ``scipy.stats.sem``);
-  none for ``n < 2``.
-* Worst case: CVaR at 0.9 of the metric over seeds (every metric here is
-  lower-is-better), the Rockafellar–Uryasev estimate on the empirical distribution;
-  a diverged seed counts as ``+inf``.
-* Paired test: two-sided ``scipy.stats.wilcoxon(x, x_paper)`` over the seeds both runs
-  finished with finite values, paired by seed (defaults: exact distribution for small n,
-  zero differences dropped). Effect size: the matched-pairs rank-biserial correlation
-  ``(W+ - W-) / (W+ + W-)`` of ``x - x_paper`` (-1: lower than ``paper`` on every seed).
+* A scenario is *stochastic* when a seed changes its run. That is decided from what the runs
+  wrote: their ``stochastic`` flag (a drawn disturbance, noise, mismatch or initial condition)
+  and, in any case, their metrics: a controller whose runs are identical on every seed is one
+  run, shown once (n = 1) with no CI and never tested. A scenario where that holds for every
+  controller is *deterministic*.
+* Means are over the seeds whose run reached the end of its horizon (status ``ok`` or
+  ``lost``) and whose metric is not NaN (NaN = not applicable). ``inf`` ("never", e.g. a
+  recovery time) makes the mean ``inf`` and the CI undefined; how many seeds were ``inf`` is
+  kept. CI of the mean: ``scipy.stats.bootstrap``, BCa, 95 %, 9,999 resamples, seeded.
+* Worst case: CVaR at 0.9 of the metric over seeds (every table metric is lower-is-better),
+  the Rockafellar–Uryasev estimate on the empirical distribution; a diverged seed is ``+inf``.
+* Paired test: two-sided ``scipy.stats.wilcoxon`` of ``x - x_paper`` over the seeds, paired by
+  seed (exact distribution for small n, zero differences dropped). A diverged run counts as
+  the worst value (``+inf``) of its seed; a pair where both diverged is a tie and dropped. The
+  rank test needs only the order, so ``±inf`` differences enter as the largest ranks. Effect:
+  the median paired difference, in the metric's unit, with its BCa CI; and the matched-pairs
+  rank-biserial correlation ``(W+ - W-) / (W+ + W-)`` (-1: lower than ``paper`` on every seed).
+* Holm's step-down correction over every test of the report (the family: all scenarios,
+  controllers and tested metrics); significance is ``p_Holm < 0.05``.
 """
 
 from __future__ import annotations
@@ -26,57 +34,102 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ..core.metrics import HEADLINE, METRIC_NAMES
+from ..core.status import COMPLETE, DIVERGED, FAILED, LOST, OK
+
 #: The comparison table's metrics, in column order; every one is lower-is-better.
-TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
+TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
+#: The metrics tested against the reference: the headline set (SPEC §6.1).
+TEST_METRICS = HEADLINE
 #: Metrics of the boxplots.
 BOX_METRICS = TABLE_METRICS
 REFERENCE = "paper"
 ALPHA_CVAR = 0.9
 MIN_PAIRS = 3          # below this no test is run at all
 SIGNIFICANCE = 0.05
+CONFIDENCE = 0.95
+N_RESAMPLES = 9999
+BOOT_SEED = 20200     # every bootstrap starts from this seed: the report is the same on every render
 
 
 def min_p(n: int) -> float:
-    """Smallest two-sided p the exact signed-rank test can give with n nonzero pairs."""
+    """Smallest two-sided p the exact signed-rank test can give with n nonzero pairs: 2 / 2^n."""
     return 2.0 ** (1 - n) if n > 0 else 1.0
 
 
-def pairs_needed() -> int:
+def pairs_needed(alpha: float = SIGNIFICANCE, family: int = 1) -> int:
+    """Fewest pairs with which the signed-rank test can reach ``p < alpha / family``."""
     n = 1
-    while min_p(n) > SIGNIFICANCE:
+    while min_p(n) * family >= alpha:
         n += 1
     return n
 
 
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjusted p-values (NaN entries are not tests: left NaN, not counted).
+
+    With the ``m`` p-values sorted, ``p_(1) <= ... <= p_(m)``, the adjusted value of the
+    ``i``-th is ``max_{j <= i} min(1, (m - j + 1) p_(j))``.
+    """
+    p = np.asarray(p, dtype=float)
+    out = np.full(p.shape, np.nan)
+    idx = np.flatnonzero(~np.isnan(p))
+    m = idx.size
+    if not m:
+        return out
+    order = idx[np.argsort(p[idx], kind="stable")]
+    adj = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    out[order] = np.maximum.accumulate(adj)
+    return out
+
+
+def bootstrap_ci(x, statistic=np.mean, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """BCa bootstrap CI of ``statistic`` of the sample ``x`` (``scipy.stats.bootstrap``, seeded).
+
+    Returns (nan, nan) for fewer than 3 values, non-finite values, or a degenerate sample
+    (all values equal: there is no spread to resample).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.size < 3 or not np.all(np.isfinite(x)) or np.all(x == x[0]):
+        return math.nan, math.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = stats.bootstrap((x,), statistic, n_resamples=N_RESAMPLES, confidence_level=confidence,
+                              method="BCa", vectorized=True, rng=np.random.default_rng(BOOT_SEED))
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (math.nan, math.nan)
+
+
+def _median(x, axis=-1):
+    return np.median(x, axis=axis)
+
+
 @dataclass
 class Cell:
-    """Mean ± CI of one metric over seeds."""
+    """Mean and its CI of one metric over seeds (or the single value of a run shown once)."""
 
     n: int = 0
     n_inf: int = 0
     mean: float = math.nan
-    half: float = math.nan   # CI half-width
     lo: float = math.nan
     hi: float = math.nan
+    single: bool = False     # the same run on every seed: one value, no CI
     best: bool = False
 
 
-def mean_ci(values) -> Cell:
+def mean_ci(values, single: bool = False) -> Cell:
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
-    n = int(x.size)
-    cell = Cell(n=n, n_inf=int(np.isinf(x).sum()))
-    if n == 0:
+    if single:
+        x = x[:1]
+    cell = Cell(n=int(x.size), n_inf=int(np.isinf(x).sum()), single=single)
+    if not x.size:
         return cell
     if cell.n_inf:
         cell.mean = float(np.mean(x)) if np.all(np.isposinf(x[np.isinf(x)])) else math.nan
         return cell
     cell.mean = float(np.mean(x))
-    if n >= 2:
-        sem = float(stats.sem(x))
-        cell.half = float(stats.t.ppf(0.975, n - 1) * sem) if sem > 0 else 0.0
-        cell.lo, cell.hi = cell.mean - cell.half, cell.mean + cell.half
+    cell.lo, cell.hi = bootstrap_ci(x)
     return cell
 
 
@@ -101,58 +154,102 @@ def cvar(values, alpha: float = ALPHA_CVAR) -> float:
 class Paired:
     """One controller against ``paper`` on one metric."""
 
-    n: int = 0              # pairs with finite values in both
+    n: int = 0              # pairs compared (both values known, not both diverged)
     n_nonzero: int = 0
+    n_worst: int = 0        # pairs where one side diverged (worst value)
     p: float = math.nan
+    p_holm: float = math.nan
     r: float = math.nan     # rank-biserial correlation of x - x_paper
     median_diff: float = math.nan
+    lo: float = math.nan    # BCa CI of the median difference
+    hi: float = math.nan
     rel_diff: float = math.nan  # median difference / |median of paper|
     note: str = ""
 
+    @property
+    def significant(self) -> bool:
+        return math.isfinite(self.p_holm) and self.p_holm < SIGNIFICANCE
+
 
 def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
-    """Wilcoxon signed-rank over the seeds (index) present and finite in both series."""
+    """Wilcoxon signed-rank of ``x - ref`` over the seeds (index) in both; ``+inf`` = diverged."""
     x, ref = x[~x.index.duplicated()], ref[~ref.index.duplicated()]  # one run per seed (scenarios ensure it)
-    both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float)
-    both = both[np.isfinite(both["x"]) & np.isfinite(both["ref"])].sort_index()
+    both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float).sort_index()
+    both = both[both["x"].notna() & both["ref"].notna()]
+    both = both[~(np.isposinf(both["x"]) & np.isposinf(both["ref"]))]  # both diverged / never: a tie
     out = Paired(n=len(both))
     if out.n == 0:
-        out.note = "no seed with a finite value in both"
+        out.note = "no seed with a value in both"
         return out
-    d = (both["x"] - both["ref"]).to_numpy()
+    with np.errstate(invalid="ignore"):
+        d = (both["x"] - both["ref"]).to_numpy()
+    if np.isnan(d).any():  # -inf vs -inf cannot occur (every metric is >= 0); guard anyway
+        d = d[~np.isnan(d)]
+        out.n = d.size
+    out.n_worst = int(np.isinf(d).sum())
     out.median_diff = float(np.median(d))
-    med_ref = float(np.median(both["ref"]))
-    out.rel_diff = out.median_diff / abs(med_ref) if med_ref != 0 else math.nan
+    ref_fin = both["ref"][np.isfinite(both["ref"])]
+    med_ref = float(np.median(ref_fin)) if len(ref_fin) else math.nan
+    out.rel_diff = out.median_diff / abs(med_ref) if med_ref and math.isfinite(med_ref) else math.nan
+    if not out.n_worst:
+        out.lo, out.hi = bootstrap_ci(d, _median)
     nz = d[d != 0]
     out.n_nonzero = int(nz.size)
     if out.n < MIN_PAIRS:
         out.note = f"too few seeds for a test (n = {out.n})"
         return out
-    if out.n_nonzero == 0:
-        out.p, out.r = 1.0, 0.0
-        out.note = "identical on every seed"
+    if out.n_nonzero == 0:  # no difference to rank: not a test (and not in the family)
+        out.r = 0.0
+        out.note = "identical on every seed: not tested"
         return out
-    ranks = stats.rankdata(np.abs(nz))
-    w_plus, w_minus = float(ranks[nz > 0].sum()), float(ranks[nz < 0].sum())
+    finite_abs = np.abs(nz[np.isfinite(nz)])
+    big = 2.0 * float(finite_abs.max()) + 1.0 if finite_abs.size else 1.0
+    ranked = np.where(np.isinf(nz), np.sign(nz) * big, nz)  # the same ranks, finite numbers
+    ranks = stats.rankdata(np.abs(ranked))
+    w_plus, w_minus = float(ranks[ranked > 0].sum()), float(ranks[ranked < 0].sum())
     out.r = (w_plus - w_minus) / (w_plus + w_minus)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        out.p = float(stats.wilcoxon(both["x"].to_numpy(), both["ref"].to_numpy()).pvalue)
+    out.p = signed_rank_p(ranked, ranks)
     if min_p(out.n_nonzero) > SIGNIFICANCE:
         out.note = f"too few seeds for p < {SIGNIFICANCE:g} (smallest possible p = {min_p(out.n_nonzero):.3g})"
     return out
+
+
+def _w_plus(signs, axis=-1, *, ranks):
+    return np.sum(ranks * (signs > 0), axis=axis)
+
+
+def signed_rank_p(d: np.ndarray, ranks: np.ndarray) -> float:
+    """Two-sided p of the signed-rank test of the nonzero differences ``d`` (their ``ranks``).
+
+    Without ties: ``scipy.stats.wilcoxon`` (exact for n <= 50). With ties (e.g. several diverged
+    seeds, all the worst) scipy runs its exact permutation test one sign pattern at a time; the
+    same test is done here by ``scipy.stats.permutation_test`` with the statistic ``W+`` vectorized
+    (the ranks of ``|d|`` do not change when signs flip): exact enumeration of the 2^n sign
+    patterns up to n = 16, 2^16 seeded random ones beyond.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if np.unique(ranks).size == ranks.size:
+            return float(stats.wilcoxon(d).pvalue)
+        res = stats.permutation_test((np.sign(d),), lambda s, axis: _w_plus(s, axis, ranks=ranks),
+                                     permutation_type="samples", vectorized=True, n_resamples=2 ** 16,
+                                     alternative="two-sided", rng=np.random.default_rng(BOOT_SEED))
+    return float(res.pvalue)
 
 
 @dataclass
 class ScenarioStats:
     name: str
     controllers: list[str]
-    counts: dict[str, dict[str, int]]                 # controller -> {runs, ok, diverged, failed}
+    counts: dict[str, dict[str, int]]                 # controller -> {runs, ok, lost, diverged, failed}
     table: dict[str, dict[str, Cell]]                 # controller -> metric -> Cell
     worst: dict[str, dict[str, float]]                # controller -> metric -> CVaR
     worst_best: dict[str, set[str]] = field(default_factory=dict)  # metric -> controllers with lowest CVaR
     tests: dict[str, dict[str, Paired]] = field(default_factory=dict)  # controller -> metric -> Paired
     max_pairs: int = 0
+    stochastic: bool = True
+    copies: list[str] = field(default_factory=list)   # controllers whose runs are the same on every seed
+    drawn: dict[str, tuple[float, float]] = field(default_factory=dict)  # drawn_* column -> (min, max) over seeds
 
 
 def _mark_best(values: dict[str, float]) -> set[str]:
@@ -164,39 +261,89 @@ def _mark_best(values: dict[str, float]) -> set[str]:
     return {k for k, v in finite.items() if v - low <= tol}
 
 
+def identical_runs(g: pd.DataFrame) -> bool:
+    """True when every run of ``g`` (one controller in one scenario) has the same status and
+    metrics: the seed did not change the run."""
+    if len(g) < 2:
+        return True
+    cols = [c for c in METRIC_NAMES if c in g]
+    vals = g[cols].to_numpy(dtype=float)
+    same = np.all((vals == vals[0]) | (np.isnan(vals) & np.isnan(vals[0])))
+    return bool(same and g["status"].nunique() == 1)
+
+
+def _per_seed(g: pd.DataFrame, metric: str) -> pd.Series:
+    """The metric of each seed's run for the paired test: +inf for a diverged run, none for a failed one."""
+    g = g[g["status"] != FAILED]
+    v = g[metric].astype(float).where(g["status"] != DIVERGED, np.inf)
+    return pd.Series(v.to_numpy(), index=g["seed"].to_numpy())
+
+
 def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> ScenarioStats:
     """Tables of one scenario (``df`` holds its rows only)."""
     present = [c for c in controllers if c in set(df["controller_label"])]
     counts, table, worst = {}, {}, {}
-    by_ctrl = {c: g for c, g in df.groupby("controller_label", sort=False)}
+    by_ctrl = {c: g.sort_values("seed", kind="stable") for c, g in df.groupby("controller_label", sort=False)}
+    flagged = ("stochastic" in df and df["stochastic"].notna().any()
+               and not bool(df["stochastic"].fillna(False).astype(bool).any()))
+    copies = [c for c in present if flagged or identical_runs(by_ctrl[c])]
     for c in present:
         g = by_ctrl[c]
         st = g["status"]
-        counts[c] = {"runs": len(g), "ok": int((st == "ok").sum()), "diverged": int((st == "diverged").sum()),
-                     "failed": int((st == "failed").sum())}
-        ok = g[st == "ok"]
-        table[c] = {m: mean_ci(ok[m]) for m in TABLE_METRICS}
-        tail = g[st.isin(["ok", "diverged"])]
-        worst[c] = {m: cvar(np.where(tail["status"] == "diverged", np.inf, tail[m])) for m in TABLE_METRICS}
+        counts[c] = {"runs": len(g), **{s: int((st == s).sum()) for s in (OK, LOST, DIVERGED, FAILED)}}
+        done = g[st.isin(COMPLETE)]
+        single = c in copies
+        table[c] = {m: mean_ci(done[m], single) for m in TABLE_METRICS}
+        tail = g[st.isin([*COMPLETE, DIVERGED])].head(1 if single else None)
+        worst[c] = {m: cvar(np.where(tail["status"] == DIVERGED, np.inf, tail[m])) for m in TABLE_METRICS}
     for m in TABLE_METRICS:  # a best needs something to beat
         for c in _mark_best({c: table[c][m].mean for c in present}):
             table[c][m].best = len(present) > 1
     worst_best = {m: _mark_best({c: worst[c][m] for c in present}) if len(present) > 1 else set()
                   for m in TABLE_METRICS}
-    out = ScenarioStats(name, present, counts, table, worst, worst_best)
-    if REFERENCE in by_ctrl:
+    stochastic = len(copies) < len(present)
+    drawn = {c[len("drawn_"):]: (float(df[c].min()), float(df[c].max())) for c in sorted(df.columns)
+             if c.startswith("drawn_") and df[c].notna().any()}
+    out = ScenarioStats(name, present, counts, table, worst, worst_best, stochastic=stochastic, copies=copies,
+                        drawn=drawn)
+    if REFERENCE in by_ctrl and stochastic and REFERENCE not in copies:
         ref = by_ctrl[REFERENCE]
-        ref = ref[ref["status"] == "ok"].set_index("seed")
         for c in present:
-            if c == REFERENCE:
+            if c == REFERENCE or c in copies:
                 continue
             g = by_ctrl[c]
-            g = g[g["status"] == "ok"].set_index("seed")
-            out.tests[c] = {m: paired_test(g[m], ref[m]) for m in TABLE_METRICS}
+            out.tests[c] = {m: paired_test(_per_seed(g, m), _per_seed(ref, m)) for m in TEST_METRICS}
             out.max_pairs = max([out.max_pairs, *(t.n for t in out.tests[c].values())])
     return out
 
 
-def all_scenarios(sweep) -> list[ScenarioStats]:
+@dataclass
+class Family:
+    """Every test of one report, corrected together (Holm)."""
+
+    size: int = 0
+    significant: int = 0
+    best_p: float = math.nan        # smallest raw p
+    best_holm: float = math.nan     # smallest Holm-adjusted p
+    needed_pairs: int = 0           # pairs with which the smallest possible p survives the correction
+
+
+def correct(scenarios: list[ScenarioStats]) -> Family:
+    """Holm over every p-value of the report; fills each test's ``p_holm``."""
+    tests = [t for st in scenarios for by_metric in st.tests.values() for t in by_metric.values()]
+    adj = holm([t.p for t in tests])
+    for t, a in zip(tests, adj):
+        t.p_holm = float(a)
+    size = int(np.sum(~np.isnan(adj)))
+    fam = Family(size=size, significant=sum(t.significant for t in tests))
+    if size:
+        fam.best_p = float(np.nanmin([t.p for t in tests]))
+        fam.best_holm = float(np.nanmin(adj))
+        fam.needed_pairs = pairs_needed(SIGNIFICANCE, size)
+    return fam
+
+
+def all_scenarios(sweep) -> tuple[list[ScenarioStats], Family]:
     groups = {s: g for s, g in sweep.df.groupby("scenario", sort=False)}
-    return [scenario_stats(groups[s], s, sweep.controllers) for s in sweep.scenarios if s in groups]
+    out = [scenario_stats(groups[s], s, sweep.controllers) for s in sweep.scenarios if s in groups]
+    return out, correct(out)

@@ -1,0 +1,20 @@
+# @package _global_
+# The frame-offset axis (SPEC §5): the same task moved in the world frame (the reference's
+# start and q(0) shifted by the same vector). Translation-invariant controllers give the same
+# errors at every offset; the paper's d_hat uses ||q|| and does not. Circle and line, 20 s.
+defaults:
+  - override /hydra/launcher: joblib
+sweep:
+  name: offset
+  report: true
+output:
+  mcap: false
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: outputs/sweeps/${sweep.name}
+  sweeper:
+    params:
+      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      trajectory: circle,line
+      scenario.offset_x: 0,1,3,10,30,100
