@@ -5,7 +5,8 @@
 
 Targets (issues 2-4): engine <= 0.8 us/step and >= 100x the plain numpy baseline; cold
 compile <= 2 s (cached after); wmr_exp.run on a 200 s horizon at the same speed end to end;
-default disturbance sweep <= 60 s with joblib on 2 cores; outputs <= 1 MB per run; sweep
+default disturbance sweep (520 runs of 60 s since issue 10) <= 150 s with its report on 2 cores;
+outputs <= 1 MB per 20 s run; sweep
 cost linear in the number of runs; a 1,000-run report in <= 30 s.
 """
 
@@ -179,7 +180,8 @@ def sweep_section(tmp: Path) -> Path:
     t_reuse = sweep(["+sweep=disturbance"], d)
     size = dir_bytes(d) / runs / 1e6
     print(f"sweep    default disturbance sweep, joblib on {os.cpu_count()} cores: {runs} runs in {t:.1f} s "
-          f"(target <= 60 s); re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
+          f"(target <= 150 s with the report); re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run "
+          f"of 60 s (target <= 1 MB per 20 s)")
     sizes, times = [], []
     for n_seeds, label in ((1, "1x"), (4, "4x"), (16, "16x")):
         seeds = ",".join(str(s) for s in range(n_seeds))

@@ -28,8 +28,9 @@ from scipy import stats
 from wmr_exp.report import ReportInputError, render_report
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
+TABLE_METRICS = ("iae_pos_post", "peak_err_post", "onset_peak", "recovery_time", "chatter_rms", "control_effort",
+                 "switch_rate", "xi_drift")
+TEST_METRICS = TABLE_METRICS[:6]  # the headline set (SPEC §6.1) is tested
 SECTION_TITLES = ("1. Summary", "2. Where the setup departs from the paper", "3. Results per scenario",
                   "4. Across scenarios", "Method", "Provenance")
 PAPER_CAPTIONS = ("Fig. 3. Circular track tracking.", "Fig. 4. Circular trajectory tracking error.",
@@ -104,14 +105,30 @@ def pdf_text(path: Path) -> str:
     return "\n".join(page.extract_text() or "" for page in pypdf.PdfReader(str(path)).pages)
 
 
-def expected_ci(values) -> tuple[float, float, int]:
-    """Mean and t-based 95 % half-width, computed here with numpy (ddof=1) and scipy.stats.t."""
+def expected_ci(values) -> tuple[float, float, float, int]:
+    """Mean and its 95 % BCa bootstrap CI, computed here with scipy.stats.bootstrap (the report's seed)."""
+    from wmr_exp.report.stats import BOOT_SEED
+
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     n = len(x)
     mean = float(np.mean(x))
-    half = float(stats.t.ppf(0.975, n - 1) * np.std(x, ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
-    return mean, half, n
+    if n < 3 or np.all(x == x[0]):
+        return mean, math.nan, math.nan, n
+    ci = stats.bootstrap((x,), np.mean, method="BCa", n_resamples=9999, confidence_level=0.95,
+                         rng=np.random.default_rng(BOOT_SEED)).confidence_interval
+    return mean, float(ci.low), float(ci.high), n
+
+
+def holm_by_hand(p: list[float]) -> list[float]:
+    """Holm's step-down adjustment written out: sorted p_(i) times (m - i + 1), running maximum, capped at 1."""
+    m = len(p)
+    order = sorted(range(m), key=lambda i: p[i])
+    out, running = [0.0] * m, 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        out[i] = running
+    return out
 
 
 def chromium(args: list[str], tmp: Path, timeout=120) -> subprocess.CompletedProcess:
@@ -154,12 +171,13 @@ def shared(tmp_path_factory, name: str, build) -> Path:
 
 
 def _sweep3(d):
-    make_sweep(d, "controller=paper,no_adapt,classic_smc", "disturbance=none,random", "seed=0,1,2", "sim.duration=3")
+    make_sweep(d, "controller=paper,no_adapt,classic_smc", "disturbance=none,random", "seed=0,1,2", "sim.duration=3",
+               "metrics.t_transient=1")
     assert not (d / "report.html").exists(), "sweep.report=false must not render the report"
     render_report(d)
 
 
-SMALL = ["controller=paper,no_adapt", "disturbance=random", "seed=0,1", "sim.duration=2",
+SMALL = ["controller=paper,no_adapt", "disturbance=random", "seed=0,1", "sim.duration=2", "metrics.t_transient=0.5",
          "sim.divergence_limit=3.05,10000"]
 
 
@@ -231,27 +249,36 @@ def test_comparison_table_matches_metrics(sweep3):
     checked_ci = 0
     for c in cells:
         scen = next(s for s, slug in ids.items() if c["table"] == f"cmp-{slug}")
-        rows = df[(df["disturbance"] == scen) & (df["controller"] == c["data-controller"]) & (df["status"] == "ok")]
+        rows = df[(df["disturbance"] == scen) & (df["controller"] == c["data-controller"])
+                  & df["status"].isin(["ok", "lost"])]
         x = rows[c["data-metric"]].to_numpy(dtype=float)
         x = x[~np.isnan(x)]
-        assert int(c["data-n"]) == len(x)
+        if scen == "none":  # deterministic: every seed gives the same run, shown once
+            assert not rows["stochastic"].any()
+            assert c["data-single"] == "1" and int(c["data-n"]) == min(1, len(x))
+            assert c["data-lo"] == "nan" and "n = 1" in c["text"] or not len(x)
+            x = x[:1]
+        else:
+            assert int(c["data-n"]) == len(x)
         if not len(x):
             assert c["text"].strip().startswith("–")
             continue
         if np.isinf(x).any():
             assert c["data-mean"] == "inf" and ("never" in c["text"] or "∞" in c["text"])
             continue
-        mean, half, n = expected_ci(x)
+        mean, lo, hi, n = expected_ci(x)
         assert float(c["data-mean"]) == pytest.approx(mean, rel=1e-12, abs=1e-300)
         assert c["text"].strip().startswith(f"{mean:.4g}" if mean != 0 else "0")
-        if n >= 2:
-            assert float(c["data-half"]) == pytest.approx(half, rel=1e-9, abs=1e-12 * abs(mean) + 1e-300)
-            assert float(c["data-lo"]) == pytest.approx(mean - half, rel=1e-9, abs=1e-300)
-            assert float(c["data-hi"]) == pytest.approx(mean + half, rel=1e-9, abs=1e-300)
-            if half > 1e-6 * abs(mean):
-                assert f"± {half:.2g}" in c["text"]
-                checked_ci += 1
+        if math.isfinite(lo):
+            assert float(c["data-lo"]) == pytest.approx(lo, rel=1e-12)
+            assert float(c["data-hi"]) == pytest.approx(hi, rel=1e-12)
+            assert lo <= mean <= hi
+            assert f"[{lo:.3g}, {hi:.3g}]" in c["text"]
+            checked_ci += 1
+        else:
+            assert c["data-lo"] == "nan"
     assert checked_ci >= 9, "the random disturbance should make some CIs non-trivial"
+    assert "± 0" not in html  # no CI over copies
 
 
 def test_best_mark_is_on_the_lowest_mean(sweep3):
@@ -259,7 +286,7 @@ def test_best_mark_is_on_the_lowest_mean(sweep3):
     html = (sweep3 / "report.html").read_text()
     ids = scenario_ids(html)
     cells = [c for c in parse_cells(html) if c["table"].startswith("cmp-")]
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"].isin(["ok", "lost"])]
     for scen, slug in ids.items():
         means = ok[ok["disturbance"] == scen].groupby("controller")[list(TABLE_METRICS)].mean()
         for m in TABLE_METRICS:
@@ -280,12 +307,16 @@ def test_best_mark_is_on_the_lowest_mean(sweep3):
 def test_wilcoxon_against_paper_matches_scipy(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     html = (sweep3 / "report.html").read_text()
-    slug = scenario_ids(html)["random"]
+    ids = scenario_ids(html)
+    assert not [c for c in parse_cells(html) if c["table"] == f"tests-{ids['none']}"], "copies are never tested"
+    assert "Deterministic scenario" in html
+    slug = ids["random"]
     cells = [c for c in parse_cells(html) if c["table"] == f"tests-{slug}"]
     assert {c["data-controller"] for c in cells} == {"no_adapt", "classic_smc"}
+    assert {c["data-metric"] for c in cells} == set(TEST_METRICS)
     rnd = df[(df["disturbance"] == "random") & (df["status"] == "ok")]
     ref = rnd[rnd["controller"] == "paper"].set_index("seed")
-    compared = 0
+    compared, family = 0, []
     for c in cells:
         other = rnd[rnd["controller"] == c["data-controller"]].set_index("seed")
         m = c["data-metric"]
@@ -297,8 +328,9 @@ def test_wilcoxon_against_paper_matches_scipy(sweep3):
         x = other.loc[seeds, m].to_numpy(float)
         y = ref.loc[seeds, m].to_numpy(float)
         d = x - y
+        assert float(c["data-median-diff"]) == pytest.approx(np.median(d), rel=1e-12, abs=1e-300)
         if not np.any(d != 0):
-            assert float(c["data-p"]) == 1.0
+            assert c["data-p"] == "nan"  # nothing to rank: not a test
             continue
         p = stats.wilcoxon(x, y).pvalue
         assert float(c["data-p"]) == pytest.approx(p, rel=1e-12)
@@ -307,8 +339,13 @@ def test_wilcoxon_against_paper_matches_scipy(sweep3):
         r = stats.rankdata(np.abs(nz))
         rb = (r[nz > 0].sum() - r[nz < 0].sum()) / r.sum()
         assert float(c["data-r"]) == pytest.approx(rb, abs=1e-12)
+        family.append((c, p))
         compared += 1
-    assert compared >= 10
+    assert compared >= 8
+    # Holm over the report's family (here: the random scenario's tests only)
+    for (c, _), adj in zip(family, holm_by_hand([p for _, p in family])):
+        assert float(c["data-p-holm"]) == pytest.approx(adj, rel=1e-12)
+    assert f"Family of tests: {len(family)} paired Wilcoxon tests" in htmllib.unescape(html)
     # 3 seeds cannot give p < 0.05: the report says so in words
     assert "Too few seeds for a significant result" in html
 
@@ -328,6 +365,9 @@ def test_worst_case_cvar(sweep3):
         x = df[(df["disturbance"] == "random") & (df["controller"] == ctrl)][m].to_numpy(float)
         x = x[~np.isnan(x)]
         # 3 seeds: the upper 10 % tail is the worst seed
+        if not len(x):
+            assert c["data-value"] == "nan"
+            continue
         assert num(c["data-value"]) == pytest.approx(np.max(x), rel=1e-12)
 
 
@@ -336,12 +376,12 @@ def test_too_few_seeds_is_said_plainly(small):
     assert "Too few seeds for a test" in html
     slug = scenario_ids(html)["divergence_limit=10000"]
     cells = [c for c in parse_cells(html) if c["table"] == f"tests-{slug}"]
-    assert sum(c["data-n"] == "2" for c in cells) >= 5
+    assert sum(c["data-n"] == "2" for c in cells) >= 4
     for c in parse_cells(html):
         if c["table"].startswith("tests-"):  # no p-value anywhere; each cell says why
             assert c["data-p"] == "nan"
             n = int(c["data-n"])
-            assert (f"too few seeds (n = {n})" if n else "no finite pairs") in c["text"]
+            assert (f"too few seeds (n = {n})" if n else "no pairs") in c["text"]
     assert "too few seeds" in pdf_text(small / "report.pdf").lower()
 
 
@@ -377,7 +417,7 @@ def test_pdf_text_pages_and_numbers(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     ok = df[(df["status"] == "ok") & (df["disturbance"] == "random")]
     for ctrl in ("paper", "classic_smc"):
-        for m in ("iae_pos", "energy", "peak_torque"):
+        for m in ("iae_pos_post", "chatter_rms", "control_effort"):
             mean = ok.loc[ok["controller"] == ctrl, m].mean()
             assert f"{mean:.4g}" in flat, (ctrl, m, f"{mean:.4g}")
     # the figures are in the PDF: vector ones as Form XObjects, the per-run ones as images
@@ -417,7 +457,7 @@ def test_html_in_headless_chromium(sweep3, tmp_path):
     order = re.findall(r'<tr data-controller="([^"]+)">', table)
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     ok = df[(df["status"] == "ok") & (df["disturbance"] == "random")]
-    expected = list(ok.groupby("controller")["iae_pos"].mean().sort_values(ascending=False).index)
+    expected = list(ok.groupby("controller")["iae_pos_post"].mean().sort_values(ascending=False).index)
     assert order == expected
 
 

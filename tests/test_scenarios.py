@@ -205,3 +205,21 @@ def test_the_papers_controller_depends_on_the_frame_offset():
     # and far from the origin it diverges
     far = run(["controller=paper", "sim.duration=5", "scenario.offset_x=100"])
     assert far.status == "diverged" and far.metrics["t_diverge"] < 5
+
+
+# ------------------------------------------------------------------ the statuses and the headline metrics
+def test_saturation_loses_the_robot_and_says_so():
+    r = run(["disturbance=saturation", "sim.duration=30"])
+    assert r.status == "lost"
+    e = np.hypot(col(r, "x_e"), col(r, "y_e"))
+    assert e[col(r, "t") >= 27.0 - 1e-9].min() > 0.5  # beyond metrics.lost_pos over the last 10 %
+    assert 0.0 <= r.metrics["t_diverge"] < 27.0 and math.isfinite(r.metrics["iae_pos_post"])
+    assert run(["controller=classic_smc", "disturbance=saturation", "sim.duration=30"]).status == "ok"
+
+
+def test_chatter_rms_separates_plain_from_dead_zone_adaptation_on_the_papers_setup():
+    plain, dead = run([]), run(["controller=paper_deadzone"])
+    assert plain.status == dead.status == "ok"
+    assert plain.metrics["chatter_rms"] > 10 * dead.metrics["chatter_rms"]
+    # the share of the power above 50 Hz cannot tell them apart
+    assert plain.metrics["chattering_hf"] > 0.9 and dead.metrics["chattering_hf"] > 0.9

@@ -94,7 +94,8 @@ def _same_as_on_disk(df: pd.DataFrame, path: Path) -> bool:
 
 def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
     counts = df["status"].value_counts()
-    return f"{name}: {len(df)} runs: " + ", ".join(f"{int(counts.get(s, 0))} {s}" for s in STATUSES)
+    shown = [s for s in STATUSES if s != "lost" or counts.get(s, 0)]  # lost only when there are some
+    return f"{name}: {len(df)} runs: " + ", ".join(f"{int(counts.get(s, 0))} {s}" for s in shown)
 
 
 def main(argv=None) -> int:

@@ -73,7 +73,8 @@ class Progress:
         left = self.total - self.done
         eta = "--" if fresh == 0 else _hms(elapsed / fresh * left)
         return (f"[{self.name}] {self.done}/{self.total} done, {self.counts['failed']} failed, "
-                f"{self.counts['lost']} lost, {self.counts['diverged']} diverged, {self.reused} reused | "
+                + (f"{self.counts['lost']} lost, " if self.counts["lost"] else "")
+                + f"{self.counts['diverged']} diverged, {self.reused} reused | "
                 f"elapsed {_hms(elapsed)}, ETA {eta}")
 
     def poll(self) -> None:
