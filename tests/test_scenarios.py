@@ -223,3 +223,29 @@ def test_chatter_rms_separates_plain_from_dead_zone_adaptation_on_the_papers_set
     assert plain.metrics["chatter_rms"] > 10 * dead.metrics["chatter_rms"]
     # the share of the power above 50 Hz cannot tell them apart
     assert plain.metrics["chattering_hf"] > 0.9 and dead.metrics["chattering_hf"] > 0.9
+
+
+def test_the_default_sweep_is_evidence():
+    """The main job (SPEC §6.2, issue 10): every scenario stochastic, >= 10 seeds, >= 60 s, and
+    enough seeds for a Holm-corrected p < 0.05 over a family of its size."""
+    from wmr_exp.app import compose_plain
+    from wmr_exp.config import validate
+    from wmr_exp.report.stats import TEST_METRICS, min_p
+    from wmr_exp.sweep_plan import job_config_overrides, plan_jobs
+
+    jobs, _ = plan_jobs(["+sweep=disturbance"])
+    seeds, scenarios, controllers = set(), set(), set()
+    for job in jobs:
+        values = dict(o.split("=", 1) for o in job if "=" in o and not o.startswith("+"))
+        seeds.add(values["seed"])
+        scenarios.add(values["disturbance"])
+        controllers.add(values["controller"])
+    assert len(seeds) >= 10
+    for job in (j for j in jobs if j[0] == "controller=paper" and "seed=0" in j):
+        cfg, _ = validate(compose_plain(job_config_overrides(job)))
+        assert cfg.sim.duration >= 60
+        assert cfg.scenario.randomize and cfg.scenario.ic_pos > 0 and cfg.scenario.ic_heading > 0
+        assert all(part.ranges for part in cfg.disturbance.values())
+        assert not cfg.output.mcap
+    family = (len(controllers) - 1) * len(scenarios) * len(TEST_METRICS)  # an upper bound
+    assert min_p(len(seeds)) * family < 0.05
