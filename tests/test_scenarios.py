@@ -205,3 +205,47 @@ def test_the_papers_controller_depends_on_the_frame_offset():
     # and far from the origin it diverges
     far = run(["controller=paper", "sim.duration=5", "scenario.offset_x=100"])
     assert far.status == "diverged" and far.metrics["t_diverge"] < 5
+
+
+# ------------------------------------------------------------------ the statuses and the headline metrics
+def test_saturation_loses_the_robot_and_says_so():
+    r = run(["disturbance=saturation", "sim.duration=30"])
+    assert r.status == "lost"
+    e = np.hypot(col(r, "x_e"), col(r, "y_e"))
+    assert e[col(r, "t") >= 27.0 - 1e-9].min() > 0.5  # beyond metrics.lost_pos over the last 10 %
+    assert 0.0 <= r.metrics["t_diverge"] < 27.0 and math.isfinite(r.metrics["iae_pos_post"])
+    assert run(["controller=classic_smc", "disturbance=saturation", "sim.duration=30"]).status == "ok"
+
+
+def test_chatter_rms_separates_plain_from_dead_zone_adaptation_on_the_papers_setup():
+    plain, dead = run([]), run(["controller=paper_deadzone"])
+    assert plain.status == dead.status == "ok"
+    assert plain.metrics["chatter_rms"] > 10 * dead.metrics["chatter_rms"]
+    # the share of the power above 50 Hz cannot tell them apart
+    assert plain.metrics["chattering_hf"] > 0.9 and dead.metrics["chattering_hf"] > 0.9
+
+
+def test_the_default_sweep_is_evidence():
+    """The main job (SPEC §6.2, issue 10): every scenario stochastic, >= 10 seeds, >= 60 s, and
+    enough seeds for a Holm-corrected p < 0.05 over a family of its size."""
+    from wmr_exp.app import compose_plain
+    from wmr_exp.config import validate
+    from wmr_exp.report.stats import TEST_METRICS, min_p
+    from wmr_exp.sweep_plan import job_config_overrides, plan_jobs
+
+    jobs, _ = plan_jobs(["+sweep=disturbance"])
+    seeds, scenarios, controllers = set(), set(), set()
+    for job in jobs:
+        values = dict(o.split("=", 1) for o in job if "=" in o and not o.startswith("+"))
+        seeds.add(values["seed"])
+        scenarios.add(values["disturbance"])
+        controllers.add(values["controller"])
+    assert len(seeds) >= 10
+    for job in (j for j in jobs if j[0] == "controller=paper" and "seed=0" in j):
+        cfg, _ = validate(compose_plain(job_config_overrides(job)))
+        assert cfg.sim.duration >= 60
+        assert cfg.scenario.randomize and cfg.scenario.ic_pos > 0 and cfg.scenario.ic_heading > 0
+        assert all(part.ranges for part in cfg.disturbance.values())
+        assert not cfg.output.mcap
+    family = (len(controllers) - 1) * len(scenarios) * len(TEST_METRICS)  # an upper bound
+    assert min_p(len(seeds)) * family < 0.05
