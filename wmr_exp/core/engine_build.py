@@ -109,7 +109,7 @@ def engine_for(outer, inner):
     text = engine_source(outer, inner)
     kind = "kinematic" if inner.kinematic else "torque"
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    stem = f"{kind}_{_slug(outer.name)}_{'ideal' if inner.kinematic else _slug(inner.name)}_{digest}"
+    stem = f"{kind}_{_slug(outer.name)}_{_slug(inner.name)}_{digest}"
     path = engine_dir() / f"{stem}.py"
     _write_once(path, text)
     name = f"wmr_exp_engine_{stem}"
