@@ -6,18 +6,17 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import fields
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
 
-from sweep_util import ROOT, cli
+from sweep_util import cli
 from wmr_exp.core.controllers.registry import all_loops
 from wmr_exp.experiment.compose import CONF_DIR, compose_plain
 from wmr_exp.experiment.config import ConfigError, validate
-from wmr_exp.experiment.sweep.plan import plan_jobs
+from wmr_exp.experiment.sweep.plan import axes, plan_jobs
 from wmr_exp.experiment.tune.objective import run_objective, trial_summary
 from wmr_exp.experiment.tune.protocol import SWEEPER, TRAIN_SEED_MIN, Objective, tune_config
 from wmr_exp.experiment.tune.space import check_inside, search_space
@@ -227,3 +226,13 @@ def test_a_study_resumes_from_its_run_folders(tuned):
             timeout=300, check=True)
     assert "; 2 reused ->" in r.stdout  # both trials' runs found on disk with the same identity
     assert "objective" in r.stderr  # progress: one line per trial with its objective
+
+
+def test_heldout_sweep_runs_the_training_scenarios_and_the_search_path_is_the_tuned_folder():
+    from wmr_exp.names import TUNED_DIR
+
+    _, hcfg = plan_jobs(["+sweep=heldout"])
+    heldout = set(axes({"disturbance": hcfg.hydra.sweeper.params.disturbance}, [])[0])
+    train = {o for _, ovs, _ in tune_config(compose_plain(TUNE)).train_runs for o in ovs}
+    assert heldout == train
+    assert f"wmr-tuned://{TUNED_DIR}" in list(hcfg.hydra.searchpath)

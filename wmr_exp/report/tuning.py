@@ -145,10 +145,10 @@ def pareto_figure(records: list[dict], x_metric: str, key: str, colors: dict) ->
     F.top_legend(fig, ax)
     what = "control effort" if x_metric == EFFORT else "chattering"
     return F.finish(fig, key, f"Pareto fronts: tracking against {what}",
-                    f"Every trial of each study (dots: the means over its training runs; ×: a trial with a "
-                    f"diverged, lost or failed run, its means over the ok runs, left out of the front), the "
-                    f"non-dominated front of each controller (line), its default gains (square) and the tuned "
-                    f"gains (star, the best objective, which weighs both axes). Log axes where the data allow.")
+                    "Every trial of each study (dots: the means over its training runs; ×: a trial with a "
+                    "diverged, lost or failed run, its means over the ok runs, left out of the front), the "
+                    "non-dominated front of each controller (line), its default gains (square) and the tuned "
+                    "gains (star, the best objective, which weighs both axes). Log axes where the data allow.")
 
 
 def tuning_section(root: Path, df: pd.DataFrame, controllers: list[str]) -> dict | None:

@@ -72,7 +72,6 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     default_value, default_rec = run_trial(Path(study_dir) / DEFAULT_DIR, task_overrides, cfg, None)
     name = cfg["controller"]["name"]
     ctrl = {k: v for k, v in cfg["controller"].items() if k != "tuned"}
-    defaults = {k: v for k, v in default_rec["params"].items()}
     for key, value in best["params"].items():
         _set(ctrl, key, float(value))
     ctrl["name"] = name + TUNED_SUFFIX
@@ -100,7 +99,7 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
                   "horizon_s": cfg.get("sim", {}).get("duration")},
         "space": {k: {"low": g.low, "high": g.high, "scale": g.scale, "unit": g.unit} for k, g in space.items()},
         "fixed": {k: value_at(cfg, k) for k in tc.fixed},
-        "default": {"params": defaults, **{k: v for k, v in default_rec.items() if k not in ("params", "runs")}},
+        "default": {k: v for k, v in default_rec.items() if k != "runs"},
         "best": {k: v for k, v in best.items() if k != "runs"},
         "code": {**code_version(), "code_hash": code_hash(),
                  "optuna": environment_version("optuna"), "hydra-optuna-sweeper": environment_version("hydra-optuna-sweeper")},
