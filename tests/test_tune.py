@@ -191,10 +191,17 @@ def test_tune_all_writes_a_preset_per_controller_with_its_record(tuned):
         hist = pd.read_parquet(cwd / "outputs/tuned" / f"{name}.trials.parquet")
         assert hist["trial"].tolist() == [0, 1]
         best = hist.loc[hist["objective"].idxmin()]
-        assert preset["tuned"]["objective"] == pytest.approx(best["objective"])
-        for key, g in rec["space"].items():  # the tuned gains are the best trial's, inside the range
+        if rec["default"]["objective"] < best["objective"]:  # no trial beat the defaults: they are kept
+            assert preset["tuned"]["trial"] == "default"
+            want, gains = rec["default"]["objective"], rec["default"]["params"]
+        else:
+            assert preset["tuned"]["trial"] == int(best["trial"])
+            want, gains = best["objective"], {k: best[k] for k in rec["space"]}
+        assert preset["tuned"]["objective"] == pytest.approx(want)
+        assert preset["tuned"]["objective"] <= rec["default"]["objective"]  # never worse than the defaults
+        for key, g in rec["space"].items():  # the tuned gains are the best ones, inside the range
             value = preset[key.split(".")[1]][key.split(".")[2]]
-            assert value == pytest.approx(best[key]) and g["low"] <= value <= g["high"]
+            assert value == pytest.approx(gains[key]) and g["low"] <= value <= g["high"]
         # each trial is a folder of ordinary run folders, one per training scenario x seed
         runs = sorted((cwd / "outputs/tune" / name / "trial_0").glob("*,seed=1000/metrics.json"))
         assert len(runs) == 4 and all((r.parent / "timeseries.parquet").is_file() for r in runs)

@@ -1,6 +1,7 @@
 """After a study: the tuned preset and its record (``outputs/tuned/NAME.*``).
 
-- ``NAME.yaml``: the controller config with the best trial's gains, selectable as
+- ``NAME.yaml``: the controller config with the best gains (of the trials and the preset's own
+  defaults, evaluated on the same training runs: tuning never hands back worse gains), selectable as
   ``controller=tuned/NAME``; its ``tuned`` node names the training seeds, which a run of the
   preset refuses (evaluation is on held-out seeds);
 - ``NAME.trials.parquet``: the trial history (gains, objective, each term's mean, statuses);
@@ -70,6 +71,8 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     hist = history(recs)
     best = min(recs, key=lambda r: (r["objective"] if math.isfinite(r["objective"]) else math.inf, r["trial"]))
     default_value, default_rec = run_trial(Path(study_dir) / DEFAULT_DIR, task_overrides, cfg, None)
+    if default_value < best["objective"]:  # no trial beat the preset's own gains: keep them
+        best = {**default_rec, "trial": DEFAULT_DIR}
     name = cfg["controller"]["name"]
     ctrl = {k: v for k, v in cfg["controller"].items() if k != "tuned"}
     for key, value in best["params"].items():
@@ -80,9 +83,10 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
                      "train_seeds": list(tc.seeds), "record": name + RECORD}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    which = "the default gains: no trial beat them" if best["trial"] == DEFAULT_DIR else f"trial {best['trial']}"
     head = (f"# {name}, tuned: python -m wmr_exp +tune={name} (do not edit; re-tune instead).\n"
-            f"# Best of {len(recs)} trials (trial {best['trial']}): training objective {best['objective']:.6g}, "
-            f"default gains {default_value:.6g}.\n"
+            f"# Best of {len(recs)} trials and the default gains ({which}): training objective "
+            f"{best['objective']:.6g}, default gains {default_value:.6g}.\n"
             f"# Trials: {name}{HISTORY}; protocol, seeds and code version: {name}{RECORD}.\n")
     atomic_write_bytes(out / f"{name}.yaml", (head + yaml.safe_dump(ctrl, sort_keys=False)).encode())
     tmp = out / f"{name}{HISTORY}.tmp"
