@@ -228,10 +228,10 @@ def test_chatter_rms_separates_plain_from_dead_zone_adaptation_on_the_papers_set
 def test_the_default_sweep_is_evidence():
     """The main job (SPEC §6.2, issue 10): every scenario stochastic, >= 10 seeds, >= 60 s, and
     enough seeds for a Holm-corrected p < 0.05 over a family of its size."""
-    from wmr_exp.app import compose_plain
-    from wmr_exp.config import validate
+    from wmr_exp.experiment.compose import compose_plain
+    from wmr_exp.experiment.config import validate
     from wmr_exp.report.stats import TEST_METRICS, min_p
-    from wmr_exp.sweep_plan import job_config_overrides, plan_jobs
+    from wmr_exp.experiment.sweep.plan import job_config_overrides, plan_jobs
 
     jobs, _ = plan_jobs(["+sweep=disturbance"])
     seeds, scenarios, controllers = set(), set(), set()

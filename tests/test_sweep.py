@@ -50,7 +50,7 @@ def test_sweep_writes_a_folder_per_run_and_metrics_parquet(small_sweep):
             a, b = row[m], rec[m]
             assert (math.isnan(a) and math.isnan(b)) or a == b, m
         assert row["status"] == rec["status"] == "ok"
-    assert "4 runs: 4 ok, 0 lost, 0 diverged, 0 failed" in proc.stdout
+    assert "4 runs: 4 ok, 0 diverged, 0 failed" in proc.stdout
 
 
 def test_run_folder_contents(small_sweep):
@@ -138,7 +138,7 @@ def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     assert "IsADirectoryError" in df.loc["classic_smc", "error"]
     assert (blocker.parent / "error.txt").is_file()
     assert df.loc["kanayama_only", "status"] == "ok" and math.isfinite(df.loc["kanayama_only", "iae_pos"])
-    assert "3 runs: 1 ok, 0 lost, 1 diverged, 1 failed" in proc.stdout
+    assert "3 runs: 1 ok, 1 diverged, 1 failed" in proc.stdout
     # re-run: the failed run is tried again, the finished ones are reused
     blocker.rmdir()
     again = cli(*args)
@@ -153,7 +153,7 @@ def test_every_run_failed_exits_nonzero(tmp_path):
         (d / f"controller={c},sim.duration=1" / "timeseries.parquet.tmp").mkdir(parents=True)
     proc = cli("-m", "controller=paper,no_adapt", "sim.duration=1", f"hydra.sweep.dir={d}", *BASIC)
     assert proc.returncode != 0
-    assert "2 runs: 0 ok, 0 lost, 0 diverged, 2 failed" in proc.stdout
+    assert "2 runs: 0 ok, 0 diverged, 2 failed" in proc.stdout
     assert "every run failed" in proc.stderr
 
 
@@ -224,7 +224,7 @@ def test_live_progress_line_on_a_terminal(tmp_path):
     assert "\r" in out.getvalue() and "2/3 done, 1 failed" in out.getvalue() and "ETA" in out.getvalue()
     record(tmp_path, "c", "ok", 0.0, True)
     p.stop()
-    assert "3/3 done, 1 failed, 0 lost, 0 diverged, 1 reused" in out.getvalue()
+    assert "3/3 done, 1 failed, 0 diverged, 1 reused" in out.getvalue()
 
 
 def test_joblib_launcher_and_compiled_core_loaded_not_recompiled(tmp_path):

@@ -1,9 +1,9 @@
 # @package _global_
 # The main job: every controller preset on the paper's circle, without a disturbance, under six
 # disturbance kinds and one combination, as evidence: every scenario stochastic (each seed
-# draws the disturbance's parameters from their ranges and q(0) around the paper's), 13 seeds
-# (the fewest with which Holm-corrected p < 0.05 is reachable over the report's ~140 tests:
-# 2^-12 x 144 = 0.035), 60 s (long enough for the plain adaptation's drift to show). The other
+# draws the disturbance's parameters from their ranges and q(0) around the paper's), 14 seeds
+# (the fewest with which Holm-corrected p < 0.05 is reachable over the report's ~290 tests,
+# 6 controllers against paper x 8 scenarios x 6 metrics: 2^-13 x 288 = 0.035), 60 s (long enough for the plain adaptation's drift to show). The other
 # kinds (constant, payload, friction) are in +sweep=stress. No MCAP (timeseries.parquet has
 # every sample; re-run one run with output.mcap=true to view it in Foxglove).
 defaults:
@@ -24,4 +24,4 @@ hydra:
     params:
       controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       disturbance: none,step,sinusoidal,random,param_mismatch,measurement_noise,saturation,[step,random,param_mismatch]
-      seed: range(13)
+      seed: range(14)
