@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import functools
 import re
 from pathlib import Path
@@ -109,76 +108,83 @@ def to_plain(cfg: DictConfig) -> dict:
 _PARSER = OverridesParser.create()
 
 
-def _is_group(key: str) -> bool:
-    return "/" in key or key.startswith("hydra") or (CONF_DIR / key).is_dir()
+@functools.lru_cache(maxsize=1)
+def group_names() -> frozenset[str]:
+    """Every config group Hydra knows for conf/ (its own and its plugins' included)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance()
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
+    return all_groups(loader)
 
 
-@functools.lru_cache(maxsize=64)
-def _compose_groups(group_overrides: tuple) -> dict:
-    return to_plain(compose_config(list(group_overrides)))
+def all_groups(loader) -> frozenset[str]:
+    """Every config group of a Hydra ``ConfigLoader`` (its public ``list_groups``), recursively."""
+    found, todo = set(), [""]
+    while todo:
+        parent = todo.pop()
+        for name in loader.list_groups(parent):
+            path = f"{parent}/{name}" if parent else name
+            if path not in found:
+                found.add(path)
+                todo.append(path)
+    return frozenset(found)
 
 
-def _walk(data: dict, key: str, create: bool):
-    parts = key.split(".")
-    node = data
-    for i, p in enumerate(parts[:-1]):
-        if not isinstance(node, dict) or p not in node:
-            if create and isinstance(node, dict):
-                node[p] = {}
-            else:
-                return None, parts[:i + 1]
-        node = node[p]
-    return node, parts
+def is_untyped(cfg) -> bool:
+    """Whether no node of ``cfg`` carries a structured-config type (then plain containers
+    behave as the DictConfig does under value overrides)."""
+    from typing import Any
+
+    from omegaconf import ListConfig
+
+    if isinstance(cfg, DictConfig):
+        if cfg._metadata.object_type not in (None, dict) or cfg._metadata.element_type is not Any:
+            return False
+        return all(is_untyped(cfg._get_node(k)) for k in cfg.keys())
+    if isinstance(cfg, ListConfig):
+        return cfg._metadata.element_type is Any and all(is_untyped(cfg._get_node(i)) for i in range(len(cfg)))
+    from omegaconf import AnyNode
+
+    return isinstance(cfg, AnyNode)
 
 
-def _keys_of(data: dict, path: list) -> str:
-    node = data
-    for p in path:
-        node = node.get(p) if isinstance(node, dict) else None
-    if isinstance(node, dict):
-        return ", ".join(map(str, node)) or "(none)"
-    return "(not a mapping)"
+@functools.lru_cache(maxsize=256)
+def _task_base(config_step: tuple) -> dict | None:
+    """conf/ composed by Hydra with the config-step overrides only: the unresolved task
+    config as plain containers (None when a node is typed)."""
+    cfg = compose_config(list(config_step))
+    return OmegaConf.to_container(cfg, resolve=False) if is_untyped(cfg) else None
 
 
 def compose_plain(overrides=()) -> dict:
-    """Compose to a plain dict, fast: group choices are composed by Hydra once and cached,
-    then value overrides (key=v, +key=v, ++key=v, ~key) are applied as Hydra would."""
+    """The resolved config of ``overrides`` as a plain dict, as Hydra composes it, fast.
+
+    Hydra composes each combination of group choices once (cached); the value overrides are
+    applied as Hydra applies them (:mod:`.overrides`), falling back to Hydra's full
+    composition where that could differ. Raises ConfigError on any mistake."""
+    from .overrides import apply_values, copy_tree, is_config_step, resolve
+
     overrides = list(overrides)
     try:
         parsed = _PARSER.parse_overrides(overrides)
     except HydraException as exc:
         raise ConfigError("overrides", " ".join(overrides), str(exc).splitlines()[0]) from None
-    groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group))
-    data = copy.deepcopy(_compose_groups(groups))
     for o in parsed:
-        key = o.key_or_group
-        if _is_group(key):
-            continue
         if o.is_sweep_override():
-            raise ConfigError(key, o.input_line.split("=", 1)[-1], "a sweep; run() takes one value per key (sweep with -m)")
-        node, parts = _walk(data, key, create=o.is_add() or o.is_force_add())
-        leaf = parts[-1]
-        parent = ".".join(parts[:-1])
-        hint = "; select parts with disturbance=NAME or 'disturbance=[a,b]'" if key.startswith("disturbance.") else ""
-        if node is None or not isinstance(node, dict):
-            where = ".".join(parts[:-1])
-            raise ConfigError(key, o.value(), f"no such key; allowed keys in {where or 'the config'}: "
-                                                          f"{_keys_of(data, parts[:-1])}{hint}")
-        if o.is_delete():
-            if leaf not in node:
-                raise ConfigError(key, None, f"cannot delete: no such key; allowed keys: {', '.join(node)}")
-            del node[leaf]
-        elif o.is_force_add():
-            node[leaf] = o.value()
-        elif o.is_add():
-            if leaf in node:
-                raise ConfigError(key, o.value(), "already set; override it without '+' (or force with '++')")
-            node[leaf] = o.value()
-        else:
-            if leaf not in node:
-                raise ConfigError(key, o.value(), f"unknown key; allowed keys in {parent or 'the config'}: "
-                                                  f"{', '.join(map(str, node)) or '(none)'}{hint} (add a new one with '+')")
-            node[leaf] = o.value()
+            raise ConfigError(o.key_or_group, o.input_line.split("=", 1)[-1],
+                              "a sweep; run() takes one value per key (sweep with -m)")
+    groups = group_names()
+    step = tuple(o.input_line for o in parsed if is_config_step(o, groups))
+    base = _task_base(step)
+    data = None
+    if base is not None:
+        data = apply_values(copy_tree(base), [o for o in parsed if not is_config_step(o, groups)])
+        data = resolve(data) if data is not None else None
+    if data is None:  # the plain step could differ from Hydra's: Hydra composes the whole job
+        data = to_plain(compose_config(overrides))
     _check_missing(data, "")
     return data
 

@@ -1,0 +1,61 @@
+"""The plain baseline for a sweep: what a user would write without Hydra's launchers.
+
+    python benchmarks/plain_pool.py OUT_DIR [--sweep disturbance] [--processes 2] [overrides ...]
+
+A ``multiprocessing.Pool`` maps ``wmr_exp.run(overrides, output_dir=...)`` over the sweep
+file's jobs (the cartesian product of ``conf/sweep/NAME.yaml``'s ``hydra.sweeper.params``,
+extra overrides appended to every job), one folder a run named like Hydra's
+(``key=value`` pairs, sorted, joined by commas). ``make bench`` times it against the same
+sweep through ``python -m wmr_exp`` in the same process run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import multiprocessing
+from pathlib import Path
+
+import yaml
+
+import wmr_exp
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def sweep_jobs(name: str, extra: list[str]) -> list[list[str]]:
+    """One override list a job: the sweep file's params (comma lists, or range(a,b)) x extra."""
+    params = yaml.safe_load((ROOT / "conf" / "sweep" / f"{name}.yaml").read_text())["hydra"]["sweeper"]["params"]
+    axes = []
+    for key, spec in params.items():
+        spec = str(spec)
+        if spec.startswith("range(") and spec.endswith(")"):
+            values = [str(v) for v in range(*(int(a) for a in spec[6:-1].split(",")))]
+        else:
+            values = [v.strip() for v in spec.split(",")]
+        axes.append([f"{key}={v}" for v in values])
+    return [[*job, *extra] for job in itertools.product(*axes)]
+
+
+def run_one(job_and_dir: tuple[list[str], str]) -> str:
+    overrides, out = job_and_dir
+    return wmr_exp.run(overrides, output_dir=out).status
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", type=Path)
+    ap.add_argument("--sweep", default="disturbance")
+    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args(argv)
+    jobs = sweep_jobs(args.sweep, args.overrides)
+    work = [(job, str(args.out / ",".join(sorted(job)))) for job in jobs]
+    with multiprocessing.Pool(args.processes) as pool:
+        statuses = pool.map(run_one, work)
+    print(f"{len(statuses)} runs: {statuses.count('ok')} ok, {statuses.count('diverged')} diverged")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
