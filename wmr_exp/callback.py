@@ -2,7 +2,8 @@
 
 Registered in ``conf/config.yaml`` under ``hydra.callbacks``; it runs in the launching
 process for every launcher. The jobs themselves never raise for a failed run (see
-:func:`wmr_exp.cli.task`), so Hydra always reaches ``on_multirun_end``.
+:func:`wmr_exp.experiment.sweep.job.run_job`), so Hydra always reaches ``on_multirun_end``.
+What it tracks between the two calls lives on the callback object Hydra made for this multirun.
 """
 
 from __future__ import annotations
@@ -16,9 +17,6 @@ from omegaconf import DictConfig
 from .experiment.sweep.collect import collect, summary_line
 from .experiment.sweep.progress import Progress
 from .names import REPORT_HTML, REPORT_PDF, SUMMARY
-
-STATE: dict = {}
-
 
 def warm_compiled_core(ideal: bool = False) -> None:
     """Compile (or load) the Numba engine once here, so workers load it from the cache;
@@ -43,12 +41,12 @@ def _report_is_fresh(sweep_dir: Path) -> bool:
     return all(p.is_file() and p.stat().st_mtime_ns >= summary.stat().st_mtime_ns for p in outs)
 
 
-def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) -> int:
-    """Aggregate, print the summary, render the report. Returns the exit status.
+def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None,
+           progress: Progress | None = None) -> int:
+    """Stop ``progress``, aggregate, print the summary, render the report. Returns the exit status.
 
     ``reused`` given means nothing ran: the report is then rendered only when it is older
     than metrics.parquet (``python -m wmr_exp.report DIR`` re-renders on demand)."""
-    progress = STATE.pop("progress", None)
     if progress is not None:
         progress.stop()
     df = collect(sweep_dir)
@@ -71,27 +69,37 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
         except Exception as exc:  # noqa: BLE001 - the runs are safe on disk; say what failed
             print(f"wmr_exp: report failed: {type(exc).__name__}: {exc} "
                   f"(re-render with: python -m wmr_exp.report {sweep_dir})", file=sys.stderr)
-    STATE.clear()
     return 0 if (n_ok or not len(df)) else 1
 
 
 class SweepCallback(Callback):
+    """Progress from the first job on; metrics.parquet, the summary and the report at the end."""
+
+    def __init__(self) -> None:
+        self.sweep: tuple[Path, str, bool] | None = None  # folder, name, report?
+        self.progress: Progress | None = None
+
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from .experiment.sweep.plan import expand, sweep_params
+        from .experiment.sweep.plan import axes, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
+        ax = axes(sweep_params(config), list(config.hydra.overrides.task))
+        total = 1
+        for a in ax:
+            total *= len(a)
         name, report = sweep_settings(config, sweep_dir)
-        warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
-        STATE.update(sweep_dir=sweep_dir, name=name, report=report)
-        STATE["progress"] = Progress(sweep_dir, len(jobs), name).start()
+        warm_compiled_core(ideal=any("ideal" in line for a in ax for line in a))
+        self.sweep = (sweep_dir, name, report)
+        self.progress = Progress(sweep_dir, total, name).start()
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
-        if "sweep_dir" in STATE:
+        if self.sweep is not None:
+            sweep_dir, name, report = self.sweep
+            progress, self.sweep, self.progress = self.progress, None, None
             try:
-                code = finish(STATE["sweep_dir"], STATE["name"], STATE["report"])
+                code = finish(sweep_dir, name, report, progress=progress)
             except Exception as exc:  # noqa: BLE001 - Hydra would turn it into a warning
-                print(f"wmr_exp: aggregating {STATE.get('sweep_dir')} failed: {type(exc).__name__}: {exc} "
+                print(f"wmr_exp: aggregating {sweep_dir} failed: {type(exc).__name__}: {exc} "
                       f"(the runs are on disk; retry with python -m wmr_exp.experiment.sweep.collect DIR)", file=sys.stderr)
                 sys.exit(1)
             if code:

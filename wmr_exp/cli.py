@@ -6,10 +6,7 @@ command at once with one line naming the key, the value and what is allowed.
 
 from __future__ import annotations
 
-import os
 import sys
-import time
-import traceback
 from pathlib import Path
 
 import hydra
@@ -17,17 +14,14 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .experiment.runner import execute, write_failed, write_run
 from .experiment.compose import CONF_DIR, compose_plain, to_plain
-from .experiment.config import ConfigError, validate
+from .experiment.config import ConfigError
 from .experiment.identity import run_id
 from .experiment.io.run_files import finished_record
-from .names import METRICS, SUMMARY, is_non_run_key
-from .experiment.sweep import progress
+from .names import METRICS, SUMMARY
+from .experiment.sweep.job import run_job
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
-
-PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate() checked
+from .experiment.sweep.plan import Parsed, check_jobs, job_config_overrides, plan_jobs, validation_jobs
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
@@ -43,14 +37,7 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
-        jobs = validation_jobs(sweep_params(hcfg), overrides)
-        seen = set()
-        for job in jobs:
-            job_values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
-            if job_values in seen:
-                continue
-            seen.add(job_values)
-            validate(compose_plain(job_config_overrides(job)))
+        check_jobs(validation_jobs(all_jobs))
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -68,7 +55,8 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     done = {rec.get("run_id") for rec in records if rec}
     if len(done) < len(jobs):
         return None
-    if any(run_id(compose_plain(job_config_overrides(job))) not in done for job in jobs):
+    parse = Parsed()
+    if any(run_id(compose_plain(job_config_overrides(job), parse)) not in done for job in jobs):
         return None
     name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
@@ -76,51 +64,20 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     return finish(sweep_dir, name, report, reused=len(jobs))
 
 
-def _finished(out_dir: Path, rid: str) -> str | None:
-    """Status of a complete earlier run with the same identity, else None."""
-    rec = finished_record(out_dir)
-    return rec["status"] if rec and rec.get("run_id") == rid else None
-
-
-@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
-def task(cfg: DictConfig) -> dict:
-    """One Hydra job: simulate and write the run folder; never raise for a failed run.
-
-    In a multirun a finished run with the same identity (config and code hash) is reused
-    unless ``cache.force=true``.
-    """
+def _job(cfg: DictConfig) -> dict:
+    """One Hydra job: simulate and write the run folder (:func:`~wmr_exp.experiment.sweep.job.run_job`)."""
     hc = HydraConfig.get()
-    out_dir = Path(hc.runtime.output_dir)
-    overrides = list(hc.overrides.task)
-    multirun = hc.mode == RunMode.MULTIRUN
-    data = to_plain(cfg)
-    rid = run_id(data)
-    t0 = time.perf_counter()
-    status = None
-    if multirun and not data.get("cache", {}).get("force", False):
-        status = _finished(out_dir, rid)
-    reused = status is not None
-    if not reused:
-        try:
-            run_cfg, sim = execute(data)
-            write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
-            status = sim.status
-        except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-            write_failed(out_dir, data, overrides, f"{type(exc).__name__}: {exc}", traceback.format_exc(),
-                         time.perf_counter() - t0, rid)
-            status = "failed"
-    if multirun:
-        sweep_dir = Path(hc.sweep.dir).resolve()
-        name = os.path.relpath(out_dir.resolve(), sweep_dir)
-        try:
-            progress.record(sweep_dir, name, status, time.perf_counter() - t0, reused)
-        except OSError:
-            pass  # progress is a convenience; the run's files are what count
-    return {"status": status, "reused": reused}
+    sweep_dir = Path(hc.sweep.dir) if hc.mode == RunMode.MULTIRUN else None
+    return run_job(to_plain(cfg), Path(hc.runtime.output_dir), list(hc.overrides.task), sweep_dir)
+
+
+# the wmr_exp launchers (hydra_plugins/wmr_exp_launcher) call this with the plain config they
+# composed, instead of building a DictConfig and Hydra's job context for every run
+_job.plain_job = run_job
+task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)
 
 
 def main(argv: list[str] | None = None) -> int:
-    global PREVALIDATED
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
     if checked:
@@ -133,7 +90,6 @@ def main(argv: list[str] | None = None) -> int:
             if code is not None:
                 return code
     sys.argv = [sys.argv[0], *argv]
-    PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
     try:
         task()
     except ValueError as exc:
@@ -141,6 +97,4 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2
-    finally:
-        PREVALIDATED = False
     return 0

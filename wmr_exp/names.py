@@ -18,7 +18,7 @@ HYDRA_DIR = ".hydra"
 SUMMARY = "metrics.parquet"       # one row a run
 REPORT_HTML = "report.html"
 REPORT_PDF = "report.pdf"
-PROGRESS = ".progress.jsonl"
+JOURNAL = ".journal"            # one JSON line per finished job (progress, metrics.parquet rows), a file per process
 MULTIRUN = "multirun.yaml"        # Hydra's
 
 # config nodes that do not change what a run computes (not in its identity, its folder name or

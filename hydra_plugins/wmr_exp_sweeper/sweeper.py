@@ -1,19 +1,24 @@
-"""Hydra's basic sweeper, without composing every job a second time when wmr_exp has
-already checked the jobs.
+"""wmr_exp's sweeper: the basic sweeper's grid on Hydra's public ``Sweeper`` interface, with
+wmr_exp's own check of the jobs instead of a second Hydra composition of every job.
 
-Hydra's ``BasicSweeper`` composes every job of a batch to catch a bad override before the
-launch, and the launcher then composes each job again: two full compositions per run, each
-several times the cost of a 20 s simulation. ``python -m wmr_exp`` validates the jobs before
-Hydra starts (:func:`wmr_exp.cli.prevalidate`: every job of a sweep of up to 64, else every
-value of every axis; types, ranges and options, stricter than Hydra's check), so this
-sweeper skips Hydra's check inside that command. Anywhere else it is ``BasicSweeper``.
+The grid is the basic sweeper's (``hydra.sweeper.params`` then the command line, the
+cartesian product, batches of ``max_batch_size``; :func:`wmr_exp.experiment.sweep.plan.expand`).
+Hydra's ``BasicSweeper`` composes every job of a batch before the launch to catch a bad
+override early, and the launcher composes each job again: two full compositions a run, each
+several times a 20 s simulation. This sweeper checks a batch with
+:func:`wmr_exp.experiment.sweep.plan.check_jobs` instead (every job of a batch of up to 64,
+else every value of every axis; types, ranges and options, stricter than Hydra's check): one
+composition by Hydra per combination of group choices, the value overrides applied on top.
+A job that still fails is recorded by the launcher as a failed run with the message.
 """
 
-from dataclasses import dataclass
-from typing import Any, Optional, Sequence
 
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, List, Optional
+
 from hydra.core.config_store import ConfigStore
+from hydra.plugins.sweeper import Sweeper
 
 
 @dataclass
@@ -26,11 +31,56 @@ class WmrExpSweeperConf:
 ConfigStore.instance().store(group="hydra/sweeper", name="wmr_exp", node=WmrExpSweeperConf, provider="wmr_exp")
 
 
-class WmrExpSweeper(BasicSweeper):
-    """``BasicSweeper`` that trusts wmr_exp's up-front validation (see the module docstring)."""
+class WmrExpSweeper(Sweeper):
+    """The basic sweeper's grid, checked by wmr_exp (see the module docstring)."""
 
-    def validate_batch_is_legal(self, batch: Sequence[Sequence[str]]) -> None:
-        from wmr_exp import cli
+    def __init__(self, max_batch_size: Optional[int] = None, params: Optional[dict] = None) -> None:
+        super().__init__()
+        self.max_batch_size = max_batch_size
+        self.params = dict(params or {})
+        self.hydra_context = None
+        self.config = None
+        self.launcher = None
 
-        if not cli.PREVALIDATED:
-            super().validate_batch_is_legal(batch)
+    def setup(self, *, hydra_context, task_function, config) -> None:
+        from hydra.core.plugins import Plugins
+
+        self.hydra_context, self.config = hydra_context, config
+        self.launcher = Plugins.instance().instantiate_launcher(
+            hydra_context=hydra_context, task_function=task_function, config=config)
+
+    def batches(self, arguments: List[str]) -> List[List[List[str]]]:
+        """Every job's overrides, in batches of ``max_batch_size`` (all in one when None)."""
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        from wmr_exp.experiment.sweep.plan import Parsed, expand
+
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        jobs = expand(self.params, arguments, Parsed(parser))
+        size = self.max_batch_size if self.max_batch_size not in (None, -1) else max(1, len(jobs))
+        return [jobs[i:i + size] for i in range(0, len(jobs), size)]
+
+    def validate_batch_is_legal(self, batch) -> None:
+        from wmr_exp.experiment.sweep.plan import check_jobs, validation_jobs
+
+        check_jobs(validation_jobs([list(job) for job in batch]))
+
+    def sweep(self, arguments: List[str]) -> Any:
+        from omegaconf import OmegaConf
+
+        from wmr_exp.names import MULTIRUN
+
+        assert self.config is not None and self.launcher is not None
+        batches = self.batches(arguments)
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / MULTIRUN)
+        returns, first = [], 0
+        for batch in batches:
+            self.validate_batch_is_legal(batch)
+            results = self.launcher.launch(batch, initial_job_idx=first)
+            for r in results:
+                _ = r.return_value  # as Hydra's sweepers do: a job that raised raises here
+            first += len(batch)
+            returns.append(results)
+        return returns

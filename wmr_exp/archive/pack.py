@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 from ..experiment.io.run_files import run_dirs
-from ..names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, MULTIRUN, PROGRESS, PROVENANCE, SUMMARY, TIMESERIES
+from ..names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, MULTIRUN, JOURNAL, PROVENANCE, SUMMARY, TIMESERIES
 from . import envinfo, zipio
 
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
@@ -27,7 +27,7 @@ TOLERANCES = {
     "series_float64": {"rtol": 1e-9, "atol": 1e-12},
     "metrics": {"rtol": 1e-6, "atol": 1e-9},
 }
-SKIP_NAMES = {PROGRESS}
+SKIP_NAMES = {JOURNAL}  # a folder: its files are skipped too
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
@@ -62,7 +62,7 @@ def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
         if not p.is_file():
             continue
         rel = p.relative_to(sweep_dir)
-        if p.name in SKIP_NAMES or p.name.endswith(".tmp") or "__pycache__" in rel.parts or p.resolve() in excluded:
+        if SKIP_NAMES & set(rel.parts) or p.name.endswith(".tmp") or "__pycache__" in rel.parts or p.resolve() in excluded:
             continue
         if p.parent in runs:
             if summary_only and p.name in SERIES_FILES | MCAP_FILES:

@@ -38,7 +38,7 @@ def group_options(group: str) -> list[str]:
     return sorted(set(loader.get_group_options(group)))
 
 
-def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
+def explain(exc: Exception, overrides: list[str]) -> ConfigError:
     """Turn a Hydra/OmegaConf composition error into one ConfigError line."""
     msg = str(exc)
     m = re.search(r"Could not find '([^']+)'", msg) or re.search(r"Could not load '([^']+)'", msg)
@@ -95,7 +95,7 @@ def compose_config(overrides=(), return_hydra_config: bool = False) -> DictConfi
     try:
         return _compose(overrides, return_hydra_config)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise _explain(exc, overrides) from None
+        raise explain(exc, overrides) from None
 
 
 def to_plain(cfg: DictConfig) -> dict:
@@ -159,17 +159,18 @@ def _task_base(config_step: tuple) -> dict | None:
     return OmegaConf.to_container(cfg, resolve=False) if is_untyped(cfg) else None
 
 
-def compose_plain(overrides=()) -> dict:
+def compose_plain(overrides=(), parse=None) -> dict:
     """The resolved config of ``overrides`` as a plain dict, as Hydra composes it, fast.
 
     Hydra composes each combination of group choices once (cached); the value overrides are
     applied as Hydra applies them (:mod:`.overrides`), falling back to Hydra's full
-    composition where that could differ. Raises ConfigError on any mistake."""
+    composition where that could differ. Raises ConfigError on any mistake. ``parse`` (a
+    callable from lines to Hydra overrides, e.g. a memo) replaces Hydra's parser."""
     from .overrides import apply_values, copy_tree, is_config_step, resolve
 
     overrides = list(overrides)
     try:
-        parsed = _PARSER.parse_overrides(overrides)
+        parsed = (parse or _PARSER.parse_overrides)(overrides)
     except HydraException as exc:
         raise ConfigError("overrides", " ".join(overrides), str(exc).splitlines()[0]) from None
     for o in parsed:

@@ -54,9 +54,9 @@ def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: 
 
 
 def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
-              overrides: list[str], wall_time: float, rid: str | None = None) -> None:
+              overrides: list[str], wall_time: float, rid: str | None = None) -> dict:
     """Write a run's folder: .hydra/ (if absent), timeseries.parquet, run.mcap, provenance.json,
-    and metrics.json last: its presence marks the run complete."""
+    and metrics.json last: its presence marks the run complete. Returns metrics.json's record."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
@@ -77,7 +77,9 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
                        log_rate_hz=run_cfg.output.log_rate_hz)
         atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())
     write_json(out_dir / PROVENANCE, prov)
-    write_json(out_dir / METRICS, {**metrics_record(run_cfg, sim, wall_time), "run_id": rid})
+    rec = {**metrics_record(run_cfg, sim, wall_time), "run_id": rid}
+    write_json(out_dir / METRICS, rec)
+    return rec
 
 
 @functools.lru_cache(maxsize=1)
@@ -97,12 +99,15 @@ def failed_record(cfg: dict, error: str, wall_time: float) -> dict:
 
 
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
-                 wall_time: float, rid: str = "") -> None:
-    """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
+                 wall_time: float, rid: str = "") -> dict:
+    """Record a run that raised: its metrics.json says ``failed`` and keeps the message
+    (returned)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / ERROR).write_text(trace)
-    write_json(out_dir / METRICS, {**failed_record(cfg, error, wall_time), "run_id": rid})
+    rec = {**failed_record(cfg, error, wall_time), "run_id": rid}
+    write_json(out_dir / METRICS, rec)
+    return rec
 
 
 def run(overrides=(), output_dir: str | None = None) -> RunResult:

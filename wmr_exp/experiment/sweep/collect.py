@@ -1,7 +1,10 @@
 """``python -m wmr_exp.experiment.sweep.collect DIR``: (re)build a sweep's ``metrics.parquet`` from its run folders.
 
-Reads only what the runs wrote (``metrics.json`` and ``.hydra/overrides.yaml``), so it works
-for every launcher and for sweeps that were interrupted.
+One row a run: its ``metrics.json`` record, its overrides (``.hydra/overrides.yaml``) as
+columns and its folder. Incremental: a row comes from the sweep journal when the job ran in
+this multirun, else from the last ``metrics.parquet`` when the run's ``metrics.json`` is
+older than it, else from the run folder; only the folders are listed. Works for every
+launcher and for sweeps that were interrupted; ``--full`` reads every folder.
 """
 
 from __future__ import annotations
@@ -18,46 +21,77 @@ from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
-from ..io.run_files import run_dirs
+from . import journal
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
+_TEXT = ("error", "run_id", "controller_name")
 
 
-def override_columns(run_dir: Path) -> dict:
-    """The run's Hydra overrides as columns (``+``/``~`` prefixes dropped; values as strings)."""
-    path = run_dir / HYDRA_DIR / "overrides.yaml"
+def override_columns_of(overrides) -> dict:
+    """Hydra override lines as columns (``+``/``~`` prefixes dropped; values as strings;
+    the keys that do not change a run left out)."""
     cols = {}
-    if path.exists():
-        for item in yaml.safe_load(path.read_text()) or []:
-            key, _, value = str(item).partition("=")
-            if is_non_run_key(key):
-                continue
-            key = key.lstrip("+~")
-            cols[key] = value
+    for item in overrides or []:
+        key, _, value = str(item).partition("=")
+        if is_non_run_key(key):
+            continue
+        cols[key.lstrip("+~")] = value
     return cols
 
 
-def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
-    """One row per run: overrides, metrics, status, error, wall time, run folder."""
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def read_run(rd: Path) -> tuple[dict, list]:
+    """A run folder's metrics record and override lines."""
+    try:
+        rec = json.loads((rd / METRICS).read_text())
+    except (OSError, ValueError) as exc:
+        rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
+    path = rd / HYDRA_DIR / "overrides.yaml"
+    try:
+        overrides = yaml.load(path.read_text(), Loader=_Loader) or []
+    except (OSError, yaml.YAMLError):
+        overrides = []
+    return rec, [str(o) for o in overrides]
+
+
+def run_folders(sweep_dir: Path) -> dict[str, int]:
+    """Run folders below ``sweep_dir`` (those holding a ``metrics.json``; not descended
+    into): relative POSIX path -> modification time (ns) of their ``metrics.json``."""
     sweep_dir = Path(sweep_dir)
-    if not sweep_dir.is_dir():
-        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
-    rows, override_keys = [], []
-    for rd in run_dirs(sweep_dir):
+    found, todo = {}, [sweep_dir]
+    while todo:
+        folder = todo.pop()
         try:
-            rec = json.loads((rd / METRICS).read_text())
-        except (OSError, ValueError) as exc:
-            rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
-        ov = override_columns(rd)
+            entries = list(os.scandir(folder))
+        except OSError:
+            continue
+        for e in entries:
+            if e.name.startswith(".") or not e.is_dir(follow_symlinks=False):
+                continue
+            try:
+                found[Path(e.path).relative_to(sweep_dir).as_posix()] = os.stat(os.path.join(e.path, METRICS)).st_mtime_ns
+            except OSError:
+                todo.append(Path(e.path))  # not a run (yet): a level of nested names, or unfinished
+    return found
+
+
+def frame(items: list[tuple[dict, dict, str]]) -> pd.DataFrame:
+    """``(metrics record, override columns, run folder)`` items as metrics.parquet's table:
+    run_dir, the override columns (in order of first appearance), the other lead columns,
+    the metrics, then any other field (e.g. ``drawn_*``) sorted; sorted by run_dir."""
+    rows, override_keys = [], []
+    for rec, ov, rd in items:
         for k in ov:
             if k not in override_keys:
                 override_keys.append(k)
-        rows.append({**rec, **ov, "run_dir": str(rd.relative_to(sweep_dir))})
+        rows.append({**rec, **ov, "run_dir": rd})
     columns = [*LEAD[:1], *override_keys, *(c for c in LEAD[1:] if c not in override_keys), *METRIC_NAMES]
     df = pd.DataFrame(rows)
     for c in columns:
         if c not in df:
-            df[c] = pd.NA if c in override_keys or c in ("error", "run_id", "controller_name") else float("nan")
+            df[c] = pd.NA if c in override_keys or c in _TEXT else float("nan")
     extra = [c for c in df.columns if c not in columns]
     df = df[columns + sorted(extra)]
     for c in [*METRIC_NAMES, "wall_time"]:
@@ -66,11 +100,36 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
         if c != "seed":
             df[c] = df[c].astype("string")
     df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
-    df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
-    if write and not _same_as_on_disk(df, sweep_dir / SUMMARY):
-        tmp = sweep_dir / (SUMMARY + ".tmp")
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, sweep_dir / SUMMARY)
+    return df.sort_values("run_dir", kind="stable").reset_index(drop=True)
+
+
+def collect(sweep_dir: Path, write: bool = True, full: bool = False) -> pd.DataFrame:
+    """One row per run: overrides, metrics, status, error, wall time, run folder.
+
+    A run's row comes from the journal while its ``metrics.json`` is the one the journal
+    line was made from (same modification time), else from its folder; ``full`` reads every
+    folder. With ``write``, metrics.parquet is replaced when its content changed and the
+    journal is compacted."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
+    folders = run_folders(sweep_dir)
+    known, consumed = ({}, []) if full else journal.runs(sweep_dir)
+    items, entries = [], []
+    for rd in sorted(folders):
+        mtime = folders[rd]
+        hit = next((e for e in reversed(known.get(rd, ())) if e.get("mtime_ns") == mtime), None)
+        rec, overrides = (hit["rec"], hit["overrides"]) if hit else read_run(sweep_dir / rd)
+        items.append((rec, override_columns_of(overrides), rd))
+        entries.append({"run": rd, "status": rec.get("status", "failed"), "rec": rec,
+                        "overrides": overrides, "mtime_ns": mtime})
+    df = frame(items)
+    if write:
+        if not _same_as_on_disk(df, sweep_dir / SUMMARY):
+            tmp = sweep_dir / (SUMMARY + ".tmp")
+            df.to_parquet(tmp, index=False)
+            os.replace(tmp, sweep_dir / SUMMARY)
+        journal.compact(sweep_dir, entries, consumed)
     return df
 
 
@@ -92,9 +151,10 @@ def summary_line(df: pd.DataFrame, name: str = "sweep") -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m wmr_exp.experiment.sweep.collect", description=__doc__.splitlines()[0])
     ap.add_argument("sweep_dir", type=Path)
+    ap.add_argument("--full", action="store_true", help="read every run folder, not the journal")
     args = ap.parse_args(argv)
     try:
-        df = collect(args.sweep_dir)
+        df = collect(args.sweep_dir, full=args.full)
     except FileNotFoundError as exc:
         print(f"wmr_exp.experiment.sweep.collect: {exc}", file=sys.stderr)
         return 2

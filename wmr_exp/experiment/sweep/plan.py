@@ -1,11 +1,66 @@
-"""Expanding command-line and config-file sweeps into the list of jobs, as Hydra's basic
-sweeper does (command line wins over a sweep file for the same key)."""
+"""A multirun's jobs: expanding sweeps as Hydra's basic sweeper does, choosing the jobs to
+validate up front, grouping jobs that share their config-group choices, and naming a job's
+folder as Hydra does (``override_dirname``)."""
 
 from __future__ import annotations
 
 import itertools
+import re
+from collections import OrderedDict
 
-from ..compose import _PARSER, compose_config
+from ...names import is_non_run_key
+from ..compose import _PARSER, compose_config, compose_plain
+from ..config import validate
+
+
+class Parsed:
+    """Hydra's override parser with a memo: each distinct ``key=value`` line is parsed once
+    (a sweep of N jobs has few distinct lines; parsing costs ~0.4 ms a line)."""
+
+    def __init__(self, parser=None):
+        self.parser = parser or _PARSER
+        self._memo: dict[str, object] = {}
+
+    def __call__(self, lines) -> list:
+        memo, out, todo = self._memo, [], [ln for ln in lines if ln not in self._memo]
+        if todo:
+            for line, o in zip(todo, self.parser.parse_overrides(todo)):
+                memo[line] = o
+        for line in lines:
+            out.append(memo[line])
+        return out
+
+
+def axes(params: dict, arguments: list[str], parse: Parsed | None = None) -> list[list[str]]:
+    """One list of job lines per key, in Hydra's order: ``BasicSweeper.split_arguments``
+    on the sweeper's ``params`` then the command line (a key given twice keeps its first
+    place and its last value; a non-sweep keeps one line)."""
+    parse = parse or Parsed()
+    lines = [f"{k}={v}" for k, v in (params or {}).items()] + list(arguments)
+    final: OrderedDict[str, list[str]] = OrderedDict()
+    for o in parse(lines):
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                raise ValueError(f"{o.input_line}: the basic sweeper sweeps discrete values only "
+                                 f"(a list, range() or glob())")
+            final[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+        else:
+            final[key] = [f"{key}={o.get_value_element_as_str()}"]
+    return list(final.values())
+
+
+def expand(params: dict, arguments: list[str], parse: Parsed | None = None) -> list[list[str]]:
+    """Every job's override lines: the cartesian product of :func:`axes`."""
+    return [list(job) for job in itertools.product(*axes(params, arguments, parse))]
+
+
+def sweep_params(hcfg) -> dict:
+    from omegaconf import OmegaConf
+
+    params = hcfg.hydra.sweeper.get("params")
+    return OmegaConf.to_container(params, resolve=True) if params is not None else {}
+
 
 def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     """Return (one override list per job, composed hydra config of the base)."""
@@ -15,51 +70,52 @@ def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     return expand(sweep_params(hcfg), overrides), hcfg
 
 
-def sweep_params(hcfg) -> dict:
-    from omegaconf import OmegaConf
-
-    params = hcfg.hydra.sweeper.get("params")
-    return OmegaConf.to_container(params) if params is not None else {}
-
-
-def expand(params: dict, overrides: list[str]) -> list[list[str]]:
-    """Cartesian product of the sweep file's ``params`` and the command-line overrides."""
-    return [list(job) for job in itertools.product(*axes(params, overrides))]
-
-
-def axes(params: dict, overrides: list[str]) -> list[list[str]]:
-    """One list of ``key=value`` lines per override (a single line where it is not a sweep)."""
-    parsed = _PARSER.parse_overrides(list(overrides))
-    cli_keys = {o.get_key_element() for o in parsed}
-    lines = [f"{k}={v}" for k, v in params.items() if k not in cli_keys] + list(overrides)
+def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
+    """The jobs to validate up front: all of them up to ``limit``; beyond, each job that
+    is the first to use one of its override lines (for a grid: every value of every axis
+    once, the other axes mostly at their first value). A job that still fails its
+    validation is recorded as a failed run with the same message."""
+    if len(jobs) <= limit:
+        return [list(job) for job in jobs]
+    seen: set[str] = set()
     out = []
-    for o in _PARSER.parse_overrides(lines):
-        if o.is_sweep_override():
-            key = o.get_key_element()
-            out.append([f"{key}={v}" for v in o.sweep_string_iterator()])
-        else:
-            out.append([o.input_line])
+    for job in jobs:
+        if not seen.issuperset(job):
+            seen.update(job)
+            out.append(list(job))
     return out
 
 
-def validation_jobs(params: dict, overrides: list[str], limit: int = 64) -> list[list[str]]:
-    """The jobs to validate up front: all of them up to ``limit``; beyond, every value of
-    every axis once (the other axes at their first value). A job that still fails its
-    validation is recorded as a failed run with the same message."""
-    ax = axes(params, overrides)
-    total = 1
-    for a in ax:
-        total *= len(a)
-    if total <= limit:
-        return [list(job) for job in itertools.product(*ax)]
-    firsts = [a[0] for a in ax]
-    jobs = [firsts]
-    for i, a in enumerate(ax):
-        for value in a[1:]:
-            jobs.append(firsts[:i] + [value] + firsts[i + 1:])
-    return jobs
+def check_jobs(jobs: list[list[str]], parse: "Parsed | None" = None) -> None:
+    """Compose and validate each job's config (jobs that differ only in keys that do not
+    change a run, once); raise ConfigError naming the first mistake."""
+    parse = parse or Parsed()
+    seen = set()
+    for job in jobs:
+        values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
+        if values not in seen:
+            seen.add(values)
+            validate(compose_plain(job_config_overrides(job), parse))
 
 
 def job_config_overrides(job: list[str]) -> list[str]:
     """A job's overrides without the hydra.* ones, which do not change its config."""
     return [o for o in job if not o.lstrip("+~").startswith("hydra")]
+
+
+def override_dirname(parsed_task_overrides, exclude_keys, item_sep: str = ",", kv_sep: str = "=") -> str:
+    """``hydra.job.override_dirname`` of a job (Hydra's ``get_overrides_dirname``): its task
+    override lines whose key is not excluded, sorted, joined by ``item_sep``, ``=`` -> ``kv_sep``."""
+    lines = sorted(o.input_line for o in parsed_task_overrides if o.key_or_group not in exclude_keys)
+    return re.sub("[=]", kv_sep, item_sep.join(lines))
+
+
+def group_batches(jobs: list[tuple[int, list[str]]], step_of, size: int) -> list[tuple[tuple, list]]:
+    """``(config-step lines, [(index, overrides), ...])`` batches: jobs sharing their
+    config-step lines (``step_of(overrides)``) together, at most ``size`` a batch, in the
+    order of each combination's first job."""
+    combos: OrderedDict[tuple, list] = OrderedDict()
+    for idx, ov in jobs:
+        combos.setdefault(step_of(ov), []).append((idx, ov))
+    return [(step, members[i:i + size]) for step, members in combos.items()
+            for i in range(0, len(members), size)]

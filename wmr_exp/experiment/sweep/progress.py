@@ -1,31 +1,21 @@
 """Progress of a sweep, from the jobs' own records, whatever the launcher.
 
-Each finished job appends one JSON line to ``<sweep dir>/.progress.jsonl`` (one small
-``O_APPEND`` write, atomic on local and network file systems alike for lines this short);
-the launching process tails that file in a thread and prints a live line on a terminal,
-or one line per run otherwise.
+Each finished job appends one line to the sweep journal (:mod:`.journal`); the launching
+process tails it in a thread and prints a live line on a terminal, or one line per run
+otherwise. The ETA is the runs left over the rate at which runs finish here, measured from
+the first finished run on (so start-up, compiling and reused runs do not inflate it), for
+any number of workers and any batching.
 """
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import threading
 import time
 from pathlib import Path
 
-from ...names import PROGRESS as PROGRESS_FILE
-
-
-def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool) -> None:
-    """Append one job's outcome (called inside the job, in any process)."""
-    line = json.dumps({"run": run, "status": status, "wall": round(wall, 4), "reused": reused}) + "\n"
-    fd = os.open(Path(sweep_dir) / PROGRESS_FILE, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-    try:
-        os.write(fd, line.encode())
-    finally:
-        os.close(fd)
+from . import journal
+from .journal import record  # noqa: F401 - the jobs' side, re-exported
 
 
 def _hms(seconds: float) -> str:
@@ -34,10 +24,12 @@ def _hms(seconds: float) -> str:
 
 
 class Progress:
-    """Tails the progress file and prints done/total, failed, elapsed and ETA."""
+    """Tails the journal and prints done/total, failed, elapsed and ETA."""
 
-    def __init__(self, sweep_dir: Path, total: int, name: str, stream=None, interval: float = 0.5):
-        self.path = Path(sweep_dir) / PROGRESS_FILE
+    def __init__(self, sweep_dir: Path, total: int, name: str, stream=None, interval: float = 0.5,
+                 clock=time.monotonic):
+        self.sweep_dir = Path(sweep_dir)
+        self._tail = journal.Tail(self.sweep_dir)
         self.total, self.name = total, name
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty()
@@ -45,15 +37,16 @@ class Progress:
         self.counts = {"ok": 0, "diverged": 0, "failed": 0}
         self.reused = 0
         self.done = 0
-        self._offset = 0
-        self._t0 = time.monotonic()
+        self.clock = clock
+        self._t0 = clock()
+        self._first = None  # (time, fresh runs done) at the first fresh run
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
 
     def start(self) -> "Progress":
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.path.write_text("")
-        self._t0 = time.monotonic()
+        journal.journal_dir(self.sweep_dir).mkdir(parents=True, exist_ok=True)
+        self._tail = journal.Tail(self.sweep_dir, from_now=True)  # this multirun's lines only
+        self._t0 = self.clock()
         self._thread.start()
         return self
 
@@ -65,35 +58,36 @@ class Progress:
             self.stream.write("\n")
             self.stream.flush()
 
-    def line(self) -> str:
-        elapsed = time.monotonic() - self._t0
+    def eta(self) -> float | None:
+        """Seconds left, or None before a rate is known."""
+        now = self.clock()
         fresh = self.done - self.reused
-        left = self.total - self.done
-        eta = "--" if fresh == 0 else _hms(elapsed / fresh * left)
+        left = max(0, self.total - self.done)
+        if left == 0:
+            return 0.0
+        if self._first is None or fresh <= self._first[1]:
+            return None if fresh == 0 else (now - self._t0) / fresh * left
+        t1, n1 = self._first
+        return (now - t1) / (fresh - n1) * left
+
+    def line(self) -> str:
+        elapsed = self.clock() - self._t0
+        left = self.eta()
+        eta = "--" if left is None else _hms(left)
         return (f"[{self.name}] {self.done}/{self.total} done, {self.counts['failed']} failed, "
                 f"{self.counts['diverged']} diverged, {self.reused} reused | "
                 f"elapsed {_hms(elapsed)}, ETA {eta}")
 
     def poll(self) -> None:
-        try:
-            with open(self.path, "rb") as fh:
-                fh.seek(self._offset)
-                chunk = fh.read()
-        except FileNotFoundError:
-            return
-        end = chunk.rfind(b"\n") + 1
-        self._offset += end
-        for raw in chunk[:end].splitlines():
-            try:
-                rec = json.loads(raw)
-            except ValueError:
-                continue
+        for rec in self._tail():
             self.done += 1
             self.counts[rec["status"]] = self.counts.get(rec["status"], 0) + 1
             self.reused += bool(rec.get("reused"))
             if not self.live:
                 tag = "reused" if rec.get("reused") else f"{rec['wall']:.2f} s"
                 self.stream.write(f"[{self.name}] [{self.done}/{self.total}] {rec['run']}: {rec['status']} ({tag})\n")
+        if self._first is None and self.done > self.reused:
+            self._first = (self.clock(), self.done - self.reused)  # the rate is measured from here
         if self.live:
             self.stream.write("\r\033[K" + self.line())
         self.stream.flush()

@@ -1,0 +1,1 @@
+"""wmr_exp's Hydra launchers (see :mod:`.launcher`)."""
