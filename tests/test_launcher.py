@@ -169,3 +169,47 @@ def test_a_multirun_through_the_launcher_writes_what_hydras_basic_launcher_write
         pd.testing.assert_frame_equal(ta, tb)
     ma, mb = (pd.read_parquet(d / "metrics.parquet").drop(columns=["wall_time"]) for d in (a, b))
     pd.testing.assert_frame_equal(ma, mb)
+
+
+def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, error=""):
+    """A plain job that takes its worker process down for seed=2 (a segfault, the OOM killer)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if error:
+        (out_dir / "failed.txt").write_text(error)
+        return {"status": "failed"}
+    if "seed=2" in overrides:
+        os.kill(os.getpid(), 9)
+    with open(out_dir / "ran.txt", "a") as fh:
+        fh.write("x")
+    return {"status": "ok"}
+
+
+def _crashing_task(cfg):
+    raise AssertionError("the launcher calls plain_job")
+
+
+_crashing_task.plain_job = _crashing_plain_job
+
+
+def test_a_worker_that_dies_loses_no_other_job(tmp_path):
+    import multiprocessing
+
+    from hydra_plugins.wmr_exp_launcher.launcher import WmrExpLauncher
+
+    m = Multirun(["seed=0", f"hydra.sweep.dir={tmp_path}"])
+    try:
+        spec = batching.make_spec(HydraContext(config_loader=m.loader, callbacks=None), _crashing_task, m.config,
+                                  forked=True)
+        jobs = [[f"seed={i}"] for i in range(6)]
+        batches = batching.plan_batches(spec, jobs, 0, 3, 2)
+        assert [len(b) for _, b in batches] == [3, 3]
+        outcomes = WmrExpLauncher(n_jobs=2)._pool(spec, batches, 2, multiprocessing.get_context("fork"))
+    finally:
+        m.close()
+    rets = batching.job_returns(outcomes)
+    assert [r.overrides for r in rets] == jobs  # one answer a job, in order
+    assert [r.return_value["status"] for r in rets] == ["ok", "ok", "failed", "ok", "ok", "ok"]
+    assert "worker process running this job died" in (tmp_path / "seed=2" / "failed.txt").read_text()
+    for i in (0, 1, 3, 4, 5):  # run again at most twice after a crash took its batch's answers
+        assert 1 <= len((tmp_path / f"seed={i}" / "ran.txt").read_text()) <= 3

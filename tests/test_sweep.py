@@ -18,6 +18,7 @@ import pytest
 from sweep_util import ROOT, cli, metrics_files, read_json
 from wmr_exp.core.engine import COLUMNS
 from wmr_exp.core.metrics import METRIC_NAMES
+from wmr_exp.experiment.sweep.collect import collect
 from wmr_exp.experiment.sweep.progress import Progress, record
 
 SPEC_COLUMNS = ["t", "x", "y", "theta", "x_ref", "y_ref", "theta_ref", "x_e", "y_e", "theta_e", "v", "omega",
@@ -164,16 +165,16 @@ def test_invalid_sweep_value_stops_before_any_run(tmp_path):
     assert not d.exists()
 
 
-def test_sigkill_mid_sweep_then_resume(tmp_path):
+@pytest.mark.parametrize("launcher", ["basic", "wmr_exp"])
+def test_sigkill_mid_sweep_then_resume(tmp_path, launcher):
     d = tmp_path / "s"
     args = [sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt,classic_smc,kanayama_only",
-            "seed=0,1,2", "sim.duration=20", f"hydra.sweep.dir={d}", *BASIC]
+            "seed=0,1,2", "sim.duration=20", f"hydra.sweep.dir={d}", f"hydra/launcher={launcher}", "sweep.report=false"]
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    progress = d / ".progress.jsonl"
     deadline = time.time() + 120
     while time.time() < deadline:
-        if progress.exists() and len(progress.read_text().splitlines()) >= 4:
+        if sum(len(p.read_text().splitlines()) for p in (d / ".journal").glob("*.jsonl")) >= 4:
             break
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
@@ -204,10 +205,59 @@ def test_collect_rebuilds_metrics_parquet(small_sweep, tmp_path):
     assert bad.returncode == 2 and "no such sweep folder" in bad.stderr
 
 
-def test_progress_lines_when_not_a_terminal(small_sweep):
+def test_metrics_parquet_from_the_journal_equals_reading_every_folder(small_sweep, tmp_path):
+    import shutil
+
+    d = tmp_path / "copy"
+    shutil.copytree(small_sweep[0], d)
+    full = collect(d, write=False, full=True)
+    pd.testing.assert_frame_equal(collect(d, write=False), full)
+    assert len(list((d / ".journal").glob("*.jsonl"))) == 1  # compacted by the multirun's aggregation
+    # a run rewritten since (here by hand) is read from its folder, not taken from the journal
+    victim = d / full["run_dir"][0] / "metrics.json"
+    rec = read_json(victim)
+    rec["iae_pos"] = 123.0
+    time.sleep(0.01)
+    victim.write_text(json.dumps(rec))
+    again = collect(d)
+    assert again.loc[0, "iae_pos"] == 123.0
+    pd.testing.assert_frame_equal(again, collect(d, write=False, full=True))
+    # a torn last line (a kill mid-write) is skipped; a run folder gone is a row gone
+    with open(d / ".journal" / "rows.jsonl", "ab") as fh:
+        fh.write(b'{"run": "x", "status": "ok", "rec": {')
+    shutil.rmtree(d / full["run_dir"][1])
+    pd.testing.assert_frame_equal(collect(d), collect(d, write=False, full=True))
+    assert len(pd.read_parquet(d / "metrics.parquet")) == 3
+
+
+def test_eta_is_the_rate_since_the_first_finished_run(tmp_path):
+    now = [0.0]
+    p = Progress(tmp_path, total=10, name="x", stream=io.StringIO(), interval=100, clock=lambda: now[0]).start()
+    assert p.eta() is None
+    now[0] = 30.0  # 30 s of start-up (compiling, workers) before the first run ends
+    record(tmp_path, "r0", "ok", 1.0, False)
+    p.poll()
+    for i in range(4):  # then a run every 2 s (two workers: 4 s a run each)
+        now[0] += 2.0
+        record(tmp_path, f"r{i + 1}", "ok", 4.0, False)
+    p.poll()
+    assert p.eta() == pytest.approx(5 * 2.0)  # 5 left at 2 s (elapsed / done would say 38 s)
+    record(tmp_path, "r5", "ok", 0.0, True)  # a reused run: done, but not a sample of the rate
+    p.poll()
+    assert p.eta() == pytest.approx(4 * 2.0) and "6/10 done" in p.line() and "1 reused" in p.line()
+
+
+def test_progress_lines_when_not_a_terminal(small_sweep, tmp_path):
     _, proc = small_sweep
     lines = [ln for ln in proc.stderr.splitlines() if "] [" in ln and "/4]" in ln]
     assert [ln.split("] [")[1].split("]")[0] for ln in lines] == ["1/4", "2/4", "3/4", "4/4"]
+    # the same with batches on two worker processes: every run once, counted in order
+    proc = cli("-m", "controller=paper,kanayama_only", "seed=0,1,2", "sim.duration=1", f"hydra.sweep.dir={tmp_path}",
+               "hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=2", "hydra.launcher.batch_size=2",
+               "sweep.report=false", check=True)
+    lines = [ln for ln in proc.stderr.splitlines() if "] [" in ln and "/6]" in ln]
+    assert [ln.split("] [")[1].split("]")[0] for ln in lines] == [f"{i}/6" for i in range(1, 7)]
+    assert sorted(ln.split("] ")[2].split(":")[0] for ln in lines) == sorted(metrics_files(tmp_path))
 
 
 def test_live_progress_line_on_a_terminal(tmp_path):

@@ -1,51 +1,76 @@
-"""The wmr_exp sweeper plugin: Hydra's BasicSweeper, minus the second composition of every
-job when ``python -m wmr_exp`` has validated the jobs already."""
+"""The wmr_exp sweeper: the basic sweeper's grid on Hydra's public Sweeper interface, checked
+by wmr_exp instead of a second Hydra composition of every job."""
 
-import sys
-
-import hydra._internal.core_plugins.basic_sweeper as basic
 import pandas as pd
 import pytest
+from hydra._internal.config_loader_impl import ConfigLoaderImpl
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.plugins import Plugins
 from hydra.plugins.sweeper import Sweeper
 
 from wmr_exp import cli
+from wmr_exp.experiment.config import ConfigError
+from wmr_exp.experiment.sweep.plan import expand
 
 
 def discovered():
-    """The class as Hydra's plugin scan loads it (the scan re-executes plugin modules, so
-    classes are looked up after it)."""
+    """The class as Hydra's plugin scan loads it (the scan re-executes plugin modules)."""
     found = [c for c in Plugins.instance().discover(Sweeper) if c.__name__ == "WmrExpSweeper"]
-    assert len(found) == 1 and issubclass(found[0], basic.BasicSweeper)
+    assert len(found) == 1
     return found[0]
 
 
+def test_plugin_is_discovered_and_uses_only_hydras_public_interface():
+    cls = discovered()
+    assert cls.__module__ == "hydra_plugins.wmr_exp_sweeper.sweeper"
+    assert issubclass(cls, Sweeper) and not issubclass(cls, BasicSweeper)
+    assert all(not base.__module__.startswith("hydra._internal") for base in cls.__mro__)
+
+
+@pytest.mark.parametrize("params, args", [
+    ({"controller": "paper,no_adapt", "seed": "0,1,2"}, ["+sweep=disturbance"]),
+    ({"controller": "paper,no_adapt", "seed": "0,1,2"}, ["seed=5", "disturbance=step,random"]),  # a key given twice
+    ({}, ["seed=range(3)", "disturbance=[step,random]", "~cache", "plant.m=4.5"]),
+])
+def test_the_grid_is_the_basic_sweepers(params, args):
+    lines = [f"{k}={v}" for k, v in params.items()] + args
+    want = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(lines), None)[0]
+    assert expand(params, args) == want
+    sw = discovered()(max_batch_size=4, params=params)
+    sw.hydra_context = type("Ctx", (), {"config_loader": None})()
+    batches = sw.batches(args)
+    assert [job for b in batches for job in b] == want and all(len(b) <= 4 for b in batches)
+
+
 @pytest.fixture
-def hydra_checks(monkeypatch):
-    """Record each call of Hydra's own batch check (BasicSweeper.validate_batch_is_legal)."""
-    discovered()
+def compositions(monkeypatch):
+    """Count Hydra's per-job compositions (ConfigLoaderImpl.load_sweep_config) in this process."""
     calls = []
-    monkeypatch.setattr(basic.BasicSweeper, "validate_batch_is_legal", lambda self, batch: calls.append(len(batch)))
-    monkeypatch.setattr(sys, "argv", ["wmr_exp"])
+    original = ConfigLoaderImpl.load_sweep_config
+
+    def counting(self, master_config, sweep_overrides):
+        calls.append(list(sweep_overrides))
+        return original(self, master_config, sweep_overrides)
+
+    monkeypatch.setattr(ConfigLoaderImpl, "load_sweep_config", counting)
+    monkeypatch.setattr("sys.argv", ["wmr_exp"])
     return calls
 
 
-def test_plugin_is_discovered_by_hydra():
-    assert discovered().__module__ == "hydra_plugins.wmr_exp_sweeper.sweeper"
-
-
-@pytest.mark.parametrize("sweeper, expected", [([], []), (["hydra/sweeper=basic"], [2])])
-def test_cli_multirun_skips_hydras_second_composition(tmp_path, hydra_checks, sweeper, expected):
+@pytest.mark.parametrize("sweeper, per_job", [([], 1), (["hydra/sweeper=basic"], 2)])
+def test_each_job_is_composed_once_not_twice(tmp_path, compositions, sweeper, per_job):
     d = tmp_path / "s"
-    assert cli.main(["-m", "seed=0,1", "sim.duration=0.5", f"hydra.sweep.dir={d}", "sweep.report=false",
-                     *sweeper]) == 0
-    assert len(pd.read_parquet(d / "metrics.parquet")) == 2
-    # wmr_exp's sweeper (the default) skips Hydra's check, which prevalidate() made redundant;
-    # Hydra's basic sweeper runs it once for the batch of two jobs
-    assert hydra_checks == expected
-    assert cli.PREVALIDATED is False  # reset once the command ends
+    assert cli.main(["-m", "seed=0,1,2", "sim.duration=0.3", f"hydra.sweep.dir={d}", "sweep.report=false",
+                     "hydra/launcher=basic", *sweeper]) == 0
+    assert len(pd.read_parquet(d / "metrics.parquet")) == 3
+    # Hydra's basic sweeper composes each job to check it, then its launcher again;
+    # wmr_exp's checks the jobs itself (one composition a combination of group choices)
+    assert len(compositions) == 3 * per_job
 
 
-def test_outside_the_cli_it_is_hydras_basic_sweeper(hydra_checks):
-    discovered()(max_batch_size=None, params=None).validate_batch_is_legal([["seed=0"], ["seed=1"]])
-    assert hydra_checks == [2]
+def test_the_check_names_the_mistake():
+    sw = discovered()(max_batch_size=None, params=None)
+    with pytest.raises(ConfigError, match="plant.m = -1"):
+        sw.validate_batch_is_legal([["plant.m=1"], ["plant.m=-1"]])
+    sw.validate_batch_is_legal([["seed=0"], ["seed=1"]])  # good jobs pass

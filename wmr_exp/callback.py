@@ -79,6 +79,11 @@ class SweepCallback(Callback):
         self.sweep: tuple[Path, str, bool] | None = None  # folder, name, report?
         self.progress: Progress | None = None
 
+    def __getstate__(self) -> dict:
+        # launchers pickle Hydra's context, callbacks included, for their workers: the
+        # progress line (a thread) stays in the launching process
+        return {"sweep": self.sweep, "progress": None}
+
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
         from .experiment.sweep.plan import axes, sweep_params
 

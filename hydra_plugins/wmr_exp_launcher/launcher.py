@@ -131,23 +131,24 @@ class WmrExpLauncher(_BatchLauncher):
         return outcomes
 
     def _round(self, spec, batches, workers: int, ctx):
-        """Run ``batches``; return (outcomes, whether the pool broke)."""
-        done = []
+        """Run ``batches``; return (the outcomes of the batches that finished, whether the pool broke)."""
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init,
                                    initargs=(spec, ctx.get_start_method() == "fork"))
+        futures = []
         try:
-            pending = {pool.submit(_run, step, jobs) for step, jobs in batches}
-            while pending:
+            futures = [pool.submit(_run, step, jobs) for step, jobs in batches]
+            pending, broken = set(futures), False
+            while pending and not broken:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    try:
-                        done += f.result()
-                    except BrokenProcessPool:
-                        return done + [o for f2 in pending if f2.done() and not f2.exception()
-                                       for o in f2.result()], True
+                broken = any(isinstance(f.exception(), BrokenProcessPool) for f in finished)
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
-        return done, False
+        done = [o for f in futures if f.done() and not f.cancelled() and f.exception() is None for o in f.result()]
+        other = next((f.exception() for f in futures if f.done() and not f.cancelled() and f.exception() is not None
+                      and not isinstance(f.exception(), BrokenProcessPool)), None)
+        if other is not None:
+            raise other
+        return done, broken
 
     @staticmethod
     def _worker_died(spec, step, jobs):
