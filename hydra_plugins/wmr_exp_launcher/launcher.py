@@ -3,7 +3,7 @@
 ``hydra/launcher=wmr_exp`` (the sweep files' default) runs batches on a pool of local
 processes; ``hydra/launcher=dask`` on a ``distributed`` cluster (a local one, an existing
 scheduler, or Slurm/PBS/SGE through dask-jobqueue; ``pip install 'wmr_exp[dask]'``). Both run
-each batch with :func:`.batching.run_batch` (one composition by Hydra per combination of
+each batch with :func:`._batching.run_batch` (one composition by Hydra per combination of
 group choices, each job set up as Hydra would); see that module.
 """
 
@@ -59,7 +59,7 @@ class _BatchLauncher(Launcher):
     def _start(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int, workers: int, forked: bool):
         from hydra.core.utils import configure_log, setup_globals
 
-        from .batching import make_spec, plan_batches
+        from ._batching import make_spec, plan_batches
 
         setup_globals()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
@@ -73,22 +73,6 @@ class _BatchLauncher(Launcher):
 
 
 # --------------------------------------------------------------------------- local processes
-_SPEC: Dict[str, Any] = {}  # in a worker process: the launch it serves (set by _init)
-
-
-def _init(spec, forked: bool) -> None:
-    if forked:  # the launching process's streams may be locked by its progress thread mid-write
-        sys.stdout = open(1, "w", buffering=1, closefd=False)
-        sys.stderr = open(2, "w", buffering=1, closefd=False)
-    _SPEC["spec"] = spec
-
-
-def _run(step, jobs):
-    from .batching import run_batch
-
-    return run_batch(_SPEC["spec"], step, jobs)
-
-
 class WmrExpLauncher(_BatchLauncher):
     """Batches of jobs on a pool of local worker processes (see the module docstring).
 
@@ -101,7 +85,7 @@ class WmrExpLauncher(_BatchLauncher):
         self.n_jobs, self.start_method = n_jobs, start_method
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int):
-        from .batching import job_returns, run_batch
+        from ._batching import job_returns, run_batch
 
         workers = self.n_jobs if self.n_jobs and self.n_jobs > 0 else (os.cpu_count() or 1)
         method = self.start_method or ("fork" if "fork" in multiprocessing.get_all_start_methods()
@@ -132,11 +116,13 @@ class WmrExpLauncher(_BatchLauncher):
 
     def _round(self, spec, batches, workers: int, ctx):
         """Run ``batches``; return (the outcomes of the batches that finished, whether the pool broke)."""
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init,
+        from ._batching import pool_init, pool_run
+
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=pool_init,
                                    initargs=(spec, ctx.get_start_method() == "fork"))
         futures = []
         try:
-            futures = [pool.submit(_run, step, jobs) for step, jobs in batches]
+            futures = [pool.submit(pool_run, step, jobs) for step, jobs in batches]
             pending, broken = set(futures), False
             while pending and not broken:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -152,14 +138,14 @@ class WmrExpLauncher(_BatchLauncher):
 
     @staticmethod
     def _worker_died(spec, step, jobs):
-        from .batching import _composition_failed
+        from ._batching import composition_failed
 
         idx, overrides = jobs[0]
         log.error(f"a worker process died running job #{idx} ({' '.join(overrides)}); recorded as failed")
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         parsed = OverridesParser.create().parse_overrides(list(overrides))
-        return _composition_failed(spec, idx, parsed, RuntimeError(
+        return composition_failed(spec, idx, parsed, RuntimeError(
             "the worker process running this job died (a crash or the out-of-memory killer)"))
 
 
@@ -180,6 +166,8 @@ class DaskLauncher(_BatchLauncher):
             from distributed import Client, LocalCluster
         except ImportError:
             raise ImportError("hydra/launcher=dask needs Dask: pip install 'wmr_exp[dask]'") from None
+        for name in ("distributed", "dask_jobqueue", "tornado"):  # their INFO lines drown the progress
+            logging.getLogger(name).setLevel(logging.WARNING)
         if self.address:
             return Client(self.address), None
         if self.cluster:
@@ -195,7 +183,7 @@ class DaskLauncher(_BatchLauncher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int):
         from distributed import as_completed
 
-        from .batching import job_returns, run_batch
+        from ._batching import job_returns, run_batch
 
         client, cluster = self._client()
         try:

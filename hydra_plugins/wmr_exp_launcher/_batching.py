@@ -274,6 +274,7 @@ class _Worker:
 
     def __init__(self) -> None:
         self.token, self.parse, self.bases = None, None, OrderedDict()
+        self.spec: Optional[Spec] = None  # a local pool worker's launch (pool_init)
 
     def enter(self, spec: Spec) -> None:
         if self.token == spec.token:
@@ -301,7 +302,21 @@ class _Worker:
         return base
 
 
-WORKER = _Worker()  # the state of this process as a worker
+WORKER = _Worker()  # the state of this process as a worker (this module is not one Hydra's
+# plugin scan re-executes: its name starts with "_")
+
+
+def pool_init(spec: Spec, forked: bool) -> None:
+    """A local pool worker's start: the launch it serves, fresh standard streams after a fork
+    (the launching process's progress thread may hold theirs mid-write)."""
+    if forked:
+        sys.stdout = open(1, "w", buffering=1, closefd=False)
+        sys.stderr = open(2, "w", buffering=1, closefd=False)
+    WORKER.spec = spec
+
+
+def pool_run(step, jobs):
+    return run_batch(WORKER.spec, step, jobs)
 
 
 def _task_name() -> str:
@@ -353,7 +368,7 @@ def _plain_job(spec: Spec, base: Base, idx: int, job: Prepared) -> Outcome:
     return Outcome(idx, job.lines, True, value, os.getcwd(), _task_name(), True)
 
 
-def _composition_failed(spec: Spec, idx: int, parsed: list, exc: BaseException) -> Outcome:
+def composition_failed(spec: Spec, idx: int, parsed: list, exc: BaseException) -> Outcome:
     """A job whose config Hydra cannot compose: with ``plain_job``, a failed run recorded in
     the folder Hydra would have given it (the sweep goes on); else Hydra's FAILED."""
     from wmr_exp.experiment.compose import explain
@@ -384,7 +399,7 @@ def run_batch(spec: Spec, step: Tuple[str, ...], jobs: Sequence[Tuple[int, List[
             job = prepare(spec, base, idx, parsed) if isinstance(base, Base) else None
             out.append(_plain_job(spec, base, idx, job) if job is not None else _hydra_job(spec, idx, overrides))
         except (HydraException, OmegaConfBaseException) as exc:
-            out.append(_composition_failed(spec, idx, parsed, exc))
+            out.append(composition_failed(spec, idx, parsed, exc))
         except Exception as exc:  # noqa: BLE001 - the job failed outside the task: Hydra's FAILED
             out.append(Outcome(idx, list(overrides), False, _picklable(exc), os.getcwd(), _task_name(), False))
     return out
