@@ -5,7 +5,8 @@ defaults:
   - disturbance: none
   - plant: paper
   - sim: default
-  - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
+  - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper's grid, checking jobs without composing each twice
+  - override hydra/launcher: wmr_exp  # batches on local processes, each job composed once a combination of groups
   - _self_
 
 seed: 0

@@ -1,7 +1,5 @@
 # @package _global_
 # Plain vs dead-zone vs frozen adaptation under measurement noise, long enough to show drift.
-defaults:
-  - override /hydra/launcher: wmr_exp   # batches on local processes (hydra_plugins/wmr_exp_launcher)
 sweep:
   name: ablation
   report: true

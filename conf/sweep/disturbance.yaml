@@ -1,7 +1,5 @@
 # @package _global_
 # Every controller preset under every disturbance kind, on the paper's circle, 3 seeds.
-defaults:
-  - override /hydra/launcher: wmr_exp   # batches on local processes (hydra_plugins/wmr_exp_launcher)
 sweep:
   name: disturbance
   report: true

@@ -1,7 +1,5 @@
 # @package _global_
 # The paper's section-5 setup exactly, without and with a disturbance (Figs. 3-8).
-defaults:
-  - override /hydra/launcher: wmr_exp   # batches on local processes (hydra_plugins/wmr_exp_launcher)
 sweep:
   name: paper
   report: true

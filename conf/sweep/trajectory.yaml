@@ -1,7 +1,5 @@
 # @package _global_
 # Every controller preset on every trajectory (the CSV one uses the shipped waypoints).
-defaults:
-  - override /hydra/launcher: wmr_exp   # batches on local processes (hydra_plugins/wmr_exp_launcher)
 sweep:
   name: trajectory
   report: true

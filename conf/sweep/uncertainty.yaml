@@ -3,7 +3,6 @@
 # both), r within +-5 %, drawn per seed; 5 controllers x 3 levels x 5 seeds.
 defaults:
   - override /disturbance: param_mismatch
-  - override /hydra/launcher: wmr_exp   # batches on local processes (hydra_plugins/wmr_exp_launcher)
 sweep:
   name: uncertainty
   report: true

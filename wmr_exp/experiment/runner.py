@@ -22,6 +22,8 @@ from .io.run_files import (atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
 from .provenance import provenance
 
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
 
 @dataclass
 class RunResult:
@@ -59,7 +61,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     and metrics.json last: its presence marks the run complete. Returns metrics.json's record."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
+    cfg_yaml = yaml.dump(cfg, Dumper=_YAML_DUMPER, sort_keys=False)  # safe_dump's output, C emitter
     hydra_dir = out_dir / HYDRA_DIR
     if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)
