@@ -1,12 +1,16 @@
 """wmr_exp speed benchmark: prints figures and ratios measured in this run, on this machine.
 
-    python benchmarks/bench.py            # everything (a few minutes on 2 cores)
-    python benchmarks/bench.py --quick    # engine, baseline, run(), per-run split only
+    python benchmarks/bench.py            # everything (~10 minutes on 2 cores, 10,000 runs included)
+    python benchmarks/bench.py --no-10k   # the scaling up to 1,000 runs only
+    python benchmarks/bench.py --quick    # engine, baseline, run(), per-run cost only
 
-Targets (issues 2-4): engine <= 0.8 us/step and >= 100x the plain numpy baseline; cold
+Targets (issues 2-4, 13): engine <= 0.8 us/step and >= 100x the plain numpy baseline; cold
 compile <= 2 s (cached after); wmr_exp.run on a 200 s horizon at the same speed end to end;
-default disturbance sweep <= 60 s with joblib on 2 cores; outputs <= 1 MB per run; sweep
-cost linear in the number of runs; a 1,000-run report in <= 30 s.
+per run in a multirun, the cost outside the simulation <= 2x the simulation (20 s run); the
+default sweep end to end <= 1.0x a plain multiprocessing.Pool script over the same jobs
+(benchmarks/plain_pool.py); outputs <= 1 MB per run; cost linear in the number of runs up to
+10,000, with the launching process's memory bounded; reports of 1,000 / 10,000 runs in
+<= 30 / 60 s.
 """
 
 from __future__ import annotations
@@ -121,101 +125,144 @@ def run_section() -> None:
               f"simulation, metrics and DataFrame included)")
 
 
-def split_section(tmp: Path) -> None:
-    """Per-run cost inside a real multirun (basic launcher, one process), split into Hydra,
-    simulation and writing, and the writers alone."""
-    import pandas as pd
-    import yaml
+SIM_OVERRIDES = ["controller=paper", "disturbance=random"]  # a 20 s run
 
-    from wmr_exp.experiment.runner import compose_plain, write_run
-    from wmr_exp.experiment.config import validate
+
+def sim_time() -> tuple[float, float]:
+    """Best-of simulate() (reference, kernel, metrics) and write_run() for a 20 s run."""
     from wmr_exp.core.simulate import simulate
-    from wmr_exp.experiment.io.mcap_writer import write_run_mcap
-    from wmr_exp.experiment.io.run_files import write_timeseries
+    from wmr_exp.experiment.config import validate
+    from wmr_exp.experiment.runner import compose_plain, write_run
 
-    ov = ["controller=paper", "disturbance=random"]
-    cfg = compose_plain([*ov, "seed=1"])
+    cfg = compose_plain([*SIM_OVERRIDES, "seed=1"])
     run_cfg, traj = validate(cfg)
     holder = {}
-    t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 5)
-    sim = holder["sim"]
-    df = pd.DataFrame(sim.series, copy=False)
-    t_mcap = best_of(lambda: write_run_mcap(tmp / "run.mcap", df, config_yaml=yaml.safe_dump(cfg),
-                                            provenance={}, log_rate_hz=run_cfg.output.log_rate_hz), 5)
-    t_pq = best_of(lambda: write_timeseries(tmp / "ts.parquet", sim.series), 5)
-    t_write = best_of(lambda: write_run(tmp / "run", cfg, run_cfg, sim, ov, 0.0), 5)  # the whole folder
-    walls = {}
-    for n in (1, 17):
-        times = []
-        for _ in range(2):  # best of two fresh sweeps
-            d = tmp / f"split{n}-{len(times)}"
-            times.append(sweep(["-m", *ov, f"seed=range({n})", "hydra/launcher=basic"], d))
-        walls[n] = min(times)
-    t_job = (walls[17] - walls[1]) / 16  # marginal cost of one more job, start-up excluded
-    t_hydra = t_job - t_sim - t_write
-    print(f"per run  in a multirun (basic launcher, 17 vs 1 jobs): {t_job * 1e3:.0f} ms a job = Hydra and the "
-          f"job's bookkeeping {t_hydra * 1e3:.0f} ms (the launcher's composition, job set-up, .hydra files) "
-          f"+ simulation and metrics {t_sim * 1e3:.1f} ms + writing the run folder {t_write * 1e3:.1f} ms "
-          f"(MCAP alone {t_mcap * 1e3:.1f}, parquet alone {t_pq * 1e3:.1f})")
-    print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.1f} (target <= 2); of it writing "
-          f"{t_write / t_sim:.1f}, Hydra {t_hydra / t_sim:.1f}")
+    t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 7)
+    with tempfile.TemporaryDirectory(prefix="wmr-bench-w-") as d:
+        t_write = best_of(lambda: write_run(Path(d) / "run", cfg, run_cfg, holder["sim"], SIM_OVERRIDES, 0.0), 7)
+    return t_sim, t_write
 
 
-def sweep(args: list[str], sweep_dir: Path) -> float:
+def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[float, float]:
+    """Wall time of ``python -m wmr_exp ARGS`` (and the launching process's peak RSS in MB)."""
+    code = ("import resource, sys; from wmr_exp.cli import main; rc = main(sys.argv[1:]); "
+            "print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")
     t0 = time.perf_counter()
-    subprocess.run([PY, "-m", "wmr_exp", *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
-                   cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    proc = subprocess.run([PY, "-c", code, *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
+                          cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode:
+        raise RuntimeError(f"sweep {args} failed:\n{proc.stderr[-3000:]}")
+    if not rss:
+        return wall
+    kb = next(int(ln.split()[1]) for ln in proc.stderr.splitlines() if ln.startswith("MAXRSS"))
+    return wall, kb / 1024
+
+
+def per_run_section(tmp: Path, t_sim: float, t_write: float) -> None:
+    """Per-run cost inside a multirun: the marginal wall time of one more job on one worker
+    (33 vs 1 jobs of a 20 s run), against the simulation alone."""
+    launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process"),
+                 ("basic", ["hydra/launcher=basic"], "Hydra's basic launcher (Hydra composes every job)")]
+    if importlib.util.find_spec("distributed") is not None:
+        launchers.append(("dask", ["hydra/launcher=dask", "hydra.launcher.n_workers=1"],
+                          "Dask launcher, a LocalCluster of 1 worker process"))
+    for name, extra, label in launchers:
+        walls = {}
+        for n in (1, 33):
+            walls[n] = min(sweep(["-m", *SIM_OVERRIDES, f"seed=range({n})", *extra], tmp / f"per-{name}-{n}-{k}")
+                           for k in range(2))
+        t_job = (walls[33] - walls[1]) / 32
+        print(f"per run  {label}: {t_job * 1e3:.1f} ms a job = simulation {t_sim * 1e3:.1f} ms + "
+              f"{(t_job - t_sim) * 1e3:.1f} ms outside it (of which writing the run folder {t_write * 1e3:.1f} ms)")
+        print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.2f}" + (" (target <= 2)" if name == "wmr_exp" else ""))
 
 
 def dir_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
+def plain(sweep_dir: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([PY, str(ROOT / "benchmarks" / "plain_pool.py"), str(sweep_dir)], cwd=ROOT, check=True,
+                   stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
 def sweep_section(tmp: Path) -> Path:
-    d = tmp / "disturbance"
-    t = sweep(["+sweep=disturbance"], d)
+    """The default sweep end to end against benchmarks/plain_pool.py (multiprocessing.Pool(2)
+    mapping wmr_exp.run over the same jobs), alternated, best of 2 each."""
+    walls, plains = [], []
+    for k in range(2):
+        walls.append(sweep(["+sweep=disturbance"], tmp / f"disturbance-{k}"))
+        plains.append(plain(tmp / f"plain-{k}"))
+    d = tmp / "disturbance-0"
     runs = len(list(d.rglob("metrics.json")))
+    assert runs == len(list((tmp / "plain-0").rglob("metrics.json")))
     t_reuse = sweep(["+sweep=disturbance"], d)
     size = dir_bytes(d) / runs / 1e6
-    print(f"sweep    default disturbance sweep, joblib on {os.cpu_count()} cores: {runs} runs in {t:.1f} s "
-          f"(target <= 60 s); re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
-    sizes, times = [], []
-    for n_seeds, label in ((1, "1x"), (4, "4x"), (16, "16x")):
-        seeds = ",".join(str(s) for s in range(n_seeds))
-        dd = tmp / f"scale{n_seeds}"
-        ts = sweep(["-m", "controller=paper,classic_smc", "disturbance=random", f"seed={seeds}",
-                    "hydra/launcher=joblib"], dd)
-        sizes.append(2 * n_seeds)
-        times.append(ts)
-        print(f"scaling  {label:>3}: {2 * n_seeds:3d} runs in {ts:6.1f} s")
+    t, t_plain = min(walls), min(plains)
+    print(f"sweep    default sweep (+sweep=disturbance, {runs} runs, wmr_exp launcher on {os.cpu_count()} cores): "
+          f"{t:.1f} s end to end; plain Pool({os.cpu_count()}) script (benchmarks/plain_pool.py) {t_plain:.1f} s")
+    print(f"ratio    sweep / plain script = {t / t_plain:.2f} (target <= 1.0); re-run reusing every run "
+          f"{t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
+    return d
+
+
+def scaling_section(tmp: Path, sizes=(100, 1000, 10000)) -> Path:
+    """Cost and the launching process's peak RSS against the number of runs (2 s runs,
+    5 controllers x N/5 seeds), then aggregation of the biggest: incremental vs every folder."""
+    from wmr_exp.experiment.sweep.collect import collect
+
+    times, rows = [], []
+    for n in sizes:
+        d = tmp / f"scale{n}"
+        t, rss = sweep(["-m", "controller=paper,paper_deadzone,no_adapt,kanayama_only,classic_smc",
+                        f"seed=range({n // 5})", "sim.duration=2"], d, rss=True)
+        times.append(t)
+        rows.append((n, t, rss))
+        print(f"scaling  {n:6d} runs in {t:7.1f} s = {t / n * 1e3:6.1f} ms a run; launching process peak RSS "
+              f"{rss:.0f} MB", flush=True)
+        if n != sizes[-1]:
+            shutil.rmtree(d, ignore_errors=True)
     slope, intercept = np.polyfit(sizes, times, 1)
     worst = max(abs(t - (intercept + slope * n)) / t for n, t in zip(sizes, times))
-    print(f"scaling  linear fit: {intercept:.1f} s start-up + {slope:.3f} s per run (worst residual "
+    print(f"scaling  linear fit: {intercept:.1f} s start-up + {slope * 1e3:.1f} ms a run (worst residual "
           f"{100 * worst:.0f} % of the measured time)")
-    return d
+    big = tmp / f"scale{sizes[-1]}"
+    t_inc = best_of(lambda: collect(big), 3)
+    t_full = best_of(lambda: collect(big, write=False, full=True), 1)
+    print(f"collect  metrics.parquet of {sizes[-1]} runs: {t_inc:.2f} s from the journal, {t_full:.2f} s reading "
+          f"every run folder")
+    return big
 
 
 def report_section(sweep_dir: Path) -> None:
     try:
         from wmr_exp.report import render_report
+        from wmr_exp.report.bench import synthetic_sweep
     except ImportError:
         print("report   (wmr_exp.report not available)")
         return
     t = best_of(lambda: render_report(sweep_dir), 1)
-    print(f"report   {sweep_dir.name} sweep ({len(list(sweep_dir.rglob('metrics.json')))} runs): {t:.1f} s")
-    try:
-        from wmr_exp.report.bench import synthetic_sweep  # optional helper for the 1,000-run case
-    except ImportError:
-        return
-    big = synthetic_sweep(sweep_dir, 1000)
-    t = best_of(lambda: render_report(big), 1)
-    print(f"report   1,000-run sweep: {t:.1f} s (target <= 30 s)")
+    print(f"report   {sweep_dir.name} sweep ({len(pd_rows(sweep_dir))} runs): {t:.1f} s")
+    for n, target in ((1000, 30), (10000, 60)):
+        big = synthetic_sweep(sweep_dir, n)
+        t = best_of(lambda: render_report(big), 1)
+        print(f"report   {n:,}-run sweep: {t:.1f} s (target <= {target} s)", flush=True)
+        shutil.rmtree(big, ignore_errors=True)
+
+
+def pd_rows(sweep_dir: Path):
+    import pandas as pd
+
+    return pd.read_parquet(sweep_dir / "metrics.parquet")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the sweeps and the report")
+    ap.add_argument("--quick", action="store_true", help="skip the sweeps, the scaling and the report")
+    ap.add_argument("--no-10k", action="store_true", help="scale to 1,000 runs only")
     args = ap.parse_args()
     colds, warm = compile_times()
     print(f"compile  Numba engine, cold (empty cache, fresh process) x{len(colds)}: best {min(colds):.2f} s "
@@ -224,11 +271,13 @@ def main() -> None:
     us = engine_section()
     baseline_section(us)
     run_section()
+    t_sim, t_write = sim_time()
     with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
-        split_section(Path(tmp))
+        per_run_section(Path(tmp), t_sim, t_write)
         if not args.quick:
             d = sweep_section(Path(tmp))
             report_section(d)
+            scaling_section(Path(tmp), (100, 1000) if args.no_10k else (100, 1000, 10000))
 
 
 if __name__ == "__main__":

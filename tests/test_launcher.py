@@ -24,7 +24,7 @@ from hydra.types import HydraContext, RunMode
 from omegaconf import OmegaConf, open_dict
 
 from hydra_plugins.wmr_exp_launcher import _batching as batching
-from sweep_util import ROOT, cli, metrics_files
+from sweep_util import cli, metrics_files
 from wmr_exp import cli as wmr_cli
 from wmr_exp.experiment.compose import CONF_DIR
 from wmr_exp.experiment.overrides import is_config_step

@@ -24,6 +24,7 @@ config, the three ``.hydra`` files and the folder against Hydra's for every job 
 shipped sweep file.
 """
 
+import functools
 import logging
 import logging.config
 import os
@@ -151,6 +152,7 @@ def compose_base(spec: Spec, step: Sequence[str]) -> Base:
 
 
 # --------------------------------------------------------------------------- YAML as OmegaConf writes it
+@functools.lru_cache(maxsize=1)
 def _dumper():
     from omegaconf._utils import OmegaConfDumper
 
@@ -163,16 +165,10 @@ def _dumper():
     return Dumper
 
 
-_DUMPER = None
-
-
 def to_yaml(container: Any) -> bytes:
     """``OmegaConf.to_yaml`` of a plain container (same representer, C emitter)."""
-    global _DUMPER
-    if _DUMPER is None:
-        _DUMPER = _dumper()
     return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=False,
-                     Dumper=_DUMPER).encode("utf-8")
+                     Dumper=_dumper()).encode("utf-8")
 
 
 # --------------------------------------------------------------------------- one job, the plain way
@@ -369,8 +365,9 @@ def _plain_job(spec: Spec, base: Base, idx: int, job: Prepared) -> Outcome:
 
 
 def composition_failed(spec: Spec, idx: int, parsed: list, exc: BaseException) -> Outcome:
-    """A job whose config Hydra cannot compose: with ``plain_job``, a failed run recorded in
-    the folder Hydra would have given it (the sweep goes on); else Hydra's FAILED."""
+    """A job whose config Hydra cannot compose (or whose worker died): with ``plain_job``, a
+    failed run recorded in the folder Hydra would have given it (the sweep goes on); else
+    Hydra's FAILED."""
     from wmr_exp.experiment.compose import explain
     from wmr_exp.experiment.sweep.plan import override_dirname
 
@@ -381,7 +378,12 @@ def composition_failed(spec: Spec, idx: int, parsed: list, exc: BaseException) -
         return Outcome(idx, lines, False, _picklable(exc), os.getcwd(), _task_name(), False)
     out_dir = os.path.join(str(h.sweep.dir), override_dirname(
         [o for o in parsed if not o.is_hydra_override()], list(od.exclude_keys), str(od.item_sep), str(od.kv_sep)))
-    value = spec.plain_job(None, Path(out_dir), lines, Path(str(h.sweep.dir)), error=str(explain(exc, lines)))
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    composing = isinstance(exc, (HydraException, OmegaConfBaseException))
+    message = str(explain(exc, lines)) if composing else str(exc)
+    value = spec.plain_job(None, Path(out_dir), lines, Path(str(h.sweep.dir)), error=message)
     return Outcome(idx, lines, True, value, os.getcwd(), _task_name(), True)
 
 
@@ -450,9 +452,3 @@ def plan_batches(spec: Spec, job_overrides: Sequence[Sequence[str]], initial_job
         return tuple(o.input_line for o in parse(ov) if is_config_step(o, spec.groups))
 
     return group_batches(jobs, step_of, size)
-
-
-def log_launch(name: str, sweep_dir: Any, n_jobs: int, n_batches: int, workers: Any) -> None:
-    logging.getLogger(name).info(f"{name}: launching {n_jobs} jobs in {n_batches} batches on {workers} "
-                                 f"workers, sweep output dir: {sweep_dir}")
-    sys.stdout.flush()

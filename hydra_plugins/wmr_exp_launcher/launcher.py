@@ -13,9 +13,9 @@ import os
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, List, Optional, Sequence
 
 from hydra.core.config_store import ConfigStore
 from hydra.plugins.launcher import Launcher
@@ -91,8 +91,11 @@ class WmrExpLauncher(_BatchLauncher):
         method = self.start_method or ("fork" if "fork" in multiprocessing.get_all_start_methods()
                                        and sys.platform != "darwin" else "spawn")
         spec, batches = self._start(job_overrides, initial_job_idx, workers, forked=method == "fork")
-        if workers == 1:
+        if workers == 1:  # in this process, as Hydra's basic launcher; its logging restored after
+            from hydra.core.utils import configure_log
+
             outcomes = [o for step, jobs in batches for o in run_batch(spec, step, jobs)]
+            configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         else:
             outcomes = self._pool(spec, batches, workers, multiprocessing.get_context(method))
         return job_returns(outcomes)
@@ -137,16 +140,19 @@ class WmrExpLauncher(_BatchLauncher):
         return done, broken
 
     @staticmethod
-    def _worker_died(spec, step, jobs):
+    def _worker_died(spec, step, jobs, exc: Optional[BaseException] = None):
+        """Record the job of a single-job batch that took its worker down as a failed run."""
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
         from ._batching import composition_failed
 
         idx, overrides = jobs[0]
-        log.error(f"a worker process died running job #{idx} ({' '.join(overrides)}); recorded as failed")
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
+        why = "the worker process running this job died (a crash or the out-of-memory killer)"
+        if exc is not None:
+            why += f": {type(exc).__name__}: {exc}"
+        log.error(f"job #{idx} ({' '.join(overrides)}): {why}; recorded as failed")
         parsed = OverridesParser.create().parse_overrides(list(overrides))
-        return composition_failed(spec, idx, parsed, RuntimeError(
-            "the worker process running this job died (a crash or the out-of-memory killer)"))
+        return composition_failed(spec, idx, parsed, RuntimeError(why))
 
 
 # --------------------------------------------------------------------------- Dask
@@ -190,10 +196,21 @@ class DaskLauncher(_BatchLauncher):
             workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_workers)
             spec, batches = self._start(job_overrides, initial_job_idx, workers, forked=False)
             shared = client.scatter(spec, broadcast=True)
-            futures = [client.submit(run_batch, shared, step, jobs, pure=False) for step, jobs in batches]
+            futures = {client.submit(run_batch, shared, step, jobs, pure=False): (step, jobs) for step, jobs in batches}
             outcomes = []
-            for f in as_completed(futures):
-                outcomes += f.result()
+            queue = as_completed(list(futures))
+            for f in queue:
+                step, jobs = futures.pop(f)
+                try:
+                    outcomes += f.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: its workers kept dying
+                    if len(jobs) > 1:  # again one job a batch, to find the one that kills workers
+                        for job in jobs:
+                            g = client.submit(run_batch, shared, step, [job], pure=False)
+                            futures[g] = (step, [job])
+                            queue.add(g)
+                    else:
+                        outcomes.append(WmrExpLauncher._worker_died(spec, step, jobs, exc))
                 f.release()
             return job_returns(outcomes)
         finally:
