@@ -85,9 +85,13 @@ def multirun():
         m.close()
 
 
-@pytest.mark.parametrize("name", SWEEPS)
-def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, multirun):
+@pytest.mark.parametrize("name, own_conf", [*((n, True) for n in SWEEPS), ("uncertainty", False), ("paper", False)])
+def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, own_conf, multirun):
     m = multirun([f"+sweep={name}"])
+    # own_conf: through wmr_exp's cached compose_step (the app composes from conf/); else
+    # through the app's config loader (load_sweep_config), as for any other Hydra app
+    assert m.spec.own_conf
+    m.spec.own_conf = own_conf
     jobs = m.jobs()
     # the grid is Hydra's basic sweeper's, job for job and in order
     params = [f"{k}={v}" for k, v in sweep_params(m.config).items()] + list(m.config.hydra.overrides.task)

@@ -45,15 +45,26 @@ def test_the_grid_is_the_basic_sweepers(params, args):
 
 @pytest.fixture
 def compositions(monkeypatch):
-    """Count Hydra's per-job compositions (ConfigLoaderImpl.load_sweep_config) in this process."""
+    """Count Hydra's compositions of jobs in this process: its launchers' (load_sweep_config)
+    and wmr_exp's (compose_config), the cache of compose_step emptied first."""
+    from wmr_exp.experiment import compose
+
     calls = []
     original = ConfigLoaderImpl.load_sweep_config
+    original_compose = compose._compose
 
     def counting(self, master_config, sweep_overrides):
         calls.append(list(sweep_overrides))
         return original(self, master_config, sweep_overrides)
 
+    def counting_compose(overrides, return_hydra_config=False):
+        calls.append(list(overrides))
+        return original_compose(overrides, return_hydra_config)
+
     monkeypatch.setattr(ConfigLoaderImpl, "load_sweep_config", counting)
+    monkeypatch.setattr(compose, "_compose", counting_compose)
+    compose.compose_step.cache_clear()
+    compose._task_base.cache_clear()
     monkeypatch.setattr("sys.argv", ["wmr_exp"])
     return calls
 
@@ -66,7 +77,18 @@ def test_each_job_is_composed_once_not_twice(tmp_path, compositions, sweeper, pe
     assert len(pd.read_parquet(d / "metrics.parquet")) == 3
     # Hydra's basic sweeper composes each job to check it, then its launcher again;
     # wmr_exp's checks the jobs itself (one composition a combination of group choices)
-    assert len(compositions) == 3 * per_job
+    per_job_calls = [c for c in compositions if any(o.startswith("seed=") for o in c)]
+    assert len(per_job_calls) == 3 * per_job
+
+
+def test_the_wmr_exp_launcher_reuses_the_checks_compositions(tmp_path, compositions):
+    d = tmp_path / "s"
+    assert cli.main(["-m", "controller=paper,no_adapt", "seed=0,1,2", "sim.duration=0.3", f"hydra.sweep.dir={d}",
+                     "sweep.report=false", "hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"]) == 0
+    assert len(pd.read_parquet(d / "metrics.parquet")) == 6
+    # one composition for the command's base, one a combination of group choices (2); the
+    # launcher composes nothing more: the check's compositions are its jobs'
+    assert len(compositions) == 3, compositions
 
 
 def test_the_check_names_the_mistake():

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from .experiment.sweep.collect import collect, summary_line
 from .experiment.sweep.progress import Progress
@@ -88,7 +88,7 @@ class SweepCallback(Callback):
         from .experiment.sweep.plan import axes, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        ax = axes(sweep_params(config), list(config.hydra.overrides.task))
+        ax = axes(sweep_params(config), OmegaConf.to_container(config.hydra.overrides.task))
         total = 1
         for a in ax:
             total *= len(a)

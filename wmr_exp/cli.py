@@ -12,7 +12,7 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from .experiment.compose import CONF_DIR, compose_plain, to_plain
 from .experiment.config import ConfigError
@@ -21,7 +21,8 @@ from .experiment.io.run_files import finished_record
 from .names import METRICS, SUMMARY
 from .experiment.sweep.job import run_job
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import Parsed, check_jobs, job_config_overrides, plan_jobs, validation_jobs
+from .experiment.sweep.plan import (Parsed, check_jobs, hydra_overrides_of, job_config_overrides, plan_jobs,
+                                   validation_jobs)
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
@@ -37,7 +38,8 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
-        check_jobs(validation_jobs(all_jobs))
+        hydra_lines = hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv)
+        check_jobs(validation_jobs(all_jobs), hydra_lines)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -68,7 +70,8 @@ def _job(cfg: DictConfig) -> dict:
     """One Hydra job: simulate and write the run folder (:func:`~wmr_exp.experiment.sweep.job.run_job`)."""
     hc = HydraConfig.get()
     sweep_dir = Path(hc.sweep.dir) if hc.mode == RunMode.MULTIRUN else None
-    return run_job(to_plain(cfg), Path(hc.runtime.output_dir), list(hc.overrides.task), sweep_dir)
+    overrides = OmegaConf.to_container(hc.overrides.task)  # as written, not resolved (as overrides.yaml)
+    return run_job(to_plain(cfg), Path(hc.runtime.output_dir), overrides, sweep_dir)
 
 
 # the wmr_exp launchers (hydra_plugins/wmr_exp_launcher) call this with the plain config they

@@ -55,6 +55,7 @@ class Spec:
     task_function: Callable
     groups: frozenset               # every config group of the config loader
     why_not_fast: str = ""          # why no job may take the plain path ("" = they may)
+    own_conf: bool = False          # the app composes from wmr_exp's conf/ as compose_step does
     state: Any = None               # Hydra's singletons, for workers that did not fork from here
     token: str = field(default_factory=lambda: uuid.uuid4().hex)
 
@@ -83,15 +84,18 @@ def _job_hooks(config: DictConfig) -> List[str]:
 def make_spec(hydra_context, task_function, config: DictConfig, forked: bool) -> Spec:
     from hydra.core.singleton import Singleton
 
-    from wmr_exp.experiment.compose import all_groups
+    from wmr_exp.experiment.compose import all_groups, config_search_path
 
     why = ""
     if getattr(task_function, "plain_job", None) is None:
         why = "the task function has no plain_job"
     elif _job_hooks(config):
         why = f"callbacks with job hooks: {', '.join(_job_hooks(config))}"
+    loader = hydra_context.config_loader
+    own = (config.hydra.job.config_name == "config"
+           and [(e.provider, e.path) for e in loader.get_search_path().get_path()] == config_search_path())
     return Spec(master=config, hydra_context=hydra_context, task_function=task_function,
-                groups=all_groups(hydra_context.config_loader), why_not_fast=why,
+                groups=all_groups(loader), why_not_fast=why, own_conf=own,
                 state=None if forked else Singleton.get_state())
 
 
@@ -126,10 +130,23 @@ def _stdlib_logging(conf: Any) -> bool:
     return not isinstance(conf, str) or all(m in _LOG_REFS for m in re.findall(r"\$\{[^}]*\}", conf))
 
 
+def compose_step(spec: Spec, step: Sequence[str]) -> DictConfig:
+    """``load_sweep_config(master, step)``; for wmr_exp's own conf/, the same composition
+    through :func:`wmr_exp.experiment.compose.compose_step`, whose cache holds the
+    compositions the up-front check made (a forked worker inherits them)."""
+    if not spec.own_conf:
+        return spec.hydra_context.config_loader.load_sweep_config(spec.master, list(step))
+    from wmr_exp.experiment.compose import compose_step as compose_cached
+
+    cfg = compose_cached(tuple(OmegaConf.to_container(spec.master.hydra.overrides.hydra)) + tuple(step))
+    OmegaConf.copy_cache(from_config=spec.master, to_config=cfg)  # as load_sweep_config does
+    return cfg
+
+
 def compose_base(spec: Spec, step: Sequence[str]) -> Base:
     from wmr_exp.experiment.compose import is_untyped
 
-    cfg = spec.hydra_context.config_loader.load_sweep_config(spec.master, list(step))
+    cfg = compose_step(spec, step)
     h = cfg.hydra
     hydra = OmegaConf.to_container(h, resolve=False, enum_to_str=True)
     task_node = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])

@@ -61,9 +61,12 @@ class WmrExpSweeper(Sweeper):
         return [jobs[i:i + size] for i in range(0, len(jobs), size)]
 
     def validate_batch_is_legal(self, batch) -> None:
+        from omegaconf import OmegaConf
+
         from wmr_exp.experiment.sweep.plan import check_jobs, validation_jobs
 
-        check_jobs(validation_jobs([list(job) for job in batch]))
+        hydra_lines = OmegaConf.to_container(self.config.hydra.overrides.hydra) if self.config is not None else []
+        check_jobs(validation_jobs([list(job) for job in batch]), hydra_lines)
 
     def sweep(self, arguments: List[str]) -> Any:
         from omegaconf import OmegaConf

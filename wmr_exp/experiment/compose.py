@@ -152,11 +152,28 @@ def is_untyped(cfg) -> bool:
 
 
 @functools.lru_cache(maxsize=256)
+def compose_step(config_step: tuple) -> DictConfig:
+    """conf/ composed by Hydra with config-step overrides (group choices, hydra.*), hydra node
+    included. Cached: a multirun needs each combination of group choices once, whether for
+    the up-front check or for its jobs (the wmr_exp launcher's workers fork after the check).
+    Treat the result as read-only."""
+    return compose_config(list(config_step), return_hydra_config=True)
+
+
+def config_search_path() -> list[tuple]:
+    """(provider, path) of each config source :func:`compose_step` composes from."""
+    from hydra._internal.utils import create_config_search_path
+
+    return [(e.provider, e.path) for e in create_config_search_path(str(CONF_DIR)).get_path()]
+
+
+@functools.lru_cache(maxsize=256)
 def _task_base(config_step: tuple) -> dict | None:
-    """conf/ composed by Hydra with the config-step overrides only: the unresolved task
-    config as plain containers (None when a node is typed)."""
-    cfg = compose_config(list(config_step))
-    return OmegaConf.to_container(cfg, resolve=False) if is_untyped(cfg) else None
+    """The unresolved task config of :func:`compose_step` as plain containers (None when a
+    node is typed)."""
+    cfg = compose_step(config_step)
+    task = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])
+    return OmegaConf.to_container(task, resolve=False) if is_untyped(task) else None
 
 
 def compose_plain(overrides=(), parse=None) -> dict:

@@ -86,16 +86,28 @@ def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
     return out
 
 
-def check_jobs(jobs: list[list[str]], parse: "Parsed | None" = None) -> None:
+def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None) -> None:
     """Compose and validate each job's config (jobs that differ only in keys that do not
-    change a run, once); raise ConfigError naming the first mistake."""
+    change a run, once); raise ConfigError naming the first mistake.
+
+    ``hydra_overrides`` (the multirun's ``hydra.overrides.hydra``) go first, as Hydra's
+    launchers compose a job, so that the compositions made here are the ones the jobs reuse."""
     parse = parse or Parsed()
     seen = set()
     for job in jobs:
         values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
         if values not in seen:
             seen.add(values)
-            validate(compose_plain(job_config_overrides(job), parse))
+            validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
+
+
+def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
+    """A command's ``hydra.overrides.hydra`` as Hydra records it: its hydra.* overrides in
+    order, then ``hydra.mode=MULTIRUN`` when ``-m`` starts a multirun the config does not."""
+    lines = [o for o in overrides if o.lstrip("+~").startswith("hydra")]
+    if multirun_flag and hcfg.hydra.get("mode") is None:
+        lines.append("hydra.mode=MULTIRUN")
+    return lines
 
 
 def job_config_overrides(job: list[str]) -> list[str]:
