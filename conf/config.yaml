@@ -6,6 +6,7 @@ defaults:
   - plant: paper
   - sim: default
   - override hydra/sweeper: wmr_exp   # Hydra's basic sweeper, checking jobs without composing each twice
+  - override hydra/job_logging: wmr_exp   # the log file opened only when a job logs
   - _self_
 
 seed: 0
@@ -22,7 +23,11 @@ sweep:
 cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones
 
+limits:
+  run_memory_gb: 4.0      # a run needing more (sim.duration / sim.dt samples, ~600 B each) is refused before it starts
+
 hydra:
+  output_subdir: null     # the job writes .hydra/ itself (wmr_exp.cli.run_job: atomically, under the run's lock)
   job:
     name: wmr_exp
     chdir: false
@@ -34,8 +39,9 @@ hydra:
   run:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${controller.name}
   sweep:
-    # a readable, deterministic folder per run: re-running the command resumes the sweep
-    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    # a readable, deterministic folder per sweep (its overrides and their hash) and per run: re-running the
+    # command resumes the sweep (wmr_exp.experiment.sweep.plan.adhoc_sweep_name)
+    dir: outputs/multirun/${wmr_sweep_name:${hydra.overrides.task}}
     subdir: ${hydra.job.override_dirname}
   callbacks:
     wmr_exp_sweep:

@@ -126,7 +126,7 @@ def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     args = ["-m", "controller=paper,classic_smc,kanayama_only", "seed=0", "sim.duration=40",
             f"hydra.sweep.dir={d}", *BASIC]
     # make one run fail inside the job: its series file cannot be written (a folder is in the way)
-    blocker = d / "controller=classic_smc,seed=0,sim.duration=40" / "timeseries.parquet.tmp"
+    blocker = d / "controller=classic_smc,seed=0,sim.duration=40" / "timeseries.parquet"
     blocker.mkdir(parents=True)
     proc = cli(*args)
     assert proc.returncode == 0, proc.stderr
@@ -149,7 +149,7 @@ def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
 def test_every_run_failed_exits_nonzero(tmp_path):
     d = tmp_path / "s"
     for c in ("paper", "no_adapt"):
-        (d / f"controller={c},sim.duration=1" / "timeseries.parquet.tmp").mkdir(parents=True)
+        (d / f"controller={c},sim.duration=1" / "timeseries.parquet").mkdir(parents=True)
     proc = cli("-m", "controller=paper,no_adapt", "sim.duration=1", f"hydra.sweep.dir={d}", *BASIC)
     assert proc.returncode != 0
     assert "2 runs: 0 ok, 0 diverged, 2 failed" in proc.stdout

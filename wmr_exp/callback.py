@@ -43,6 +43,14 @@ def _report_is_fresh(sweep_dir: Path) -> bool:
     return all(p.is_file() and p.stat().st_mtime_ns >= summary.stat().st_mtime_ns for p in outs)
 
 
+def abort() -> None:
+    """Stop the progress display of an interrupted multirun (its summary is printed by the CLI)."""
+    progress = STATE.pop("progress", None)
+    if progress is not None:
+        progress.stop()
+    STATE.clear()
+
+
 def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) -> int:
     """Aggregate, print the summary, render the report. Returns the exit status.
 
@@ -56,7 +64,9 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
     nothing_ran = reused is not None
     if reused is None:
         reused = progress.reused if progress is not None else 0
-    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / SUMMARY}", flush=True)
+    lost = progress.unrecorded if progress is not None else 0
+    unwritten = f"; {lost} could not be recorded (their folders cannot be written, see above)" if lost else ""
+    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused{unwritten} -> {sweep_dir / SUMMARY}", flush=True)
     if nothing_ran and report and _report_is_fresh(sweep_dir):
         print(f"wmr_exp: report up to date -> {sweep_dir / REPORT_HTML}", flush=True)
         report = False
@@ -77,10 +87,10 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None) 
 
 class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from .experiment.sweep.plan import expand, sweep_params
+        from .experiment.sweep.plan import as_lines, expand, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        jobs = expand(sweep_params(config), list(config.hydra.overrides.task))
+        jobs = expand(sweep_params(config), as_lines(config.hydra.overrides.task))
         name, report = sweep_settings(config, sweep_dir)
         warm_compiled_core(ideal=any("ideal" in str(o) for job in jobs for o in job))
         STATE.update(sweep_dir=sweep_dir, name=name, report=report)

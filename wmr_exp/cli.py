@@ -1,48 +1,75 @@
 """``python -m wmr_exp [overrides]``: one run, or a multirun (``-m`` or ``+sweep=NAME``).
 
 Every job's config is validated before Hydra starts, so a user's mistake stops the
-command at once with one line naming the key, the value and what is allowed.
+command at once with one line naming the key, the value and what is allowed (exit 2).
+A job never raises: whatever goes wrong inside it (a failing simulation, a full disk, a
+folder that cannot be written, an interpolation that cannot be resolved) becomes that run's
+``failed`` record, or one line when not even that can be written, and the sweep goes on.
+SIGTERM and Ctrl-C stop the sweep and its workers and print the summary of what finished.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import ctypes.util
+import logging
+import math
 import os
+import signal
 import sys
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from .experiment.runner import execute, write_failed, write_run
-from .experiment.compose import CONF_DIR, compose_plain, to_plain
-from .experiment.config import ConfigError, validate
+from .experiment.compose import CONF_DIR, InterpolationError, compose_plain, interpolation_reason, to_plain
+from .experiment.config import ConfigError, excerpt, validate
 from .experiment.identity import run_id
-from .experiment.io.run_files import finished_record
-from .names import METRICS, SUMMARY, is_non_run_key
+from .experiment.io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock
+from .names import ERROR, FAILED, HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
 from .experiment.sweep import progress
-from .callback import finish, sweep_settings
-from .experiment.sweep.plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
+from .callback import abort, finish, sweep_settings
+from .experiment.sweep.plan import (as_lines, check_job_folders, job_config_overrides, plan_jobs, sweep_params,
+                                    validation_jobs)
 
 PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate() checked
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
+LAUNCHER_PID = progress.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
+# the metrics a single run's line shows: the first three of these that it has
+HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
+REASON_CHARS = 300  # a failure's reason as printed
+
+log = logging.getLogger(__name__)
 
 
 def _overrides(argv: list[str]) -> list[str]:
     return [a for a in argv if not a.startswith("-") and "=" in a]
 
 
+def _is_multirun(argv: list[str], hcfg) -> bool:
+    return "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN
+
+
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config))."""
+    else (0, (jobs, composed hydra config)). In a multirun, a job whose interpolation cannot
+    be resolved here is left to run (it may resolve where the job runs; if not, that run is
+    recorded as failed); a single run must resolve."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
+        multirun = _is_multirun(argv, hcfg)
+        if multirun:
+            check_job_folders(all_jobs, hcfg)
         jobs = validation_jobs(sweep_params(hcfg), overrides)
         seen = set()
         for job in jobs:
@@ -50,7 +77,11 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
             if job_values in seen:
                 continue
             seen.add(job_values)
-            validate(compose_plain(job_config_overrides(job)))
+            try:
+                validate(compose_plain(job_config_overrides(job)))
+            except InterpolationError:
+                if not multirun:
+                    raise
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -68,7 +99,10 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     done = {rec.get("run_id") for rec in records if rec}
     if len(done) < len(jobs):
         return None
-    if any(run_id(compose_plain(job_config_overrides(job))) not in done for job in jobs):
+    try:
+        if any(run_id(compose_plain(job_config_overrides(job))) not in done for job in jobs):
+            return None
+    except ConfigError:  # e.g. an interpolation only a job resolves: let the jobs decide
         return None
     name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
@@ -82,65 +116,250 @@ def _finished(out_dir: Path, rid: str) -> str | None:
     return rec["status"] if rec and rec.get("run_id") == rid else None
 
 
+def _one_line(text, limit: int = REASON_CHARS) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+@dataclass
+class Outcome:
+    """What one job did: its status, whether an earlier run was reused, the failure's reason,
+    and whether the run's record is on disk."""
+
+    status: str
+    reused: bool = False
+    error: str = ""
+    recorded: bool = True
+    record: dict | None = None
+
+
+def _record_failure(out_dir: Path, data: dict, overrides: list[str], error: str, trace: str, wall: float,
+                    rid: str) -> Outcome:
+    try:
+        write_failed(out_dir, data, overrides, error, trace, wall, rid)
+        return Outcome(FAILED, error=error)
+    except Exception as exc:  # noqa: BLE001 - not even the failure can be written: say so, go on
+        why = "nothing can be written there" if is_disk_full(exc) else "its record cannot be written"
+        print(f"wmr_exp: {out_dir}: failed ({_one_line(error, 160)}); {why} "
+              f"({type(exc).__name__}: {_one_line(exc, 120)}); a re-run will redo it", file=sys.stderr, flush=True)
+        return Outcome(FAILED, error=error, recorded=False)
+
+
+def _unresolved(cfg: DictConfig) -> dict:
+    """The job's config as written, interpolations left as they are (for a failed record)."""
+    try:
+        data = OmegaConf.to_container(cfg, resolve=False)
+        data.pop("hydra", None)
+        return data
+    except Exception:  # noqa: BLE001
+        return {}
+
+
+def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
+    """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
+    conf/config.yaml: the job writes them, atomically and under the run's lock)."""
+    hc = HydraConfig.instance().cfg
+    return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
+            "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
+
+
+def _write_hydra_files(out_dir: Path, files: dict[str, bytes]) -> None:
+    folder = out_dir / HYDRA_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        atomic_write_bytes(folder / name, data)
+
+
+def run_job(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool,
+            hydra_files: dict[str, bytes] | None = None) -> Outcome:
+    """Simulate one job and write its run folder under the folder's lock; never raises an
+    Exception (a failure is the run's ``failed`` record, see :func:`_record_failure`)."""
+    t0 = time.perf_counter()
+    try:
+        with run_lock(out_dir):
+            return _run_locked(cfg, out_dir, overrides, reuse, hydra_files or {}, t0)
+    except OSError as exc:  # the lock file cannot be made: the folder cannot be written
+        return _record_failure(out_dir, _unresolved(cfg), overrides, f"{type(exc).__name__}: {exc}",
+                               traceback.format_exc(), time.perf_counter() - t0, "")
+
+
+def _run_locked(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool, hydra_files: dict,
+                t0: float) -> Outcome:
+    error, trace = "", ""
+    try:
+        data = to_plain(cfg)
+        rid = run_id(data)
+    except Exception as exc:  # noqa: BLE001 - e.g. ${oc.env:UNSET}: this run fails, the sweep goes on
+        key = getattr(exc, "full_key", "") or "config"
+        error = f"config error: {key}: cannot resolve an interpolation: {interpolation_reason(exc)}"
+        data, rid, trace = _unresolved(cfg), "", traceback.format_exc()
+    if not error and reuse and not (data.get("cache") or {}).get("force", False):
+        status = _finished(out_dir, rid)
+        if status is not None:
+            return Outcome(status, reused=True)
+    try:
+        _write_hydra_files(out_dir, hydra_files)
+        if error:
+            return _record_failure(out_dir, data, overrides, error, trace, time.perf_counter() - t0, rid)
+        run_cfg, sim = execute(data)
+        write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
+        return Outcome(sim.status, record={**sim.metrics, "status": sim.status})
+    except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+        return _record_failure(out_dir, data, overrides, f"{type(exc).__name__}: {exc}",
+                               traceback.format_exc(), time.perf_counter() - t0, rid)
+
+
+def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
+    """A single run's one line: status, the headline metrics (or why it failed), its folder."""
+    if outcome.status == FAILED:
+        where = f" -> {out_dir} ({ERROR} has the traceback)" if outcome.recorded else ""
+        return f"wmr_exp: failed: {_one_line(outcome.error)}{where}"
+    rec = outcome.record or {}
+    if not rec:
+        rec = finished_record(out_dir) or {}
+    shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
+    metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
+    if outcome.status != "ok" and isinstance(rec.get("t_diverged"), (int, float)):
+        metrics = f"at t = {rec['t_diverged']:.4g} s" + (f"; {metrics}" if metrics else "")
+    return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
+
+
+def _log_to_file(line: str) -> None:
+    """Add ``line`` to the job's log file (Hydra's wmr_exp.log), not to the console again."""
+    record = logging.LogRecord(__name__, logging.INFO, __file__, 0, line, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            with contextlib.suppress(Exception):
+                handler.handle(record)
+
+
+def _die_with_launcher() -> None:
+    """In a worker process started by ``python -m wmr_exp`` (joblib, ...), ask Linux to kill this
+    process when the launcher dies, even by SIGKILL: no orphaned workers (PR_SET_PDEATHSIG)."""
+    launcher = os.environ.get(LAUNCHER_PID)
+    if not launcher or not sys.platform.startswith("linux") or str(os.getpid()) == launcher:
+        return
+    if str(os.getppid()) != launcher:
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if str(os.getppid()) != launcher:  # the launcher died before the request took effect
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def task(cfg: DictConfig) -> dict:
     """One Hydra job: simulate and write the run folder; never raise for a failed run.
 
     In a multirun a finished run with the same identity (config and code hash) is reused
-    unless ``cache.force=true``.
+    unless ``cache.force=true``. A single run prints one line (status, headline metrics, its
+    folder) and exits 1 when it failed.
     """
+    _die_with_launcher()
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
-    overrides = list(hc.overrides.task)
+    overrides = as_lines(hc.overrides.task)
     multirun = hc.mode == RunMode.MULTIRUN
-    data = to_plain(cfg)
-    rid = run_id(data)
     t0 = time.perf_counter()
-    status = None
-    if multirun and not data.get("cache", {}).get("force", False):
-        status = _finished(out_dir, rid)
-    reused = status is not None
-    if not reused:
-        try:
-            run_cfg, sim = execute(data)
-            write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
-            status = sim.status
-        except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-            write_failed(out_dir, data, overrides, f"{type(exc).__name__}: {exc}", traceback.format_exc(),
-                         time.perf_counter() - t0, rid)
-            status = "failed"
+    sweep_dir = Path(hc.sweep.dir).resolve() if multirun else None
+    if sweep_dir is not None and not out_dir.resolve().is_relative_to(sweep_dir):
+        print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
+              file=sys.stderr, flush=True)
+        return {"status": FAILED, "reused": False}
+    outcome = run_job(cfg, out_dir, overrides, reuse=multirun, hydra_files=hydra_files(cfg))
     if multirun:
-        sweep_dir = Path(hc.sweep.dir).resolve()
         name = os.path.relpath(out_dir.resolve(), sweep_dir)
         try:
-            progress.record(sweep_dir, name, status, time.perf_counter() - t0, reused)
+            progress.record(sweep_dir, name, outcome.status, time.perf_counter() - t0, outcome.reused,
+                            outcome.recorded)
         except OSError:
             pass  # progress is a convenience; the run's files are what count
-    return {"status": status, "reused": reused}
+    else:
+        line = outcome_line(outcome, out_dir, time.perf_counter() - t0)
+        print(line, file=sys.stderr if outcome.status == FAILED else sys.stdout, flush=True)
+        _log_to_file(line)
+        if outcome.status == FAILED:
+            raise SystemExit(1)
+    return {"status": outcome.status, "reused": outcome.reused}
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that launchers (joblib) stop their workers."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGTERM raises :class:`Interrupted` in the main thread while the block runs."""
+    old = signal.signal(signal.SIGTERM, _raise_interrupted)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
+    """The line that ends an interrupted command: what finished and where; 128 + the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a second signal ends at once, without a traceback
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signum = getattr(exc, "signum", signal.SIGINT)
+    what = signal.Signals(signum).name
+    abort()
+    if not multirun or hcfg is None:
+        print(f"wmr_exp: interrupted ({what}); nothing of this run was kept", file=sys.stderr, flush=True)
+        return 128 + signum
+    from .experiment.sweep.collect import collect, summary_line
+
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir))
+    name, _ = sweep_settings(hcfg, sweep_dir)
+    try:
+        df = collect(sweep_dir)
+        done = f"{summary_line(df, name)} finished -> {sweep_dir / SUMMARY}"
+    except Exception as err:  # noqa: BLE001 - nothing finished yet, or the folder cannot be written
+        done = f"no summary ({type(err).__name__}: {_one_line(err, 120)})"
+    print(f"wmr_exp: interrupted ({what}): {done}; re-run the same command to resume", flush=True)
+    return 128 + signum
 
 
 def main(argv: list[str] | None = None) -> int:
     global PREVALIDATED
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
-    if checked:
-        code, plan = prevalidate(argv)
-        if code:
-            return code
-        jobs, hcfg = plan
-        if "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN:
-            code = reuse_finished_sweep(jobs, hcfg)
-            if code is not None:
-                return code
-    sys.argv = [sys.argv[0], *argv]
-    PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
+    hcfg, multirun = None, "-m" in argv or "--multirun" in argv
     try:
-        task()
-    except ValueError as exc:
-        if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
-            raise
-        print(f"wmr_exp: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        PREVALIDATED = False
+        with _signals_interrupt():
+            if checked:
+                code, plan = prevalidate(argv)
+                if code:
+                    return code
+                jobs, hcfg = plan
+                multirun = _is_multirun(argv, hcfg)
+                if multirun:
+                    code = reuse_finished_sweep(jobs, hcfg)
+                    if code is not None:
+                        return code
+            sys.argv = [sys.argv[0], *argv]
+            PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
+            os.environ[LAUNCHER_PID] = str(os.getpid())
+            try:
+                task()
+            except ValueError as exc:
+                if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
+                    raise
+                print(f"wmr_exp: {exc}", file=sys.stderr)
+                return 2
+            finally:
+                PREVALIDATED = False
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc, hcfg, multirun)
     return 0

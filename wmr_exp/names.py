@@ -13,6 +13,12 @@ LAYOUT = "foxglove_layout.json"
 CONFIG = "config.yaml"            # the resolved config
 ERROR = "error.txt"               # the traceback of a failed run
 HYDRA_DIR = ".hydra"
+RUN_LOCK = ".lock"                # held (flock) while a process computes or writes the run
+TMP_SUFFIX = ".tmp"               # files being written end in this until they are renamed
+
+# a run's status (SPEC §6): finished runs are reused by a re-run, failed ones are redone
+FINISHED_STATUSES = ("ok", "diverged", "lost")
+FAILED = "failed"
 
 # a sweep's folder
 SUMMARY = "metrics.parquet"       # one row a run
@@ -23,7 +29,7 @@ MULTIRUN = "multirun.yaml"        # Hydra's
 
 # config nodes that do not change what a run computes (not in its identity, its folder name or
 # metrics.parquet's columns); Hydra's own node is one too
-NON_RUN_NODES = ("sweep", "cache")
+NON_RUN_NODES = ("sweep", "cache", "limits")
 NON_RUN_PREFIXES = ("hydra", *NON_RUN_NODES)
 
 
@@ -36,4 +42,8 @@ def is_non_run_key(key: str) -> bool:
 
 def non_run_override_keys() -> list[str]:
     """Hydra's ``override_dirname.exclude_keys`` (conf/config.yaml reads it via a resolver)."""
-    return ["sweep", "sweep.report", "sweep.name", "cache.force", "hydra.sweep.dir"]
+    return ["sweep", "sweep.report", "sweep.name", "cache.force", "limits.run_memory_gb", "hydra.sweep.dir"]
+
+
+# config keys whose values name input files (an archive carries a copy of each)
+INPUT_KEYS = ("trajectory.path",)

@@ -14,8 +14,8 @@ from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ..names import non_run_override_keys
-from .config import ConfigError
+from ..names import is_non_run_key, non_run_override_keys
+from .config import ConfigError, shorten
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 if not OmegaConf.has_resolver("wmr_conf"):
@@ -24,6 +24,18 @@ if not OmegaConf.has_resolver("wmr_conf"):
 if not OmegaConf.has_resolver("wmr_non_run_keys"):
     # Hydra's override_dirname.exclude_keys (conf/config.yaml): the keys that do not change a run
     OmegaConf.register_new_resolver("wmr_non_run_keys", non_run_override_keys)
+
+
+def _adhoc_sweep_name(task) -> str:
+    from .sweep.plan import adhoc_sweep_name
+
+    return adhoc_sweep_name(task)
+
+
+if not OmegaConf.has_resolver("wmr_sweep_name"):
+    # ${wmr_sweep_name:${hydra.overrides.task}}: the default sweep folder's name, from the overrides
+    # (cached under the argument's text, so a job, whose own overrides differ, gets the launcher's)
+    OmegaConf.register_new_resolver("wmr_sweep_name", _adhoc_sweep_name, use_cache=True)
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "sweep")
 
 
@@ -107,6 +119,31 @@ def to_plain(cfg: DictConfig) -> dict:
 
 
 _PARSER = OverridesParser.create()
+GRAMMAR = "https://hydra.cc/docs/advanced/override_grammar/basic/"
+
+
+class InterpolationError(ConfigError):
+    """A ``${...}`` in an override value that cannot be resolved here (in a sweep it may resolve in
+    the job's own environment; if not, that run is recorded as failed)."""
+
+
+def parse_overrides(overrides) -> list:
+    """Hydra's parse of command-line overrides; a line it cannot parse is one ConfigError."""
+    overrides = list(overrides)
+    try:
+        return _PARSER.parse_overrides(overrides)
+    except HydraException:
+        pass
+    for line in overrides:
+        try:
+            _PARSER.parse_overrides([line])
+        except HydraException as exc:
+            key, sep, value = line.partition("=")
+            first = str(exc).split("See https://")[0].split("\n")[0]
+            raise ConfigError(key if sep else line, value if sep else None,
+                              f"cannot parse this override ({shorten(first, 120)}); quote a value with other "
+                              f"characters, e.g. {shorten(key, 40) if sep else 'key'}='...' (see {GRAMMAR})") from None
+    raise ConfigError("overrides", " ".join(overrides), f"cannot parse these overrides together (see {GRAMMAR})")
 
 
 def _is_group(key: str) -> bool:
@@ -144,10 +181,7 @@ def compose_plain(overrides=()) -> dict:
     """Compose to a plain dict, fast: group choices are composed by Hydra once and cached,
     then value overrides (key=v, +key=v, ++key=v, ~key) are applied as Hydra would."""
     overrides = list(overrides)
-    try:
-        parsed = _PARSER.parse_overrides(overrides)
-    except HydraException as exc:
-        raise ConfigError("overrides", " ".join(overrides), str(exc).splitlines()[0]) from None
+    parsed = parse_overrides(overrides)
     groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group))
     data = copy.deepcopy(_compose_groups(groups))
     for o in parsed:
@@ -180,7 +214,38 @@ def compose_plain(overrides=()) -> dict:
                                                   f"{', '.join(map(str, node)) or '(none)'}{hint} (add a new one with '+')")
             node[leaf] = o.value()
     _check_missing(data, "")
-    return data
+    return resolve_values(data)
+
+
+def _strings(node, path=""):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _strings(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _strings(v, f"{path}[{i}]")
+    elif isinstance(node, str):
+        yield path, node
+
+
+def resolve_values(data: dict) -> dict:
+    """Resolve the ``${...}`` interpolations override values brought in, as the job will (a value
+    that Hydra alone can resolve, ``${hydra:...}``, is left to the job); InterpolationError names
+    the key of one that cannot be resolved."""
+    found = [(k, v) for k, v in _strings(data) if "${" in v]
+    if not found or any("hydra:" in v for _, v in found):
+        return data
+    try:
+        return OmegaConf.to_container(OmegaConf.create(data), resolve=True)
+    except OmegaConfBaseException as exc:
+        key = str(getattr(exc, "full_key", "") or found[0][0])
+        value = dict(found).get(key, found[0][1])
+        raise InterpolationError(key, value, f"cannot resolve this interpolation: {interpolation_reason(exc)}") from None
+
+
+def interpolation_reason(exc: Exception) -> str:
+    """OmegaConf's reason a ``${...}`` cannot be resolved, on one short line."""
+    return shorten(re.sub(r"^\w+ raised while resolving interpolation: ", "", str(exc).split("\n")[0]))
 
 
 def _check_missing(node, path):

@@ -6,8 +6,10 @@ is allowed, before any work starts.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
+import os
 import re
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -18,12 +20,34 @@ from ..core.fields import choice, num, vector
 from ..core.trajectories import TRAJECTORIES
 
 
+MAX_SHOWN = 80  # characters of a value an error message quotes
+MAX_SEED = 2**63 - 1  # metrics.parquet keeps seeds as int64
+# peak memory of a run a control sample (simulation, metrics, writing its files), measured with
+# /usr/bin/time on runs of 1e6 and 3e6 samples (~420 B) and rounded up
+RUN_BYTES_PER_SAMPLE = 600
+
+
+def excerpt(value: Any, limit: int = MAX_SHOWN) -> str:
+    """``repr(value)`` on one line, cut to ``limit`` characters (an error never echoes a whole input)."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - e.g. an int too long to print
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def shorten(text: Any, limit: int = 160) -> str:
+    """``text`` on one line, cut to ``limit`` characters (for messages quoted inside an error)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 class ConfigError(ValueError):
     """A bad config value: ``key``, ``value`` and what is ``allowed``."""
 
     def __init__(self, key: str, value: Any, allowed: str):
         self.key, self.value, self.allowed = key, value, allowed
-        super().__init__(f"config error: {key} = {value!r}: {allowed}")
+        super().__init__(f"config error: {key} = {excerpt(value)}: {allowed}")
 
 
 @dataclass
@@ -65,6 +89,13 @@ class OutputConfig:
 
 
 @dataclass
+class LimitsConfig:
+    """Resources one run may use (checked before it starts; not part of a run's identity)."""
+
+    run_memory_gb: float = num(4.0, gt=0.0, unit="GB")
+
+
+@dataclass
 class ControllerConfig:
     name: str
     outer_kind: str
@@ -95,7 +126,12 @@ def _check_number(key, value, meta):
         raise ConfigError(key, value, "a number is required")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, value, "must be a number")
-    if not math.isfinite(value):
+    try:
+        as_float = float(value)
+    except OverflowError:
+        raise ConfigError(key, value, f"a whole number of {len(str(abs(value))) if abs(value) < 10**4000 else 'over 4000'} "
+                                      "digits: too large (must be finite)") from None
+    if not math.isfinite(as_float):
         raise ConfigError(key, value, "must be finite")
     if meta.get("integer"):
         if float(value) != int(value):
@@ -163,7 +199,7 @@ def _check_trajectory(data):
         if p.default is inspect.Parameter.empty and name not in params:
             raise ConfigError(f"trajectory.{name}", None, f"required for trajectory {kind}")
     try:
-        traj = cls(**params)
+        traj = _build_trajectory(cls, params)
     except (ValueError, TypeError, OSError) as exc:
         text = str(exc)
         named = [p for p in allowed if re.search(rf"\b{re.escape(p)}\b", text)]
@@ -173,16 +209,62 @@ def _check_trajectory(data):
     return kind, params, traj
 
 
+def _build_trajectory(cls, params: dict):
+    """``cls(**params)``; a trajectory read from a file is built once per process for the same
+    file (path, size, modification time) and parameters: validating a run and running it share it."""
+    path = params.get("path")
+    if not isinstance(path, str) or not os.path.isfile(path):
+        return cls(**params)
+    st = os.stat(path)
+    key = (cls, os.path.realpath(path), st.st_size, st.st_mtime_ns, st.st_ino,
+           tuple(sorted((k, repr(v)) for k, v in params.items())))
+    return _cached_trajectory(key, cls, tuple(params.items()))
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_trajectory(key, cls, items):
+    return cls(**dict(items))
+
+
+def check_samples(sim: SimConfig, limits: LimitsConfig) -> None:
+    """The sample count ``sim.duration / sim.dt`` must be a number the run can hold in memory."""
+    samples = sim.duration / sim.dt
+    limit_bytes = limits.run_memory_gb * 1e9
+    max_samples = limit_bytes / RUN_BYTES_PER_SAMPLE
+    if math.isfinite(samples) and samples <= max_samples:
+        return
+    need = "more than any memory holds" if not math.isfinite(samples) else \
+        f"~{samples * RUN_BYTES_PER_SAMPLE / 1e9:.3g} GB of memory"
+    raise ConfigError("sim.duration / sim.dt", _Text(f"{sim.duration:g} s / {sim.dt:g} s"),
+                      f"{samples:.3g} samples, {need}; the limit is {limits.run_memory_gb:g} GB "
+                      f"(limits.run_memory_gb), at most {max_samples:.3g} samples: shorten sim.duration, "
+                      "raise sim.dt or raise the limit")
+
+
+class _Text(str):
+    """A value quoted as it is (no quotes) in a ConfigError."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
 def validate(cfg: dict) -> tuple[RunConfig, Any]:
     """Check a composed config (plain dict); return the RunConfig and the trajectory object."""
-    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache"}
+    if not isinstance(cfg, dict):
+        raise ConfigError("config", cfg, "must be a mapping of keys (controller, trajectory, ...)")
+    allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache",
+                   "limits"}
     for key in cfg:
         if key not in allowed_top:
             raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")
     seed = cfg.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError("seed", seed, "must be a whole number >= 0")
+    if seed > MAX_SEED:
+        raise ConfigError("seed", seed, f"must be <= 2^63 - 1 = {MAX_SEED}")
     ctrl = cfg.get("controller") or {}
+    if not isinstance(ctrl, dict):
+        raise ConfigError("controller", ctrl, "must be a mapping with outer and inner")
     for part, registry in (("outer", OUTER_PARAMS), ("inner", INNER_PARAMS)):
         if not isinstance(ctrl.get(part), dict) or ctrl[part].get("kind") not in registry:
             value = ctrl.get(part, {}).get("kind") if isinstance(ctrl.get(part), dict) else ctrl.get(part)
@@ -197,6 +279,12 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
                             "controller.inner")
     controller = ControllerConfig(str(ctrl.get("name", f"{outer_kind}+{inner_kind}")),
                                   outer_kind, outer, inner_kind, inner)
+    sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")  # before any work: the sample count
+    check_samples(sim, check_dataclass(LimitsConfig, cfg.get("limits"), "limits"))
+    if sim.duration < sim.dt:
+        raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")
+    if abs(sim.n_steps * sim.dt - sim.duration) > 1e-9 * max(1.0, sim.duration):
+        raise ConfigError("sim.duration", sim.duration, f"must be a whole number of steps sim.dt = {sim.dt:g} s")
     traj_data = cfg.get("trajectory")
     if not isinstance(traj_data, dict):
         raise ConfigError("trajectory", traj_data, f"must select a trajectory; allowed: {', '.join(TRAJECTORIES)}")
@@ -212,18 +300,13 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
         params = {k: v for k, v in part.items() if k != "kind"}
         parts[name] = check_dataclass(DISTURBANCES[part["kind"]], params, f"disturbance.{name}")
     plant = check_dataclass(PlantConfig, cfg.get("plant"), "plant")
-    sim = check_dataclass(SimConfig, cfg.get("sim"), "sim")
     for name, part in parts.items():
         problem = part.check(sim.dt, sim.duration) if hasattr(part, "check") else None
         if problem:
             key, allowed = problem
             raise ConfigError(f"disturbance.{name}.{key}", getattr(part, key), allowed)
     output = check_dataclass(OutputConfig, cfg.get("output"), "output")
-    if sim.duration < sim.dt:
-        raise ConfigError("sim.duration", sim.duration, f"must be >= sim.dt = {sim.dt:g} s")
-    if abs(sim.n_steps * sim.dt - sim.duration) > 1e-9 * max(1.0, sim.duration):
-        raise ConfigError("sim.duration", sim.duration, f"must be a whole number of steps sim.dt = {sim.dt:g} s")
-    extra = {k: cfg[k] for k in ("sweep", "run", "cache") if k in cfg}
+    extra = {k: cfg[k] for k in ("sweep", "run", "cache", "limits") if k in cfg}
     run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, extra)
     return run, traj
 

@@ -17,7 +17,7 @@ from .config import RunConfig, validate
 from ..core.metrics import METRIC_NAMES
 from ..core.simulate import SimResult, simulate
 from .identity import code_hash, run_id
-from ..names import CONFIG, ERROR, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
+from ..names import CONFIG, ERROR, FAILED, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
 from .io.run_files import (atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
 from .provenance import provenance
@@ -89,19 +89,25 @@ def _layout_bytes() -> bytes:
 
 def failed_record(cfg: dict, error: str, wall_time: float) -> dict:
     """The metrics record of a run that raised: NaN metrics, ``failed`` and the message."""
-    ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
+    cfg = cfg if isinstance(cfg, dict) else {}
+    ctrl = cfg.get("controller") if isinstance(cfg.get("controller"), dict) else {}
+    seed = cfg.get("seed", 0)
     rec = {name: math.nan for name in METRIC_NAMES}
-    rec.update(status="failed", error=error, controller_name=ctrl.get("name", ""),
-               seed=cfg.get("seed", 0) if isinstance(cfg, dict) else 0, wall_time=wall_time)
+    rec.update(status=FAILED, error=error, controller_name=str(ctrl.get("name", "")),
+               seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else 0, wall_time=wall_time)
     return rec
 
 
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
                  wall_time: float, rid: str = "") -> None:
-    """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
+    """Record a run that raised: its metrics.json says ``failed`` and keeps the message
+    (``error.txt`` the traceback). Raises OSError when even that cannot be written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / ERROR).write_text(trace)
+    try:
+        atomic_write_bytes(out_dir / ERROR, trace.encode())
+    except OSError:
+        pass  # the traceback is a convenience; metrics.json is the record
     write_json(out_dir / METRICS, {**failed_record(cfg, error, wall_time), "run_id": rid})
 
 

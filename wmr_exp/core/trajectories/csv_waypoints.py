@@ -2,7 +2,10 @@
 
 The file needs a header with a time column (``t`` by default) and columns
 ``x`` and ``y`` (s, m, m), at least 6 rows, strictly increasing times and
-finite values. ``x(t)`` and ``y(t)`` are each fitted with a quintic
+finite values. It is read in one bounded pass: at most ``MAX_BYTES`` bytes,
+``MAX_ROWS`` rows and ``MAX_FIELD`` characters a field (the spline fit grows
+faster than linearly: 1e5 rows take ~3 s), and an error quotes at most
+``MAX_QUOTE`` characters of the file. ``x(t)`` and ``y(t)`` are each fitted with a quintic
 smoothing spline (``scipy.interpolate.splrep``, ``k = 5``: C^4 with simple
 knots), whose derivatives up to the third order are taken analytically
 (``BSpline.derivative``) and fed to :func:`~.base.reference_from_planar`,
@@ -21,6 +24,7 @@ continuous and (5) keeps holding, while ``v_r', v_r'', omega_r'`` are 0 there.
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +37,10 @@ DEFAULT_RMS_RESIDUAL = 5e-4  # m; default smoothing allows ~0.5 mm RMS deviation
 GRID_REFINEMENT = 10  # heading-guide samples per waypoint interval
 MIN_SPEED = 1e-6  # m/s, absolute floor for v_r on the sampled range
 MIN_SPEED_FRACTION = 1e-3  # v_r must also exceed this fraction of its median
+MAX_BYTES = 16 * 2**20  # a waypoint file's size
+MAX_ROWS = 100_000  # data rows
+MAX_FIELD = 256  # characters of one field
+MAX_QUOTE = 40  # characters of the file an error message quotes
 
 
 class CsvWaypoints(Trajectory):
@@ -111,6 +119,25 @@ class CsvWaypoints(Trajectory):
         )
 
 
+def _quote(text: str) -> str:
+    """``repr`` of at most MAX_QUOTE characters of ``text``."""
+    return repr(text[:MAX_QUOTE]) + ("…" if len(text) > MAX_QUOTE else "")
+
+
+def _read_text(path: Path, fail) -> str:
+    """The file's text, read once and at most MAX_BYTES (a device or a growing file cannot hang it)."""
+    with path.open("rb") as handle:
+        data = handle.read(MAX_BYTES + 1)
+    if len(data) > MAX_BYTES:
+        fail(f"larger than {MAX_BYTES // 2**20} MiB (at most {MAX_ROWS} rows of t,x,y are read)")
+    if b"\x00" in data:
+        fail("not a text file (it holds NUL bytes)")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        fail(f"not UTF-8 text (byte {exc.start})")
+
+
 def _read_waypoints(path: Path, time_column: str):
     """Read and validate the ``t, x, y`` columns of a waypoint CSV."""
 
@@ -119,39 +146,52 @@ def _read_waypoints(path: Path, time_column: str):
 
     if not path.is_file():
         fail("file not found")
-    with path.open(newline="") as handle:
-        rows = [row for row in csv.reader(handle) if any(cell.strip() for cell in row)]
-    if not rows:
+    reader = csv.reader(io.StringIO(_read_text(path, fail), newline=""))
+    names = (time_column, "x", "y")
+    header, columns, data = None, {}, []
+    try:
+        for row in reader:
+            if not any(cell.strip() for cell in row):
+                continue
+            long = next((cell for cell in row if len(cell) > MAX_FIELD), None)
+            if long is not None:
+                fail(f"line {reader.line_num}: a field of {len(long)} characters (at most {MAX_FIELD}): {_quote(long)}")
+            if header is None:
+                header = [name.strip() for name in row]
+                for name in names:
+                    if name not in header:
+                        fail(f"column {name!r} missing (header: {_quote(', '.join(header))})")
+                    columns[name] = header.index(name)
+                continue
+            if len(data) >= MAX_ROWS:
+                fail(f"more than {MAX_ROWS} data rows (at most {MAX_ROWS})")
+            if len(row) != len(header):
+                fail(f"line {reader.line_num} has {len(row)} fields, the header has {len(header)}")
+            values = []
+            for name in names:
+                cell = row[columns[name]]
+                try:
+                    values.append(float(cell))
+                except ValueError:
+                    fail(f"line {reader.line_num}: {name} = {_quote(cell)} is not a number")
+            data.append(values)
+    except csv.Error as exc:
+        if "field larger than field limit" in str(exc):
+            fail(f"line {reader.line_num}: a field of over {csv.field_size_limit()} characters (at most {MAX_FIELD})")
+        fail(f"line {reader.line_num}: not a CSV file ({_quote(str(exc))})")
+    if header is None:
         fail("file is empty (a header with columns t, x, y is required)")
-
-    header = [name.strip() for name in rows[0]]
-    columns = {}
-    for name in (time_column, "x", "y"):
-        if name not in header:
-            fail(f"column {name!r} missing (header: {', '.join(header)})")
-        columns[name] = header.index(name)
-
-    body = rows[1:]
-    if len(body) < MIN_ROWS:
-        fail(f"{len(body)} data rows, at least {MIN_ROWS} are needed")
-    data = np.empty((len(body), 3))
-    for i, row in enumerate(body):
-        line = i + 2  # 1-based, after the header
-        if len(row) != len(header):
-            fail(f"line {line} has {len(row)} fields, the header has {len(header)}")
-        for j, name in enumerate((time_column, "x", "y")):
-            try:
-                data[i, j] = float(row[columns[name]])
-            except ValueError:
-                fail(f"line {line}: {name} = {row[columns[name]]!r} is not a number")
+    if len(data) < MIN_ROWS:
+        fail(f"{len(data)} data rows, at least {MIN_ROWS} are needed")
+    data = np.asarray(data, dtype=float)
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        fail(f"line {i + 2}: {(time_column, 'x', 'y')[j]} = {data[i, j]} is not finite")
+        fail(f"data row {i + 1}: {names[j]} = {data[i, j]} is not finite")
 
     t, x, y = data.T
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         i = int(np.argmax(steps <= 0.0))
-        fail(f"{time_column} not strictly increasing at line {i + 3} ({t[i + 1]:.6g} after {t[i]:.6g})")
+        fail(f"{time_column} not strictly increasing at data row {i + 2} ({t[i + 1]:.6g} after {t[i]:.6g})")
     return t, x, y

@@ -58,7 +58,8 @@ caller's dict, values coerced to ``str``) and ``wmr_exp`` (``format_version`` = 
 facts about the decimation).  Attachment times are fixed (create_time 0, log_time = first
 logged time) so that the same inputs give the same bytes.
 
-The file is written to ``path + ".tmp"`` and moved onto ``path`` with :func:`os.replace`.
+The file is written to a unique temporary name beside ``path`` (:func:`.run_files.temp_path`) and
+moved onto ``path`` with :func:`os.replace`.
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ from mcap.writer import Writer
 
 from . import mcap_records
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
+from .run_files import temp_path
 
 __all__ = [
     "FORMAT_VERSION",
@@ -357,7 +359,7 @@ def write_run_mcap(
         toks = [_tokens(a) if a is not None else nulls for a in arrays]
         plain_msgs[topic] = [tmpl % row for row in zip(prefix, *toks)]
 
-    tmp = path + ".tmp"
+    tmp = str(temp_path(Path(path)))
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     try:
         with open(tmp, "wb") as fh:
@@ -424,7 +426,7 @@ def write_run_mcap(
     except BaseException:
         try:
             os.unlink(tmp)
-        except FileNotFoundError:
+        except OSError:
             pass
         raise
 

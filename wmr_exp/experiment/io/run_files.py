@@ -1,7 +1,10 @@
 """Writing and reading one run's folder (SPEC §7), atomically: temp name, then rename.
 
 A kill at any moment leaves every file either complete or absent (rename is atomic), and
-metrics.json, written last, marks the run complete. Files are not fsynced, which would cost
+metrics.json, written last, marks the run complete. Temporary names are unique per writer
+(process id and a random part), so two processes writing one folder never share one, and a
+write that fails removes its temporary file. :func:`run_lock` serialises the processes that
+compute one run (two identical sweeps into one folder: the second waits, then reuses). Files are not fsynced, which would cost
 milliseconds a file on local disks and far more on cluster file systems; after a power cut,
 :func:`finished_record` also checks the time series' parquet footer, so a run whose data did
 not reach the disk is redone rather than reused.
@@ -9,27 +12,83 @@ not reach the disk is redone rather than reused.
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
 import json
 import os
+import secrets
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ...names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES  # noqa: F401 - re-exported
+from ...names import (CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, RUN_LOCK,  # noqa: F401 - re-exported
+                      TIMESERIES, TMP_SUFFIX, FINISHED_STATUSES)
 
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
-    """Folders below ``sweep_dir`` holding a run record (``metrics.json``), sorted."""
-    return sorted(p.parent for p in Path(sweep_dir).rglob(METRICS) if HYDRA_DIR not in p.parts)
+    """Folders below ``sweep_dir`` holding a run record (``metrics.json``), sorted; symbolic
+    links are not followed (a run folder is a real folder inside the sweep)."""
+    out = []
+    for folder, dirs, files in os.walk(sweep_dir):
+        dirs[:] = sorted(d for d in dirs if d != HYDRA_DIR)
+        path = Path(folder)
+        if METRICS in files and not (path / METRICS).is_symlink():
+            out.append(path)
+    return sorted(out)
+
+
+def temp_path(path: Path) -> Path:
+    """A temporary name beside ``path``, unique to this writer (hidden, ends in .tmp)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}{TMP_SUFFIX}")
+
+
+@contextlib.contextmanager
+def atomic_target(path: Path):
+    """Yield a temporary path to write; on success it is renamed onto ``path``, on any
+    failure (including an interrupt) it is removed and the error goes on."""
+    path = Path(path)
+    tmp = temp_path(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
+    with atomic_target(path) as tmp, open(tmp, "xb") as fh:
         fh.write(data)
-    os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: Path):
+    """Hold an exclusive ``flock`` on ``run_dir/.lock`` (created if needed) while computing or
+    writing that run: a second process blocks until the first is done. The lock goes with the
+    process (a killed holder releases it)."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    fd = os.open(run_dir / RUN_LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    try:
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                break
+            except InterruptedError:  # pragma: no cover - retried as the docs advise
+                continue
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` says that nothing more can be written (disk full, quota, read-only)."""
+    return isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 
 def _json_default(value):
@@ -51,11 +110,9 @@ def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
     """Full-rate series as parquet (zstd, byte-stream-split); ``t`` always float64."""
     table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
                       for k, v in series.items()})
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
-                   use_dictionary=False)
-    os.replace(tmp, path)
+    with atomic_target(Path(path)) as tmp:
+        pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
+                       use_dictionary=False)
 
 
 def _has_parquet_footer(path: Path) -> bool:
@@ -68,12 +125,13 @@ def _has_parquet_footer(path: Path) -> bool:
 
 
 def finished_record(run_dir: Path) -> dict | None:
-    """A run folder's metrics.json when the run is complete (status ok or diverged, and its
-    timeseries.parquet ends in a parquet footer), else None."""
+    """A run folder's metrics.json when the run is complete (a finished status: ok, diverged
+    or lost, and its timeseries.parquet ends in a parquet footer), else None."""
     try:
         rec = json.loads((Path(run_dir) / METRICS).read_text())
     except (OSError, ValueError):
         return None
-    if rec.get("status") not in ("ok", "diverged") or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
+    if not isinstance(rec, dict) or rec.get("status") not in FINISHED_STATUSES \
+            or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
         return None
     return rec

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
-from ..io.run_files import run_dirs
+from ..io.run_files import atomic_target, run_dirs
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
 
@@ -68,9 +67,8 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
     df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     if write and not _same_as_on_disk(df, sweep_dir / SUMMARY):
-        tmp = sweep_dir / (SUMMARY + ".tmp")
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, sweep_dir / SUMMARY)
+        with atomic_target(sweep_dir / SUMMARY) as tmp:
+            df.to_parquet(tmp, index=False)
     return df
 
 

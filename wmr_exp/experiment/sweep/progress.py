@@ -3,7 +3,10 @@
 Each finished job appends one JSON line to ``<sweep dir>/.progress.jsonl`` (one small
 ``O_APPEND`` write, atomic on local and network file systems alike for lines this short);
 the launching process tails that file in a thread and prints a live line on a terminal,
-or one line per run otherwise.
+or one line per run otherwise. The file is shared by every command running the sweep (two
+identical sweeps into one folder): a command counts only the lines written after it started
+by its own jobs (``by``: the launching process, which jobs know from ``$WMR_EXP_LAUNCHER_PID``),
+and each run once.
 """
 
 from __future__ import annotations
@@ -17,10 +20,14 @@ from pathlib import Path
 
 from ...names import PROGRESS as PROGRESS_FILE
 
+LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"  # the launching process's id, set by wmr_exp.cli.main for its jobs
 
-def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool) -> None:
-    """Append one job's outcome (called inside the job, in any process)."""
-    line = json.dumps({"run": run, "status": status, "wall": round(wall, 4), "reused": reused}) + "\n"
+
+def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool, recorded: bool = True) -> None:
+    """Append one job's outcome (called inside the job, in any process); ``recorded`` False: the
+    run's folder could not be written, so the run is in no metrics.json."""
+    line = json.dumps({"run": run, "status": status, "wall": round(wall, 4), "reused": reused,
+                       "by": os.environ.get(LAUNCHER_PID, ""), **({} if recorded else {"recorded": False})}) + "\n"
     fd = os.open(Path(sweep_dir) / PROGRESS_FILE, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
         os.write(fd, line.encode())
@@ -44,7 +51,10 @@ class Progress:
         self.interval = interval
         self.counts = {"ok": 0, "diverged": 0, "failed": 0}
         self.reused = 0
+        self.unrecorded = 0
         self.done = 0
+        self._seen: set[str] = set()
+        self._me = str(os.getpid())
         self._offset = 0
         self._t0 = time.monotonic()
         self._stop = threading.Event()
@@ -52,7 +62,10 @@ class Progress:
 
     def start(self) -> "Progress":
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.path.write_text("")
+        try:  # not truncated: another command may be running this sweep too
+            self._offset = self.path.stat().st_size
+        except FileNotFoundError:
+            self._offset = 0
         self._t0 = time.monotonic()
         self._thread.start()
         return self
@@ -86,11 +99,16 @@ class Progress:
         for raw in chunk[:end].splitlines():
             try:
                 rec = json.loads(raw)
-            except ValueError:
+                run, status = str(rec["run"]), str(rec["status"])
+            except (ValueError, KeyError, TypeError):
                 continue
+            if rec.get("by") not in (None, "", self._me) or run in self._seen:  # another command's job
+                continue
+            self._seen.add(run)
             self.done += 1
-            self.counts[rec["status"]] = self.counts.get(rec["status"], 0) + 1
+            self.counts[status] = self.counts.get(status, 0) + 1
             self.reused += bool(rec.get("reused"))
+            self.unrecorded += rec.get("recorded") is False
             if not self.live:
                 tag = "reused" if rec.get("reused") else f"{rec['wall']:.2f} s"
                 self.stream.write(f"[{self.name}] [{self.done}/{self.total}] {rec['run']}: {rec['status']} ({tag})\n")
