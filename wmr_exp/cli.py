@@ -11,8 +11,6 @@ SIGTERM and Ctrl-C stop the sweep and its workers and print the summary of what 
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import logging
 import math
 import os
@@ -32,6 +30,7 @@ from .experiment.runner import execute, write_failed, write_run
 from .experiment.compose import CONF_DIR, InterpolationError, compose_plain, interpolation_reason, to_plain
 from .experiment.config import ConfigError, excerpt, validate
 from .experiment.identity import run_id
+from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
 from .experiment.io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock
 from .names import ERROR, FAILED, HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
 from .experiment.sweep import progress
@@ -108,6 +107,18 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
           f"(cache.force=true redoes them)", file=sys.stderr)
     return finish(sweep_dir, name, report, reused=len(jobs))
+
+
+def cannot_write(folder: Path) -> str:
+    """Why nothing can be written in ``folder`` (made if missing), or "" when a file can be."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-probe"
+        atomic_write_bytes(probe, b"wmr_exp\n")
+        probe.unlink()
+        return ""
+    except OSError as exc:
+        return f"{type(exc).__name__}: {_one_line(exc, 160)}"
 
 
 def _finished(out_dir: Path, rid: str) -> str | None:
@@ -234,20 +245,10 @@ def _log_to_file(line: str) -> None:
 
 
 def _die_with_launcher() -> None:
-    """In a worker process started by ``python -m wmr_exp`` (joblib, ...), ask Linux to kill this
-    process when the launcher dies, even by SIGKILL: no orphaned workers (PR_SET_PDEATHSIG)."""
-    launcher = os.environ.get(LAUNCHER_PID)
-    if not launcher or not sys.platform.startswith("linux") or str(os.getpid()) == launcher:
-        return
-    if str(os.getppid()) != launcher:
-        return
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if str(os.getppid()) != launcher:  # the launcher died before the request took effect
-        os.kill(os.getpid(), signal.SIGKILL)
+    """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
+    launcher = os.environ.get(LAUNCHER_PID, "")
+    if launcher.isdigit():
+        die_with_parent(int(launcher))
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -286,33 +287,11 @@ def task(cfg: DictConfig) -> dict:
     return {"status": outcome.status, "reused": outcome.reused}
 
 
-class Interrupted(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that launchers (joblib) stop their workers."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-def _raise_interrupted(signum, frame):
-    raise Interrupted(signum)
-
-
-@contextlib.contextmanager
-def _signals_interrupt():
-    """SIGTERM raises :class:`Interrupted` in the main thread while the block runs."""
-    old = signal.signal(signal.SIGTERM, _raise_interrupted)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
-
-
 def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
     """The line that ends an interrupted command: what finished and where; 128 + the signal."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)  # a second signal ends at once, without a traceback
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signum = getattr(exc, "signum", signal.SIGINT)
+    signum = signal_number(exc)
     what = signal.Signals(signum).name
     abort()
     if not multirun or hcfg is None:
@@ -337,13 +316,21 @@ def main(argv: list[str] | None = None) -> int:
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
     hcfg, multirun = None, "-m" in argv or "--multirun" in argv
     try:
-        with _signals_interrupt():
+        with sigterm_raises():
             if checked:
                 code, plan = prevalidate(argv)
                 if code:
                     return code
                 jobs, hcfg = plan
                 multirun = _is_multirun(argv, hcfg)
+                try:
+                    target = Path(str(hcfg.hydra.sweep.dir)) if multirun else Path(str(hcfg.hydra.run.dir)).parent
+                except Exception:  # noqa: BLE001 - a folder only Hydra can resolve: Hydra will say
+                    target = None
+                why = cannot_write(target) if target is not None else ""
+                if why:  # nothing can be written at all: one line, nothing started
+                    print(f"wmr_exp: cannot write in {target} ({why}): nothing was run", file=sys.stderr)
+                    return 1
                 if multirun:
                     code = reuse_finished_sweep(jobs, hcfg)
                     if code is not None:

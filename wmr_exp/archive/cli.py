@@ -6,13 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from .pack import ArchiveError, pack
+from .guard import Limits
+from .pack import ArchiveError, ArchiveWriteError, pack
 from .verify import verify
+
+_LIMITS = Limits()
 
 USAGE = """
   python -m wmr_exp.archive DIR [DIR ...] [-o FILE] [--no-mcap | --summary-only]
   python -m wmr_exp.archive --verify FILE_OR_FOLDER [--sample N] [--seed S] [--jobs J] [--exact]
-                            [--rtol R] [--atol A] [--keep DIR]"""
+                            [--rtol R] [--atol A] [--max-size GB] [--max-ratio R] [--keep DIR]"""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -21,9 +24,11 @@ def parser() -> argparse.ArgumentParser:
         description="Pack sweep folders into one reproducibility archive (an RO-Crate ZIP with checksums, "
                     "configs, commands, environment, code version, data and report), or verify one: check "
                     "every checksum, re-run the runs from their configs and compare.",
-        epilog="Exit status: 0 all matched (or packed); 1 a mismatch (a checksum, the ZIP container, a re-run); "
-               "2 a usage error or no such file. The README.md inside an archive says how to verify and re-run, "
-               "and states the tolerances.")
+        epilog="Exit status: 0 all matched (or packed); 1 a mismatch (a checksum, the ZIP container, a re-run), "
+               "an archive refused for its size, or an archive that cannot be written; 2 a usage error or no such "
+               "file; 130/143 interrupted. An archive may come from anyone: --verify uses its own tolerances and "
+               "limits, never the archive's, hashes the archived source itself, reads only files inside the "
+               "archive and resolves no interpolation in its configs.")
     ap.add_argument("dirs", nargs="*", type=Path, metavar="DIR", help="sweep folders to pack (each holds metrics.parquet)")
     ap.add_argument("-o", "--output", type=Path, help="archive to write (default: DIR.zip beside the one sweep folder)")
     ap.add_argument("--no-mcap", action="store_true", help="leave out run.mcap and foxglove_layout.json")
@@ -35,8 +40,15 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0, help="seed of the --sample pick (default 0)")
     ap.add_argument("--jobs", type=int, help="re-run in this many processes (default: CPU count)")
     ap.add_argument("--exact", action="store_true", help="demand identical results even if the environment differs")
-    ap.add_argument("--rtol", type=float, help="relative tolerance for every comparison (default: per kind, see README)")
-    ap.add_argument("--atol", type=float, help="absolute tolerance for every comparison")
+    ap.add_argument("--rtol", type=float, help="relative tolerance for every comparison (default per kind: series "
+                    "float32 1e-6, float64 1e-9, metrics 1e-6)")
+    ap.add_argument("--atol", type=float, help="absolute tolerance for every comparison (default per kind: series "
+                    "float32 1e-9, float64 1e-12, metrics 1e-9)")
+    ap.add_argument("--max-size", type=float, default=_LIMITS.max_bytes / 2**30, metavar="GB",
+                    help="refuse a ZIP that would unpack to more than this many GiB (default %(default)g)")
+    ap.add_argument("--max-ratio", type=float, default=_LIMITS.max_ratio, metavar="R",
+                    help="refuse a ZIP whose members (from 1 MiB) or whole expand more than R times "
+                         "(default %(default)g)")
     ap.add_argument("--keep", type=Path, metavar="DIR", help="write the re-runs here instead of a temporary folder")
     return ap
 
@@ -49,8 +61,14 @@ def main(argv=None) -> int:
             ap.error("--verify takes one archive; do not also give sweep folders")
         if args.sample is not None and args.sample < 0:
             ap.error("--sample must be >= 0")
+        for flag, value in (("--rtol", args.rtol), ("--atol", args.atol)):
+            if value is not None and not (value >= 0 and value < float("inf")):
+                ap.error(f"{flag} must be a finite number >= 0")
+        if not (args.max_size > 0 and args.max_ratio >= 1):
+            ap.error("--max-size must be > 0 and --max-ratio >= 1")
+        limits = Limits(max_bytes=int(min(args.max_size, 1e6) * 2**30), max_ratio=args.max_ratio)
         return verify(args.verify, sample=args.sample, seed=args.seed, jobs=args.jobs, exact=args.exact,
-                      rtol=args.rtol, atol=args.atol, keep=args.keep)
+                      rtol=args.rtol, atol=args.atol, keep=args.keep, limits=limits)
     if not args.dirs:
         ap.error("give sweep folders to pack, or --verify FILE")
     if args.output is None:
@@ -61,7 +79,7 @@ def main(argv=None) -> int:
         res = pack(args.dirs, args.output, mcap=not args.no_mcap, summary_only=args.summary_only)
     except ArchiveError as exc:
         print(f"wmr_exp.archive: {exc}", file=sys.stderr)
-        return 2
+        return 1 if isinstance(exc, ArchiveWriteError) else 2
     print(f"wmr_exp.archive: {res['n_runs']} runs of {', '.join(res['sweeps'])}, {res['n_files']} files, "
           f"{res['bytes'] / 1e6:.1f} MB -> {res['path']} in {res['seconds']:.1f} s")
     print(f"wmr_exp.archive: sha256 {res['sha256']}")

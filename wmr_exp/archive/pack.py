@@ -15,19 +15,15 @@ from pathlib import Path
 import yaml
 
 from ..experiment.io.run_files import run_dirs
-from ..names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, MULTIRUN, PROGRESS, PROVENANCE, SUMMARY, TIMESERIES
+from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTIRUN, PROGRESS, PROVENANCE, RUN_LOCK,
+                     SUMMARY, TIMESERIES, TMP_SUFFIX)
 from . import envinfo, zipio
+from .guard import TOLERANCES
 
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
 MANIFEST, INDEX, README, CITATION, CRATE = "MANIFEST.sha256", "archive.json", "README.md", "CITATION.cff", \
     "ro-crate-metadata.json"
-# what --verify compares with when the environment differs (see README)
-TOLERANCES = {
-    "series_float32": {"rtol": 1e-6, "atol": 1e-9},
-    "series_float64": {"rtol": 1e-9, "atol": 1e-12},
-    "metrics": {"rtol": 1e-6, "atol": 1e-9},
-}
-SKIP_NAMES = {PROGRESS}
+SKIP_NAMES = {PROGRESS, RUN_LOCK, ".write-probe"}
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
@@ -37,6 +33,38 @@ SERIES_FILES = {TIMESERIES}
 
 class ArchiveError(Exception):
     """A sweep folder or an option that cannot be packed; the message says why."""
+
+
+class ArchiveWriteError(ArchiveError):
+    """The archive cannot be written (a full disk, a read-only folder); the message says why."""
+
+
+def _inputs(run_dir: Path, entries: dict) -> dict[str, str]:
+    """The run's input files (:data:`wmr_exp.names.INPUT_KEYS`), carried as ``inputs/HASH/NAME``
+    so that a re-run reads them from the archive. Only a file that reads as what its key
+    expects (a waypoint CSV) is carried: a config cannot make the archive pick up any file."""
+    from ..core.trajectories.csv_waypoints import CsvWaypoints
+
+    try:
+        cfg = yaml.safe_load((run_dir / CONFIG).read_text())
+    except (OSError, yaml.YAMLError):
+        return {}
+    out = {}
+    for key in INPUT_KEYS:
+        node = cfg
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(node, str) or not Path(node).is_file():
+            continue
+        try:
+            CsvWaypoints(node)  # bounded read (MAX_BYTES); raises on anything that is not waypoints
+            data = Path(node).read_bytes()
+        except (ValueError, OSError):
+            continue
+        name = f"inputs/{sha256_bytes(data)[:16]}/{Path(node).name}"
+        entries.setdefault(name, data)
+        out[key] = name
+    return out
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -52,25 +80,37 @@ def sha256_file(path: Path, chunk: int = 1 << 20) -> str:
 
 
 def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
-                exclude: tuple[Path, ...] = ()) -> dict[str, Path]:
-    """The files of a sweep folder an archive holds (relative POSIX path -> file)."""
+                exclude: tuple[Path, ...] = (), skipped: list | None = None) -> dict[str, Path]:
+    """The files of a sweep folder an archive holds (relative POSIX path -> file). Symbolic links
+    are never followed nor packed (a link could point anywhere: a secret would end up in the
+    archive); they are added to ``skipped``."""
     sweep_dir = Path(sweep_dir)
     runs = set(run_dirs(sweep_dir))
     excluded = {p.resolve() for p in exclude}
     files = {}
-    for p in sorted(sweep_dir.rglob("*")):
-        if not p.is_file():
-            continue
-        rel = p.relative_to(sweep_dir)
-        if p.name in SKIP_NAMES or p.name.endswith(".tmp") or "__pycache__" in rel.parts or p.resolve() in excluded:
-            continue
-        if p.parent in runs:
-            if summary_only and p.name in SERIES_FILES | MCAP_FILES:
+    for folder, dirs, names in os.walk(sweep_dir):
+        base = Path(folder)
+        for d in sorted(dirs):
+            if (base / d).is_symlink() or d == "__pycache__":
+                dirs.remove(d)
+                if d != "__pycache__" and skipped is not None:
+                    skipped.append((base / d).relative_to(sweep_dir).as_posix())
+        for name in sorted(names):
+            p = base / name
+            rel = p.relative_to(sweep_dir)
+            if p.is_symlink() or not p.is_file():
+                if skipped is not None:
+                    skipped.append(rel.as_posix())
                 continue
-            if not mcap and p.name in MCAP_FILES:
+            if name in SKIP_NAMES or name.endswith(TMP_SUFFIX) or p.resolve() in excluded:
                 continue
-        files[rel.as_posix()] = p
-    return files
+            if base in runs:
+                if summary_only and name in SERIES_FILES | MCAP_FILES:
+                    continue
+                if not mcap and name in MCAP_FILES:
+                    continue
+            files[rel.as_posix()] = p
+    return dict(sorted(files.items()))
 
 
 def sweep_command(sweep_dir: Path) -> str:
@@ -98,7 +138,8 @@ def _created(paths) -> datetime:
     return datetime.fromtimestamp(int(newest), tz=timezone.utc)
 
 
-def plan(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=()) -> list[tuple[str, Path, dict]]:
+def plan(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=(),
+         skipped: list | None = None) -> list[tuple[str, Path, dict]]:
     """(name, folder, files) for each sweep folder; raise ArchiveError on anything that is not a sweep."""
     out, seen = [], set()
     for d in sweep_dirs:
@@ -111,7 +152,7 @@ def plan(sweep_dirs, mcap: bool = True, summary_only: bool = False, exclude=()) 
         if name in seen:
             raise ArchiveError(f"two sweep folders are named {name!r}; an archive keeps them as sweeps/NAME/")
         seen.add(name)
-        out.append((name, d, sweep_files(d, mcap=mcap, summary_only=summary_only, exclude=exclude)))
+        out.append((name, d, sweep_files(d, mcap=mcap, summary_only=summary_only, exclude=exclude, skipped=skipped)))
     if not out:
         raise ArchiveError("no sweep folder given")
     return out
@@ -141,7 +182,11 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     t0 = time.perf_counter()
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     output = Path(output)
-    sweeps = plan(sweep_dirs, mcap=mcap, summary_only=summary_only, exclude=(output,))
+    skipped: list[str] = []
+    sweeps = plan(sweep_dirs, mcap=mcap, summary_only=summary_only, exclude=(output,), skipped=skipped)
+    if skipped:
+        log(f"wmr_exp.archive: left out {len(skipped)} symbolic links and special files (never followed): "
+            f"{', '.join(skipped[:5])}{' ...' if len(skipped) > 5 else ''}")
     entries: dict[str, object] = {}
     sweep_info, runs = [], []
     for name, d, files in sweeps:
@@ -151,6 +196,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
         statuses = Counter()
         for rd in run_dirs(d):
             rel = rd.relative_to(d).as_posix()
+            if f"{rel}/{METRICS}" not in files:
+                continue  # a run folder reached through a link, or its record is a link: not packed
             rec, prov = _read_json(rd / METRICS), _read_json(rd / PROVENANCE)
             try:
                 overrides = [str(o) for o in yaml.safe_load((rd / HYDRA_DIR / "overrides.yaml").read_text()) or []]
@@ -165,6 +212,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 "git_commit": prov.get("git_commit", ""),
                 "config": f"{prefix}/{rel}/{CONFIG if (rd / CONFIG).exists() or not (rd / HYDRA_CONFIG).exists() else HYDRA_CONFIG}",
                 "files": sorted(f"{prefix}/{r}" for r in files if r.startswith(rel + "/")),
+                "inputs": _inputs(rd, entries),
             })
         sweep_info.append({"name": name, "path": prefix, "n_runs": sum(statuses.values()),
                            "statuses": dict(sorted(statuses.items())), "command": sweep_command(d),
@@ -197,10 +245,18 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     entries["environment/environment.json"] = json.dumps(env, indent=2, sort_keys=True).encode() + b"\n"
     entries["environment/pip-freeze.txt"] = envinfo.pip_freeze().encode()
 
+    if set(run_hashes) != {snapshot_hash}:
+        other = sum(n for h, n in run_hashes.items() if h != snapshot_hash)
+        log(f"wmr_exp.archive: warning: {other} of {len(runs)} runs were made with other code than this checkout's "
+            f"(code hash {snapshot_hash[:16]}): --verify will fail them, since the archive cannot hold their code; "
+            "re-run the sweep with this code first")
     options = {"mcap": bool(mcap and not summary_only), "summary_only": bool(summary_only)}
+    sizes = {name: (len(src_) if isinstance(src_, bytes) else Path(src_).stat().st_size)
+             for name, src_ in entries.items()}
     index = {"format": FORMAT, "format_version": FORMAT_VERSION, "created": created_iso,
-             "options": options, "zip": {"zlib": zipio.ZLIB_VERSION, "level": zipio.LEVEL}, "tolerances": TOLERANCES, "numeric_keys": list(envinfo.NUMERIC_KEYS),
-             "sweeps": sweep_info, "runs": runs, "n_runs": len(runs)}
+             "options": options, "zip": {"zlib": zipio.ZLIB_VERSION, "level": zipio.LEVEL},
+             "tolerances": TOLERANCES, "numeric_keys": list(envinfo.NUMERIC_KEYS),
+             "sweeps": sweep_info, "runs": runs, "n_runs": len(runs), "sizes": dict(sorted(sizes.items()))}
     entries[INDEX] = json.dumps(index, indent=2, sort_keys=True).encode() + b"\n"
     entries["commands.txt"] = _commands(sweep_info, runs, code).encode()
     entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat()).encode()
@@ -220,7 +276,13 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
             raise ArchiveError(f"{name} changed while packing; pack again when the sweep is not running")
 
     log(f"wmr_exp.archive: writing {output} ...")
-    size = zipio.write_zip(output, entries, on_entry=check)
+    try:
+        size = zipio.write_zip(output, entries, on_entry=check)
+    except OSError as exc:
+        raise ArchiveWriteError(f"{output}: cannot write ({type(exc).__name__}: {exc.strerror or exc}); "
+                                "nothing was left behind") from None
+    except ValueError as exc:
+        raise ArchiveError(str(exc)) from None
     digest = sha256_file(output)
     return {"path": str(output), "sha256": digest, "bytes": size, "n_files": len(entries), "n_runs": len(runs),
             "sweeps": [s["name"] for s in sweep_info], "seconds": time.perf_counter() - t0}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import json
 import math
 import time
 from pathlib import Path
@@ -11,9 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.identity import run_id
-from ..names import CONFIG, METRICS, TIMESERIES
+from ..names import CONFIG, HYDRA_DIR, INPUT_KEYS, METRICS, TIMESERIES
+from .guard import Unsafe, inside, load_json, read_bounded, shown
 
 NOT_COMPARED = {"wall_time", "run_id"}  # a re-run takes its own time; run_id carries the code hash
+MAX_CONFIG = 2**20  # bytes of a run's config.yaml the verifier reads
+MAX_NODES = 100_000  # values in it, YAML aliases counted each time they are used
+WMR_CONF = "${wmr_conf:}"  # the one interpolation a re-run resolves: the archived code/src/conf/
 
 
 def same_number(a, b, exact: bool, rtol: float, atol: float) -> bool:
@@ -77,20 +80,142 @@ def compare_series(archived: dict, rerun: dict, exact: bool, tolerances: dict) -
     return {"ok": not bad, "within": within and not bad, "max_diff": worst, "column": worst_col, "problems": bad}
 
 
-def read_series(path: Path) -> dict:
+def read_series(path: Path, rows: int | None = None, limits: dict | None = None) -> dict:
+    """The archived series; its size is checked first (``rows``: the re-run's length, which it
+    must have), so a hostile parquet cannot make the verifier read more than a run holds."""
     import pyarrow.parquet as pq
 
+    meta = pq.read_metadata(path)
+    if rows is not None and meta.num_rows != rows:
+        raise Unsafe(f"{meta.num_rows} samples archived, {rows} re-run (not read)")
+    if meta.num_columns > 1000 or meta.num_rows > (limits or {}).get("max_rows", 10**8):
+        raise Unsafe(f"{meta.num_rows} rows, {meta.num_columns} columns: more than a run writes (not read)")
     table = pq.read_table(path)
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
-def resolved(cfg: dict) -> dict:
-    """A config with any ${...} interpolation resolved (Hydra's own .hydra/config.yaml keeps them)."""
-    from omegaconf import OmegaConf
+class NotReRun(Exception):
+    """The archived config asks for something a re-run does not do; ``str()`` says what."""
 
-    from ..experiment import runner  # noqa: F401 - registers the wmr_conf resolver
 
-    return OmegaConf.to_container(OmegaConf.create(cfg), resolve=True) if isinstance(cfg, dict) else cfg
+def _walk_strings(node, path=""):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _walk_strings(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _walk_strings(v, f"{path}[{i}]")
+    elif isinstance(node, str):
+        yield path, node
+
+
+def _size(node, budget: int) -> int:
+    """Nodes in ``node`` counted with repeats (a YAML alias counts each time), up to ``budget``."""
+    stack, n = [node], 0
+    while stack and n <= budget:
+        item = stack.pop()
+        n += 1
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+    return n
+
+
+def _get(cfg: dict, key: str):
+    node = cfg
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _set(cfg: dict, key: str, value) -> None:
+    *parents, leaf = key.split(".")
+    node = cfg
+    for part in parents:
+        node = node[part]
+    node[leaf] = value
+
+
+def archived_config(root: Path, run: dict, conf_dir: str, limits: dict) -> tuple[dict, dict, str]:
+    """(the config as archived, the config a re-run runs, the file it came from).
+
+    Read only from inside the archive: ``config.yaml`` (else Hydra's ``.hydra/config.yaml``),
+    bounded; no interpolation is resolved except ``${wmr_conf:}``, which names the archived
+    ``code/src/conf/``; every input file (:data:`wmr_exp.names.INPUT_KEYS`) must be one the
+    archive carries; the verifier's limits replace any ``limits`` node. NotReRun otherwise."""
+    import yaml
+
+    run_dir = inside(root, run["path"], "dir")
+    rel = CONFIG
+    try:
+        path = inside(run_dir, CONFIG, "file")
+    except Unsafe:
+        rel = f"{HYDRA_DIR}/config.yaml"  # runs made before config.yaml was written
+        path = inside(run_dir, rel, "file")
+    try:
+        cfg = yaml.safe_load(read_bounded(path, MAX_CONFIG))
+    except yaml.YAMLError as exc:
+        raise NotReRun(f"{rel} is not valid YAML ({shown(exc, 80)})") from None
+    if not isinstance(cfg, dict):
+        raise NotReRun(f"{rel} is not a mapping")
+    if _size(cfg, MAX_NODES) > MAX_NODES:
+        raise NotReRun(f"{rel} holds more than {MAX_NODES} values (YAML aliases?)")
+    try:
+        conf = inside(root, conf_dir, "dir")
+    except Unsafe:
+        conf = None
+    run_cfg = copy.deepcopy(cfg)
+    for key, value in _walk_strings(cfg):
+        if "${" not in value:
+            continue
+        rest = value.replace(WMR_CONF, "")
+        if "${" in rest or conf is None:
+            raise NotReRun(f"{rel}: {shown(key, 40)} holds an interpolation ({shown(repr(value), 40)}), which a "
+                           f"re-run does not resolve")
+        _set_path(run_cfg, key, value.replace(WMR_CONF, str(conf)))
+    run_cfg.pop("limits", None)  # the verifier's limits apply (the defaults)
+    for key in INPUT_KEYS:
+        value = _get(run_cfg, key)
+        if value is None:
+            continue
+        mapped = run.get("inputs", {}).get(key)
+        if mapped is not None:
+            _set(run_cfg, key, str(inside(root, mapped, "file")))
+            continue
+        where, rel_in = Path(str(value)), None
+        if where.is_absolute():  # e.g. ${wmr_conf:}/waypoints/loop.csv, now in the archived code/src/conf/
+            try:
+                rel_in = where.relative_to(root).as_posix()
+            except ValueError:
+                pass
+        if rel_in is None:
+            raise NotReRun(f"{shown(key, 40)} = {shown(repr(value), 60)} names a file that is not in the archive; a "
+                           "re-run reads only files inside it")
+        _set(run_cfg, key, str(inside(root, rel_in, "file")))
+    return cfg, run_cfg, rel
+
+
+def _set_path(cfg: dict, key: str, value) -> None:
+    """Set the value at a path from :func:`_walk_strings` (dots and [i])."""
+    import re
+
+    node, parts = cfg, re.findall(r"[^.\[\]]+|\[\d+\]", key)
+    for part in parts[:-1]:
+        node = node[int(part[1:-1])] if part.startswith("[") else node[part]
+    last = parts[-1]
+    if last.startswith("["):
+        node[int(last[1:-1])] = value
+    else:
+        node[last] = value
+
+
+def _fail_row(row: dict, error: str) -> dict:
+    return {**row, "error": f"cannot re-run: {error}", "status": "?", "metrics": "FAIL", "series": "FAIL",
+            "max_diff": math.nan, "column": "", "problems": [], "seconds": 0.0}
 
 
 def rerun_one(task: dict) -> dict:
@@ -101,27 +226,31 @@ def rerun_one(task: dict) -> dict:
     from ..experiment.io.run_files import write_json, write_timeseries
 
     root, run = Path(task["root"]), task["run"]
-    run_dir = root / run["path"]
+    limits = task.get("limits") or {}
     row = {"path": run["path"], "error": "", "config": "ok", "config_note": ""}
     t0 = time.perf_counter()
     try:
-        cfg_path = run_dir / CONFIG
-        if not cfg_path.exists() and (run_dir / ".hydra" / "config.yaml").exists():
-            cfg_path = run_dir / ".hydra" / "config.yaml"  # runs made before config.yaml was written
-        cfg = yaml.safe_load(cfg_path.read_text())
-        if cfg_path.parent.name == ".hydra":
-            cfg = resolved(cfg)
-        archived = json.loads((run_dir / METRICS).read_text())
-    except Exception as exc:  # noqa: BLE001 - no readable config or metrics: the run cannot be checked
-        return {**row, "error": f"cannot re-run: {type(exc).__name__}: {exc}", "status": "?", "metrics": "FAIL",
-                "series": "FAIL", "max_diff": math.nan, "column": "", "problems": [], "seconds": 0.0}
-    prov_hash = task.get("run_code_hash") or ""
-    if prov_hash and archived.get("run_id") and run_id(cfg, prov_hash) != archived["run_id"]:
+        cfg, run_cfg_in, _ = archived_config(root, run, task.get("conf_dir", "code/src/conf"), limits)
+        archived, why = load_json(inside(root, f"{run['path']}/{METRICS}", "file"), limits.get("max_text", MAX_CONFIG))
+        if not isinstance(archived, dict):
+            raise NotReRun(f"{METRICS}: {why or 'not a JSON object'}")
+    except (Unsafe, NotReRun) as exc:
+        return _fail_row(row, shown(exc, 200))
+    except Exception as exc:  # noqa: BLE001 - anything else unreadable: the run cannot be checked
+        return _fail_row(row, f"{type(exc).__name__}: {shown(exc, 160)}")
+    code = task.get("run_code_hash") or ""
+    if code and archived.get("run_id") and run_id(cfg, code) != archived["run_id"]:
         row["config"] = "FAIL"
-        row["config_note"] = "config.yaml is not the config this run was made from (its run_id does not match)"
-    quiet_cfg = copy.deepcopy(cfg)
+        row["config_note"] = (f"{CONFIG} is not the config this run was made from with the archived code "
+                              "(its run_id does not match)")
+    quiet_cfg = copy.deepcopy(run_cfg_in)
+    if not isinstance(quiet_cfg.get("output", {}), dict):
+        quiet_cfg["output"] = {}
     quiet_cfg.setdefault("output", {})["mcap"] = False  # the re-run's files are for comparison only
-    out_dir = Path(task["out"]) / run["path"]
+    out_root = Path(task["out"]).resolve()
+    out_dir = (out_root / run["path"]).resolve()
+    if not out_dir.is_relative_to(out_root):  # run["path"] is checked already; a second line of defence
+        return _fail_row(row, "the run's path leaves the re-run folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     series = None
     try:
@@ -130,7 +259,7 @@ def rerun_one(task: dict) -> dict:
         series = sim.series
         write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     except Exception as exc:  # noqa: BLE001 - a run that failed when archived should fail again
-        rec = failed_record(cfg, f"{type(exc).__name__}: {exc}", 0.0)
+        rec = failed_record(cfg, shown(f"{type(exc).__name__}: {exc}", 200), 0.0)
     (out_dir / CONFIG).write_text(yaml.safe_dump(cfg, sort_keys=False))
     write_json(out_dir / METRICS, rec)
     exact, tol = task["exact"], task["tolerances"]
@@ -138,32 +267,36 @@ def rerun_one(task: dict) -> dict:
     status_ok = archived.get("status") == rec.get("status")
     row["status"] = str(archived.get("status")) if status_ok else f"{archived.get('status')}->{rec.get('status')}"
     if not status_ok:
-        problems.append(f"status {archived.get('status')} archived, {rec.get('status')} re-run"
-                        + (f" ({rec.get('error')})" if rec.get("error") else ""))
+        problems.append(f"status {shown(archived.get('status'), 20)} archived, {rec.get('status')} re-run"
+                        + (f" ({shown(rec.get('error'), 200)})" if rec.get("error") else ""))
     mdiff = compare_metrics(archived, rec, exact, tol["metrics"])
     if mdiff:
         row["metrics"] = f"FAIL ({len(mdiff)})"
-        problems += [f"metric {k}: {a!r} archived, {b!r} re-run" for k, a, b in mdiff[:8]]
+        problems += [f"metric {shown(k, 40)}: {shown(repr(a), 40)} archived, {b!r} re-run" for k, a, b in mdiff[:8]]
         if len(mdiff) > 8:
             problems.append(f"... and {len(mdiff) - 8} more metrics")
     else:
         exact_m = not compare_metrics(archived, rec, True, tol["metrics"])
         row["metrics"] = "same" if exact_m else "within tol"
-    ts = run_dir / TIMESERIES
-    if not ts.exists() and f"{run['path']}/{TIMESERIES}" in task.get("bad", ()):
+    ts_rel = f"{run['path']}/{TIMESERIES}"
+    try:
+        ts = inside(root, ts_rel, "file")
+    except Unsafe:
+        ts = None
+    if ts is None and ts_rel in task.get("bad", ()):
         row.update(series="FAIL", max_diff=math.nan, column="")
         problems.append(f"series not compared: the archived {TIMESERIES} is damaged")
-    elif not ts.exists():
+    elif ts is None:
         row.update(series="not archived", max_diff=math.nan, column="")
     elif series is None:
         row.update(series="FAIL", max_diff=math.nan, column="")
         problems.append("no series re-run (the run failed)")
     else:
         try:
-            s = compare_series(read_series(ts), series, exact, tol)
+            s = compare_series(read_series(ts, len(series["t"]), limits), series, exact, tol)
         except Exception as exc:  # noqa: BLE001 - an unreadable parquet is a mismatch, not a crash
             s = {"ok": False, "within": False, "max_diff": math.nan, "column": "",
-                 "problems": [f"cannot read {TIMESERIES}: {type(exc).__name__}: {exc}"]}
+                 "problems": [f"cannot read {TIMESERIES}: {type(exc).__name__}: {shown(exc, 120)}"]}
         row.update(series="same" if s["ok"] and not s["within"] else "within tol" if s["ok"] else "FAIL",
                    max_diff=s["max_diff"], column=s["column"])
         problems += [f"series {p}" for p in s["problems"][:8]]

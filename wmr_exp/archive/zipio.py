@@ -17,12 +17,15 @@ Plain ZIP (no ZIP64): at most 65535 entries and 4 GiB; ``write_zip`` refuses mor
 
 from __future__ import annotations
 
+import hashlib
 import os
 import struct
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Callable, Iterator, Union
+from typing import Callable, Union
+
+from ..experiment.io.run_files import atomic_target
 
 DOS_TIME = 0
 DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01
@@ -82,10 +85,9 @@ def write_zip(path: Path, entries: dict[str, Source], on_entry: Callable[[str, b
                          "leave out MCAP files or keep only the summary")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
     central = []
     offset = 0
-    with open(tmp, "wb") as fh:
+    with atomic_target(path) as tmp, open(tmp, "xb") as fh:
         for name in names:
             check_name(name)
             raw = _data(entries[name])
@@ -112,7 +114,6 @@ def write_zip(path: Path, entries: dict[str, Source], on_entry: Callable[[str, b
         fh.write(end_record(len(names), len(cd), offset))
         fh.flush()
         os.fsync(fh.fileno())
-    os.replace(tmp, path)
     return path.stat().st_size
 
 
@@ -166,22 +167,12 @@ def _walk(zf: zipfile.ZipFile, fh, problems: list[str]) -> None:
         problems.append("end-of-archive record differs from the canonical one (changed, or trailing bytes)")
 
 
-def read_entries(path: Path) -> Iterator[tuple[str, bytes | None, str]]:
-    """Yield (name, data, error) for every entry; data is None and error says why when the
-    entry cannot be read back intact (bad CRC, header mismatch, ...)."""
-    with zipfile.ZipFile(path) as zf:
-        for info in zf.infolist():
-            try:
-                check_name(info.filename)
-                yield info.filename, zf.read(info), ""
-            except Exception as exc:  # noqa: BLE001 - bad CRC, corrupt stream, header mismatch, ...
-                yield info.filename, None, f"{type(exc).__name__}: {exc}"
-
-
-def payload_problems(path: Path, zlib_version: str) -> tuple[list[str], str]:
+def payload_problems(path: Path, zlib_version: str, chunk: int = 1 << 20) -> tuple[list[str], str]:
     """Deflated entries checked bit for bit: (problems, note). Each stream must decode to exactly
     its entry, end exactly at its last byte and, when this zlib is ``zlib_version`` (the
-    writer's), be what deflating the content gives again; otherwise ``note`` says so."""
+    writer's), be what deflating the content gives again; otherwise ``note`` says so. Streamed
+    in blocks of ``chunk`` bytes, and no entry is decoded past its stated size: memory stays
+    bounded whatever the archive holds."""
     problems: list[str] = []
     same = zlib_version == ZLIB_VERSION
     n = 0
@@ -192,21 +183,57 @@ def payload_problems(path: Path, zlib_version: str) -> tuple[list[str], str]:
                     continue
                 n += 1
                 fh.seek(info.header_offset + 30 + len(info.filename.encode("utf-8")))
-                raw = fh.read(info.compress_size)
-                d = zlib.decompressobj(-15)
-                try:
-                    data = d.decompress(raw)
-                except zlib.error as exc:
-                    problems.append(f"{info.filename}: corrupt deflate stream ({exc})")
-                    continue
-                if not d.eof or d.unused_data or d.unconsumed_tail:
-                    problems.append(f"{info.filename}: deflate stream does not end exactly at its last byte")
-                elif zlib.crc32(data) != info.CRC or len(data) != info.file_size:
-                    problems.append(f"{info.filename}: content does not match its CRC")
-                elif same and deflate(data) != raw:
-                    problems.append(f"{info.filename}: deflate stream differs from the canonical one")
+                problem = _check_stream(fh, info, same, chunk)
+                if problem:
+                    problems.append(f"{info.filename}: {problem}")
     except Exception as exc:  # noqa: BLE001
         problems.append(f"damaged structure: {type(exc).__name__}: {exc}")
     note = "" if same or not n else (f"{n} deflated entries decoded strictly but not re-deflated byte for byte: "
                                      f"zlib {ZLIB_VERSION} here, {zlib_version or 'unknown'} when packed")
     return problems, note
+
+
+def _check_stream(fh, info: zipfile.ZipInfo, same: bool, chunk: int) -> str:
+    """One deflate stream (``fh`` at its first byte): "" when it is exactly what write_zip writes."""
+    d = zlib.decompressobj(-15)
+    again = zlib.compressobj(LEVEL, zlib.DEFLATED, -15) if same else None
+    raw_hash, again_hash = hashlib.sha256(), hashlib.sha256()
+    state = {"crc": 0, "size": 0}
+
+    def take(data: bytes) -> bool:
+        state["size"] += len(data)
+        if state["size"] > info.file_size:
+            return False
+        state["crc"] = zlib.crc32(data, state["crc"])
+        if again is not None:
+            again_hash.update(again.compress(data))
+        return True
+
+    left = info.compress_size
+    try:
+        while left and not d.eof:
+            block = fh.read(min(chunk, left))
+            if not block:
+                return "truncated deflate stream"
+            left -= len(block)
+            raw_hash.update(block)
+            data = d.decompress(block, chunk)
+            while True:
+                if not take(data):
+                    return f"decodes to more than its stated {info.file_size} bytes"
+                if not d.unconsumed_tail or d.eof:
+                    break
+                data = d.decompress(d.unconsumed_tail, chunk)
+        if not take(d.flush()):
+            return f"decodes to more than its stated {info.file_size} bytes"
+    except zlib.error as exc:
+        return f"corrupt deflate stream ({exc})"
+    if not d.eof or d.unused_data or d.unconsumed_tail or left:
+        return "deflate stream does not end exactly at its last byte"
+    if state["crc"] != info.CRC or state["size"] != info.file_size:
+        return "content does not match its CRC"
+    if again is not None:
+        again_hash.update(again.flush())
+        if again_hash.digest() != raw_hash.digest():
+            return "deflate stream differs from the canonical one"
+    return ""

@@ -14,7 +14,7 @@ from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ..names import is_non_run_key, non_run_override_keys
+from ..names import non_run_override_keys
 from .config import ConfigError, shorten
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
