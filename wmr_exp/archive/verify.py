@@ -15,6 +15,7 @@ import math
 import os
 import random
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -103,16 +104,18 @@ def read_index(root: Path, limits: Limits) -> tuple[dict, list[str]]:
     if not isinstance(doc, dict):
         return empty, [f"{INDEX}: not a JSON object"]
     problems = []
+    for key, kind in (("options", dict), ("zip", dict), ("sizes", dict), ("sweeps", list), ("runs", list)):
+        if key in doc and not isinstance(doc[key], kind):
+            problems.append(f"{INDEX}: {key} is not {'an object' if kind is dict else 'a list'}")
     index = dict(empty)
     index["created"] = shown(doc.get("created", "?"), 40)
     index["options"] = {shown(k, 30): shown(v, 30) for k, v in doc["options"].items()} \
         if isinstance(doc.get("options"), dict) else {}
+    index["tolerances"] = doc.get("tolerances")
     zip_info = doc.get("zip")
     index["zlib"] = str(zip_info.get("zlib", "")) if isinstance(zip_info, dict) else ""
     sweeps = doc.get("sweeps", [])
-    if not isinstance(sweeps, list):
-        problems.append(f"{INDEX}: sweeps is not a list")
-        sweeps = []
+    sweeps = sweeps if isinstance(sweeps, list) else []
     names = set()
     for i, s in enumerate(sweeps):
         try:
@@ -127,9 +130,7 @@ def read_index(root: Path, limits: Limits) -> tuple[dict, list[str]]:
         names.add(s["name"])
         index["sweeps"].append({"name": s["name"], "path": path})
     runs = doc.get("runs", [])
-    if not isinstance(runs, list):
-        problems.append(f"{INDEX}: runs is not a list")
-        runs = []
+    runs = runs if isinstance(runs, list) else []
     for i, r in enumerate(runs):
         try:
             if not isinstance(r, dict) or not all(isinstance(r.get(k), str) for k in ("sweep", "run_dir", "path")):
@@ -287,18 +288,20 @@ def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = No
     if not (path.is_dir() or path.is_file()):
         print(f"wmr_exp.archive: {path}: not a file or a folder", file=err)
         return 2
-    work = Path(tempfile.mkdtemp(prefix="wmr_exp_verify_"))
+    work = None
     try:
         with sigterm_raises():
+            work = Path(tempfile.mkdtemp(prefix="wmr_exp_verify_"))
             return _verify(path, work, sample, seed, jobs, exact, tolerances(rtol, atol), limits, keep, out, err, t0)
     except KeyboardInterrupt as exc:
         signum = signal_number(exc)
-        print(f"\nverify: interrupted ({'SIGTERM' if signum == 15 else 'SIGINT'}); nothing was verified, "
+        print(f"\nverify: interrupted ({signal.Signals(signum).name}); nothing was verified, "
               f"the temporary folder is removed", file=out, flush=True)
         return 128 + signum
     finally:
-        with signals_ignored():
-            shutil.rmtree(work, ignore_errors=True)
+        if work is not None:
+            with signals_ignored():
+                shutil.rmtree(work, ignore_errors=True)
 
 
 def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, t0) -> int:
@@ -362,7 +365,7 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
               file=out)
         claimed = version.get("snapshot_code_hash")
         if claimed is not None and claimed != snap:
-            failures.append(f"code/version.json: states the source's code hash {shown(claimed, 16)}, "
+            failures.append(f"code/version.json: states the source's code hash {shown(claimed, 80)[:16]}, "
                             f"it hashes to {snap[:16]}")
             print(f"    FAIL {failures[-1]}", file=out)
     diffs = envinfo.differences(archived_env, now_env) if archived_env else [("environment.json", "missing", "")]
@@ -391,6 +394,9 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
           f"atol {tol['series_float32']['atol']:g}, float64 rtol {tol['series_float64']['rtol']:g} atol "
           f"{tol['series_float64']['atol']:g}; metrics rtol {tol['metrics']['rtol']:g} atol "
           f"{tol['metrics']['atol']:g}", file=out)
+    if index.get("tolerances") not in (None, TOLERANCES):
+        print("    note: archive.json states other tolerances: ignored (an archive does not choose how it is checked)",
+              file=out)
 
     # ------------------------------------------------ files and summaries
     print("", file=out)
@@ -449,7 +455,7 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
         claimed = prov.get("code_hash", run["code_hash"])
         code_problem = ""
         if snap is not None and claimed != snap:
-            code_problem = (f"made with code hash {shown(claimed, 16) or '?'} (its {PROVENANCE}), but the archived "
+            code_problem = (f"made with code hash {shown(claimed, 80)[:16] or '?'} (its {PROVENANCE}), but the archived "
                             f"source hashes to {snap[:16]} here: the archive does not hold this run's code")
         tasks.append({"root": str(root), "run": run, "out": str(out_root),
                       "exact": exact or not mode, "tolerances": tol, "mode": mode,

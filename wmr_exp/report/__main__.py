@@ -1,7 +1,7 @@
 """``python -m wmr_exp.report DIR [--out OUT] [--no-pdf]``: render a sweep's report.
 
 Exit status 0 on success, 2 with one line on stderr for bad input (a missing, empty or
-corrupt file, named), 1 for anything else.
+corrupt file, named), 1 with one line for an output that cannot be written, 1 for anything else.
 """
 
 from __future__ import annotations
@@ -29,6 +29,9 @@ def main(argv=None) -> int:
         return 2
     except FileNotFoundError as exc:  # the templates (report_templates/) are not where they should be
         print(f"wmr_exp.report: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the output cannot be written (read-only, full): nothing half-written is left
+        print(f"wmr_exp.report: cannot write the report ({type(exc).__name__}: {exc})", file=sys.stderr)
         return 1
     for p in out["problems"]:
         print(f"wmr_exp.report: warning: {p['file']}: {p['reason']} (shown in the report)", file=sys.stderr)

@@ -72,6 +72,10 @@ def one_line(text: str, limit: int = 300) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def _is_nan(value) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
 def _natural_key(value: str):
     try:
         return (0, float(value), "")
@@ -168,9 +172,17 @@ def load_sweep(root: Path) -> Sweep:
     df = df.copy()
     df["run_dir"] = _as_str(df["run_dir"])
     df["status"] = _as_str(df["status"])
+    problems = []
     for c in metric_names():
         if c in df:
-            df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+            numbers = pd.to_numeric(df[c], errors="coerce").astype("float64")
+            wrong = numbers.isna() & df[c].notna() & ~df[c].map(_is_nan)
+            if wrong.any():  # reported, not silently missing
+                first = wrong.idxmax()
+                problems.append({"run_dir": str(df.at[first, "run_dir"]), "file": METRICS_FILE, "reason": one_line(
+                    f"column {c} holds {int(wrong.sum())} value(s) that are not numbers (e.g. "
+                    f"{one_line(repr(df.at[first, c]), 40)} in {df.at[first, 'run_dir']}): shown as missing")})
+            df[c] = numbers
         else:
             df[c] = np.nan
     if "seed" in df:
@@ -228,7 +240,7 @@ def load_sweep(root: Path) -> Sweep:
     name = sweep_name(root, df)
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     return Sweep(root=root, name=name, df=df, override_keys=keys, scenario_keys=scenario_keys, fixed=fixed,
-                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared)
+                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared, problems=problems)
 
 
 def read_yaml(path: Path):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
+from ..config import shorten
 from ..io.run_files import atomic_target, run_dirs
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
@@ -36,8 +38,13 @@ def override_columns(run_dir: Path) -> dict:
     return cols
 
 
-def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
-    """One row per run: overrides, metrics, status, error, wall time, run folder."""
+def _warn(message: str) -> None:
+    print(f"wmr_exp: warning: {message}", file=sys.stderr)
+
+
+def collect(sweep_dir: Path, write: bool = True, warn=_warn) -> pd.DataFrame:
+    """One row per run: overrides, metrics, status, error, wall time, run folder. A record that
+    cannot be read, or a metric that is not a number, is named through ``warn``."""
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
@@ -45,8 +52,11 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
     for rd in run_dirs(sweep_dir):
         try:
             rec = json.loads((rd / METRICS).read_text())
+            if not isinstance(rec, dict):
+                raise ValueError("not a JSON object")
         except (OSError, ValueError) as exc:
             rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
+            warn(f"{rd.relative_to(sweep_dir)}/{METRICS}: unreadable ({shorten(exc, 80)}): recorded as failed")
         ov = override_columns(rd)
         for k in ov:
             if k not in override_keys:
@@ -60,11 +70,21 @@ def collect(sweep_dir: Path, write: bool = True) -> pd.DataFrame:
     extra = [c for c in df.columns if c not in columns]
     df = df[columns + sorted(extra)]
     for c in [*METRIC_NAMES, "wall_time"]:
-        df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        numbers = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        wrong = numbers.isna() & df[c].notna() & ~df[c].map(lambda v: isinstance(v, float) and math.isnan(v))
+        for i in df.index[wrong][:5]:  # reported, not silently missing
+            warn(f"{df.at[i, 'run_dir']}/{METRICS}: {c} = {shorten(repr(df.at[i, c]), 40)} is not a number "
+                 "(recorded as missing)")
+        df[c] = numbers
     for c in dict.fromkeys(["error", "run_id", "controller_name", "status", *override_keys]):
         if c != "seed":
             df[c] = df[c].astype("string")
-    df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
+    seeds = pd.to_numeric(df["seed"], errors="coerce")
+    try:
+        df["seed"] = seeds.astype("Int64")
+    except (TypeError, ValueError, OverflowError):  # a seed beyond int64 (validation now refuses them)
+        df["seed"] = pd.array([int(v) if isinstance(v, (int, float)) and abs(v) < 2**63 and v == v else pd.NA
+                               for v in seeds], dtype="Int64")
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     if write and not _same_as_on_disk(df, sweep_dir / SUMMARY):
         with atomic_target(sweep_dir / SUMMARY) as tmp:

@@ -7,6 +7,7 @@ import hashlib
 import itertools
 import json
 import re
+from pathlib import Path
 
 from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
@@ -104,6 +105,8 @@ def check_job_folders(jobs: list[list[str]], hcfg) -> None:
 
     sep = hcfg.hydra.job.config.override_dirname
     exclude = list(sep.exclude_keys)
+    sweep = OmegaConf.to_container(hcfg.hydra.sweep, resolve=False)
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir)) if sweep.get("subdir") == "${hydra.job.override_dirname}" else None
     seen = set()
     for job in jobs:
         for line in job:
@@ -124,3 +127,6 @@ def check_job_folders(jobs: list[list[str]], hcfg) -> None:
             raise ConfigError("overrides", " ".join(job), f"the run folder's name would be {len(longest.encode())} "
                                                          f"bytes, more than a file system allows ({NAME_MAX}): "
                                                          "shorten the values")
+        if sweep_dir is not None and (sweep_dir / name).exists() and not (sweep_dir / name).is_dir():
+            raise ConfigError("overrides", " ".join(job), f"its run folder {sweep_dir / name} exists and is not a "
+                                                         "folder: move it away")
