@@ -212,7 +212,8 @@ wmr_exp {code['package_version']} at commit `{code['git_commit']}`{dirty}; code 
 | `MANIFEST.sha256` | SHA-256 of every other file (`sha256sum -c` format) |
 | `ro-crate-metadata.json` | RO-Crate 1.1 (Process Run Crate): wmr_exp as a SoftwareApplication, one CreateAction per run (object: its resolved `config.yaml`; result: its files) |
 | `CITATION.cff` | how to cite the software and the paper it implements |
-| `archive.json` | machine-readable index: sweeps, runs, options, tolerances |
+| `archive.json` | machine-readable index: sweeps, runs (with their input files), options, tolerances, the size of every data file |
+| `inputs/` | the files the runs read (waypoint CSVs), by content hash; a re-run reads these |
 | `commands.txt` | the exact commands that made each sweep, and how to re-run one run |
 | `environment/` | `environment.json` (Python, platform, CPU, package versions) and `pip-freeze.txt` |
 | `code/` | `version.json` (commit, dirty flag, code hash, the code hashes of the runs), `diff.patch` when dirty, and `src/`: a copy of the package, `conf/` and `pyproject.toml` |
@@ -260,8 +261,9 @@ header lists every environment difference:
 
 Sliding-mode control switches on the sign of `s`, so last-bit differences (another CPU,
 libm or Numba) can move a switching instant and grow past these tolerances in the torque
-and chattering columns; such a run is reported, not hidden. `--rtol/--atol` change the
-tolerances, `--exact` demands identity whatever the environment.
+and chattering columns; such a run is reported, not hidden. These are the verifier's default
+tolerances when this archive was packed: `--verify` always uses its own (`--rtol/--atol` change
+them), never an archive's; `--exact` demands identity whatever the environment.
 
 ## Re-run from scratch
 
