@@ -6,11 +6,12 @@ are already compressed (parquet, PNG, PDF, ...) are stored, the rest deflated (z
 raw stream) when that is smaller. Given each entry's name, method, CRC and sizes every byte that
 is not file data is therefore fixed, and ``container_problems`` checks exactly that: a changed
 byte in a header, the central directory, the end record, a gap or trailing bytes is caught
-there. A changed byte of stored data is caught by the CRC (``read_entries``) and the SHA-256
-manifest. A deflate stream has bits its decoder ignores (the final-block flag, the padding of
-the last byte), so ``payload_problems`` also decodes each stream strictly (it must end exactly
-at its last byte) and, with the same zlib as the writer's, deflates the content again and
-compares byte for byte; with another zlib it says that this last check was not possible.
+there. A changed byte of stored data is caught by the CRC (when it is unpacked, :mod:`.unpack`)
+and the SHA-256 manifest. A deflate stream has bits its decoder ignores (the final-block flag,
+the padding of the last byte), so ``payload_problems`` also decodes each stream strictly (it
+must end exactly at its last byte), in bounded blocks, and, with the same zlib as the writer's,
+deflates the content again and compares byte for byte; with another zlib it says that this
+last check was not possible.
 
 Plain ZIP (no ZIP64): at most 65535 entries and 4 GiB; ``write_zip`` refuses more.
 """
@@ -162,7 +163,7 @@ def _walk(zf: zipfile.ZipFile, fh, problems: list[str]) -> None:
         problems.append("central directory differs from the canonical one "
                         "(changed or extra bytes between the last entry and the end record)")
     tail = end_record(len(infos), len(cd), offset)
-    rest = fh.read()
+    rest = fh.read(len(tail) + 1)  # not more: trailing bytes may be gigabytes
     if rest != tail:
         problems.append("end-of-archive record differs from the canonical one (changed, or trailing bytes)")
 
