@@ -24,8 +24,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ...names import (CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, RUN_LOCK,  # noqa: F401 - re-exported
-                      TIMESERIES, TMP_SUFFIX, FINISHED_STATUSES)
+from ...names import FINISHED_STATUSES, HYDRA_DIR, METRICS, RUN_LOCK, TIMESERIES, TMP_SUFFIX
 
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
