@@ -67,7 +67,7 @@ def compile_times(repeats: int = 5) -> tuple[list[float], float]:
 
 
 def engine_section() -> float:
-    from wmr_exp.experiment.runner import compose_plain
+    from wmr_exp.experiment.compose import compose_plain
     from wmr_exp.experiment.config import validate
     from wmr_exp.core import simulate as S
 

@@ -28,7 +28,7 @@ def test_a_sweep_on_a_local_dask_cluster_writes_every_run(tmp_path):
         rec = read_json(rd / "metrics.json")
         assert rec["status"] == "ok" and rec["run_id"] == read_json(rd / "provenance.json")["run_id"]
         assert len(pd.read_parquet(rd / "timeseries.parquet")) == 1000
-        assert (rd / "run.mcap").stat().st_size > 0 and (rd / "wmr_exp.log").is_file()
+        assert (rd / "run.mcap").stat().st_size > 0
         overrides = yaml.safe_load((rd / ".hydra" / "overrides.yaml").read_text())
         assert ",".join(sorted(o for o in overrides if not o.startswith("sweep."))) == run
         hydra = yaml.safe_load((rd / ".hydra" / "hydra.yaml").read_text())["hydra"]

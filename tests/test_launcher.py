@@ -67,9 +67,9 @@ class Multirun:
             cfg.hydra.runtime.output_dir = os.path.abspath(out)
         task = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])
         return {"cfg": OmegaConf.to_container(task, resolve=True), "out_dir": out,
-                "files": {".hydra/config.yaml": OmegaConf.to_yaml(task).encode(),
-                          ".hydra/hydra.yaml": OmegaConf.to_yaml(OmegaConf.masked_copy(cfg, "hydra")).encode(),
-                          ".hydra/overrides.yaml": OmegaConf.to_yaml(cfg.hydra.overrides.task).encode()}}
+                "files": {"config.yaml": OmegaConf.to_yaml(task).encode(),
+                          "hydra.yaml": OmegaConf.to_yaml(OmegaConf.masked_copy(cfg, "hydra")).encode(),
+                          "overrides.yaml": OmegaConf.to_yaml(cfg.hydra.overrides.task).encode()}}
 
 
 @pytest.fixture
@@ -108,7 +108,7 @@ def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, ow
         want = m.hydra_job(idx, job)
         assert mine.cfg == want["cfg"], job
         assert mine.out_dir == want["out_dir"], job
-        assert {k.replace(os.sep, "/"): v for k, v in mine.files.items()} == want["files"], job
+        assert mine.files == want["files"], job
 
 
 def test_config_steps_are_the_overrides_hydra_composes_with(multirun):
@@ -175,7 +175,7 @@ def test_a_multirun_through_the_launcher_writes_what_hydras_basic_launcher_write
     pd.testing.assert_frame_equal(ma, mb)
 
 
-def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, error=""):
+def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, hydra_files=None, error=""):
     """A plain job that takes its worker process down for seed=2 (a segfault, the OOM killer)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

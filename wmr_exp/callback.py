@@ -8,11 +8,13 @@ What it tracks between the two calls lives on the callback object Hydra made for
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from .experiment.sweep.collect import collect, summary_line
 from .experiment.sweep.progress import Progress
@@ -54,7 +56,9 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None,
     nothing_ran = reused is not None
     if reused is None:
         reused = progress.reused if progress is not None else 0
-    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused -> {sweep_dir / SUMMARY}", flush=True)
+    lost = progress.unrecorded if progress is not None else 0
+    unwritten = f"; {lost} could not be recorded (their folders cannot be written, see above)" if lost else ""
+    print(f"wmr_exp: {summary_line(df, name)}; {reused} reused{unwritten} -> {sweep_dir / SUMMARY}", flush=True)
     if nothing_ran and report and _report_is_fresh(sweep_dir):
         print(f"wmr_exp: report up to date -> {sweep_dir / REPORT_HTML}", flush=True)
         report = False
@@ -82,13 +86,13 @@ class SweepCallback(Callback):
     def __getstate__(self) -> dict:
         # launchers pickle Hydra's context, callbacks included, for their workers: the
         # progress line (a thread) stays in the launching process
-        return {"sweep": self.sweep, "progress": None}
+        return {"sweep": self.sweep, "progress": None, "_handlers": {}}
 
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from .experiment.sweep.plan import axes, sweep_params
+        from .experiment.sweep.plan import as_lines, axes, sweep_params
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        ax = axes(sweep_params(config), OmegaConf.to_container(config.hydra.overrides.task))
+        ax = axes(sweep_params(config), as_lines(config.hydra.overrides.task))
         total = 1
         for a in ax:
             total *= len(a)
@@ -96,8 +100,41 @@ class SweepCallback(Callback):
         warm_compiled_core(ideal=any("ideal" in line for a in ax for line in a))
         self.sweep = (sweep_dir, name, report)
         self.progress = Progress(sweep_dir, total, name).start()
+        self._quiet_on_signals()
+
+    def _quiet_on_signals(self) -> None:
+        """On SIGINT/SIGTERM, stop the progress line before the handler in place runs (which
+        ends the multirun; the CLI then prints what finished); restored at the end."""
+        progress, self._handlers = self.progress, {}
+
+        def handler(signum, frame):
+            progress.halt()
+            previous = self._handlers.get(signum, signal.SIG_DFL)
+            if callable(previous):
+                previous(signum, frame)
+            elif previous == signal.SIG_DFL:
+                signal.signal(signum, signal.SIG_DFL)
+                os.kill(os.getpid(), signum)
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                previous = signal.getsignal(sig)
+                if previous != signal.SIG_IGN:
+                    self._handlers[sig] = previous
+                    signal.signal(sig, handler)
+            except ValueError:  # not the main thread: nothing to wrap
+                pass
+
+    def _restore_signals(self) -> None:
+        for sig, previous in getattr(self, "_handlers", {}).items():
+            try:
+                signal.signal(sig, previous if previous is not None else signal.SIG_DFL)
+            except ValueError:
+                pass
+        self._handlers = {}
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        self._restore_signals()
         if self.sweep is not None:
             sweep_dir, name, report = self.sweep
             progress, self.sweep, self.progress = self.progress, None, None

@@ -1,12 +1,23 @@
 """``python -m wmr_exp [overrides]``: one run, or a multirun (``-m`` or ``+sweep=NAME``).
 
 Every job's config is validated before Hydra starts, so a user's mistake stops the
-command at once with one line naming the key, the value and what is allowed.
+command at once with one line naming the key, the value and what is allowed (exit 2).
+A job never raises: whatever goes wrong inside it (a failing simulation, a full disk, a
+folder that cannot be written, an interpolation that cannot be resolved) becomes that run's
+``failed`` record, or one line when not even that can be written, and the sweep goes on.
+SIGTERM and Ctrl-C stop the sweep and its workers and print the summary of what finished.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import math
+import os
+import signal
 import sys
+import time
+import traceback
 from pathlib import Path
 
 import hydra
@@ -14,32 +25,48 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from .experiment.compose import CONF_DIR, compose_plain, to_plain
-from .experiment.config import ConfigError
+from .experiment.compose import CONF_DIR, compose_plain, interpolation_reason, to_plain
+from .experiment.config import ConfigError, excerpt
 from .experiment.identity import run_id
-from .experiment.io.run_files import finished_record
-from .names import METRICS, SUMMARY
-from .experiment.sweep.job import run_job
+from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
+from .experiment.io.run_files import atomic_write_bytes, finished_record
+from .names import ERROR, FAILED, METRICS, SUMMARY
+from .experiment.sweep import journal
+from .experiment.sweep.job import Outcome, one_line, record_outcome, run_job, sweep_job
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import (Parsed, check_jobs, hydra_overrides_of, job_config_overrides, plan_jobs,
-                                   validation_jobs)
+from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, hydra_overrides_of,
+                                    job_config_overrides, plan_jobs, validation_jobs)
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
+LAUNCHER_PID = journal.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
+# the metrics a single run's line shows: the first three of these that it has
+HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
+
+log = logging.getLogger(__name__)
 
 
 def _overrides(argv: list[str]) -> list[str]:
     return [a for a in argv if not a.startswith("-") and "=" in a]
 
 
+def _is_multirun(argv: list[str], hcfg) -> bool:
+    return "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN
+
+
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config))."""
+    else (0, (jobs, composed hydra config)). In a multirun, a job whose interpolation cannot
+    be resolved here is left to run (it may resolve where the job runs; if not, that run is
+    recorded as failed); a single run must resolve."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
-        hydra_lines = hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv)
-        check_jobs(validation_jobs(all_jobs), hydra_lines)
+        multirun = _is_multirun(argv, hcfg)
+        if multirun:
+            check_job_folders(all_jobs, hcfg)
+        check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
+                   tolerate_interpolation=multirun)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -58,7 +85,10 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     if len(done) < len(jobs):
         return None
     parse = Parsed()
-    if any(run_id(compose_plain(job_config_overrides(job), parse)) not in done for job in jobs):
+    try:
+        if any(run_id(compose_plain(job_config_overrides(job), parse)) not in done for job in jobs):
+            return None
+    except ConfigError:  # e.g. an interpolation only a job resolves: let the jobs decide
         return None
     name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
@@ -66,38 +96,165 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     return finish(sweep_dir, name, report, reused=len(jobs))
 
 
+def cannot_write(folder: Path) -> str:
+    """Why nothing can be written in ``folder`` (made if missing), or "" when a file can be."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-probe"
+        atomic_write_bytes(probe, b"wmr_exp\n")
+        probe.unlink()
+        return ""
+    except OSError as exc:
+        return f"{type(exc).__name__}: {one_line(exc, 160)}"
+
+
+def _unresolved(cfg: DictConfig) -> dict:
+    """The job's config as written, interpolations left as they are (for a failed record)."""
+    try:
+        data = OmegaConf.to_container(cfg, resolve=False)
+        data.pop("hydra", None)
+        return data
+    except Exception:  # noqa: BLE001
+        return {}
+
+
+def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
+    """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
+    conf/config.yaml: the job writes them, atomically and under the run's lock)."""
+    hc = HydraConfig.instance().cfg
+    return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
+            "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
+
+
+def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
+    """A single run's one line: status, the headline metrics (or why it failed), its folder."""
+    if outcome.status == FAILED:
+        where = f" -> {out_dir} ({ERROR} has the traceback)" if outcome.recorded else ""
+        return f"wmr_exp: failed: {one_line(outcome.error)}{where}"
+    rec = outcome.record or {}
+    if not rec:
+        rec = finished_record(out_dir) or {}
+    shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
+    metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
+    if outcome.status != "ok" and isinstance(rec.get("t_diverged"), (int, float)):
+        metrics = f"at t = {rec['t_diverged']:.4g} s" + (f"; {metrics}" if metrics else "")
+    return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
+
+
+def _log_to_file(line: str) -> None:
+    """Add ``line`` to the job's log file (Hydra's wmr_exp.log), not to the console again."""
+    record = logging.LogRecord(__name__, logging.INFO, __file__, 0, line, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            with contextlib.suppress(Exception):
+                handler.handle(record)
+
+
+def _die_with_launcher() -> None:
+    """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
+    launcher = os.environ.get(LAUNCHER_PID, "")
+    if launcher.isdigit():
+        die_with_parent(int(launcher))
+
+
 def _job(cfg: DictConfig) -> dict:
-    """One Hydra job: simulate and write the run folder (:func:`~wmr_exp.experiment.sweep.job.run_job`)."""
+    """One Hydra job: simulate and write the run folder; never raise for a failed run.
+
+    In a multirun a finished run with the same identity (config and code hash) is reused
+    unless ``cache.force=true``. A single run prints one line (status, headline metrics, its
+    folder) and exits 1 when it failed.
+    """
+    _die_with_launcher()
     hc = HydraConfig.get()
-    sweep_dir = Path(hc.sweep.dir) if hc.mode == RunMode.MULTIRUN else None
-    overrides = OmegaConf.to_container(hc.overrides.task)  # as written, not resolved (as overrides.yaml)
-    return run_job(to_plain(cfg), Path(hc.runtime.output_dir), overrides, sweep_dir)
+    out_dir = Path(hc.runtime.output_dir)
+    overrides = as_lines(hc.overrides.task)
+    multirun = hc.mode == RunMode.MULTIRUN
+    t0 = time.perf_counter()
+    sweep_dir = Path(hc.sweep.dir).resolve() if multirun else None
+    if sweep_dir is not None and not out_dir.resolve().is_relative_to(sweep_dir):
+        print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
+              file=sys.stderr, flush=True)
+        return {"status": FAILED, "reused": False}
+    error, trace = "", ""
+    try:
+        data = to_plain(cfg)
+    except Exception as exc:  # noqa: BLE001 - e.g. ${oc.env:UNSET}: this run fails, the sweep goes on
+        key = getattr(exc, "full_key", "") or "config"
+        error = f"config error: {key}: cannot resolve an interpolation: {interpolation_reason(exc)}"
+        data, trace = _unresolved(cfg), traceback.format_exc()
+    outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_files=hydra_files(cfg), error=error, trace=trace)
+    if multirun:
+        record_outcome(sweep_dir, out_dir, outcome, overrides, time.perf_counter() - t0)
+    else:
+        line = outcome_line(outcome, out_dir, time.perf_counter() - t0)
+        print(line, file=sys.stderr if outcome.status == FAILED else sys.stdout, flush=True)
+        _log_to_file(line)
+        if outcome.status == FAILED:
+            raise SystemExit(1)
+    return {"status": outcome.status, "reused": outcome.reused}
 
 
 # the wmr_exp launchers (hydra_plugins/wmr_exp_launcher) call this with the plain config they
 # composed, instead of building a DictConfig and Hydra's job context for every run
-_job.plain_job = run_job
+_job.plain_job = sweep_job
 task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)
+
+
+def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
+    """The line that ends an interrupted command: what finished and where; 128 + the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a second signal ends at once, without a traceback
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signum = signal_number(exc)
+    what = signal.Signals(signum).name
+    if not multirun or hcfg is None:
+        print(f"wmr_exp: interrupted ({what}); nothing of this run was kept", file=sys.stderr, flush=True)
+        return 128 + signum
+    from .experiment.sweep.collect import collect, summary_line
+
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir))
+    name, _ = sweep_settings(hcfg, sweep_dir)
+    try:
+        df = collect(sweep_dir)
+        done = f"{summary_line(df, name)} finished -> {sweep_dir / SUMMARY}"
+    except Exception as err:  # noqa: BLE001 - nothing finished yet, or the folder cannot be written
+        done = f"no summary ({type(err).__name__}: {one_line(err, 120)})"
+    print(f"wmr_exp: interrupted ({what}): {done}; re-run the same command to resume", flush=True)
+    return 128 + signum
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
-    if checked:
-        code, plan = prevalidate(argv)
-        if code:
-            return code
-        jobs, hcfg = plan
-        if "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN:
-            code = reuse_finished_sweep(jobs, hcfg)
-            if code is not None:
-                return code
-    sys.argv = [sys.argv[0], *argv]
+    hcfg, multirun = None, "-m" in argv or "--multirun" in argv
     try:
-        task()
-    except ValueError as exc:
-        if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
-            raise
-        print(f"wmr_exp: {exc}", file=sys.stderr)
-        return 2
+        with sigterm_raises():
+            if checked:
+                code, plan = prevalidate(argv)
+                if code:
+                    return code
+                jobs, hcfg = plan
+                multirun = _is_multirun(argv, hcfg)
+                try:
+                    target = Path(str(hcfg.hydra.sweep.dir)) if multirun else Path(str(hcfg.hydra.run.dir)).parent
+                except Exception:  # noqa: BLE001 - a folder only Hydra can resolve: Hydra will say
+                    target = None
+                why = cannot_write(target) if target is not None else ""
+                if why:  # nothing can be written at all: one line, nothing started
+                    print(f"wmr_exp: cannot write in {target} ({why}): nothing was run", file=sys.stderr)
+                    return 1
+                if multirun:
+                    code = reuse_finished_sweep(jobs, hcfg)
+                    if code is not None:
+                        return code
+            sys.argv = [sys.argv[0], *argv]
+            os.environ[LAUNCHER_PID] = str(os.getpid())
+            try:
+                task()
+            except ValueError as exc:
+                if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
+                    raise
+                print(f"wmr_exp: {exc}", file=sys.stderr)
+                return 2
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc, hcfg, multirun)
     return 0

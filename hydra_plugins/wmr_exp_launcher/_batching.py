@@ -191,13 +191,16 @@ def to_yaml(container: Any) -> bytes:
 # --------------------------------------------------------------------------- one job, the plain way
 @dataclass
 class Prepared:
-    """A job ready for ``plain_job``: its config, folder, lines and .hydra files."""
+    """A job ready for ``plain_job``: its config, folder, lines, the ``.hydra`` files Hydra
+    makes for it (by name; written to ``hydra.output_subdir`` when that is set, and handed to
+    ``plain_job``, which writes them under the run's lock) and its logging."""
 
     cfg: Optional[dict]
     out_dir: str
     lines: List[str]
     files: Dict[str, bytes]
     logging: Optional[dict]
+    output_subdir: Optional[str] = None
     error: str = ""
 
 
@@ -241,6 +244,8 @@ def prepare(spec: Spec, base: Base, idx: int, parsed: list) -> Optional[Prepared
         raw = apply_values(copy_tree(base.task), values)
     except ConfigError as exc:
         return Prepared(None, out_dir, lines, {}, None, error=str(exc))
+    if not os.path.realpath(out_dir).startswith(os.path.realpath(base.sweep_dir) + os.sep):
+        return None  # Hydra's path says why it does not run
     cfg = resolve(raw) if raw is not None else None
     if cfg is None:
         return None
@@ -251,14 +256,10 @@ def prepare(spec: Spec, base: Base, idx: int, parsed: list) -> Optional[Prepared
     hydra["job"]["id"] = f"{base.job_name}_{idx}"
     hydra["job"]["num"] = idx
     hydra["runtime"]["output_dir"] = abs_out
-    files = {}
-    if base.output_subdir is not None:
-        sub = str(base.output_subdir)
-        files = {os.path.join(sub, "config.yaml"): to_yaml(raw),
-                 os.path.join(sub, "hydra.yaml"): to_yaml({"hydra": hydra}),
-                 os.path.join(sub, "overrides.yaml"): to_yaml(lines)}
+    files = {"config.yaml": to_yaml(raw), "hydra.yaml": to_yaml({"hydra": hydra}), "overrides.yaml": to_yaml(lines)}
     log = _fill(base.logging, {"${hydra.runtime.output_dir}": abs_out, "${hydra.job.name}": base.job_name})
-    return Prepared(cfg, out_dir, lines, files, log or None)
+    subdir = None if base.output_subdir is None else str(base.output_subdir)
+    return Prepared(cfg, out_dir, lines, files, log or None, subdir)
 
 
 def _configure_logging(conf: Optional[dict]) -> None:
@@ -320,8 +321,12 @@ WORKER = _Worker()  # the state of this process as a worker (this module is not 
 
 
 def pool_init(spec: Spec, forked: bool) -> None:
-    """A local pool worker's start: the launch it serves, fresh standard streams after a fork
-    (the launching process's progress thread may hold theirs mid-write)."""
+    """A local pool worker's start: it ends with the launching process, takes fresh standard
+    streams after a fork (the launching process's progress thread may hold theirs mid-write)
+    and keeps the launch it serves."""
+    from wmr_exp.experiment.lifecycle import die_with_parent
+
+    die_with_parent()  # a worker does not outlive the launching process, even a SIGKILLed one
     if forked:
         sys.stdout = open(1, "w", buffering=1, closefd=False)
         sys.stderr = open(2, "w", buffering=1, closefd=False)
@@ -371,13 +376,11 @@ def _write(out_dir: str, files: Dict[str, bytes]) -> None:
 
 
 def _plain_job(spec: Spec, base: Base, idx: int, job: Prepared) -> Outcome:
-    _write(job.out_dir, job.files)
+    if job.output_subdir is not None:  # what Hydra's run_job writes
+        _write(job.out_dir, {os.path.join(job.output_subdir, k): v for k, v in job.files.items()})
     _configure_logging(job.logging)
-    sweep_dir = Path(base.sweep_dir)
-    if job.error:
-        value = spec.plain_job(None, Path(job.out_dir), job.lines, sweep_dir, error=job.error)
-    else:
-        value = spec.plain_job(job.cfg, Path(job.out_dir), job.lines, sweep_dir)
+    value = spec.plain_job(job.cfg, Path(job.out_dir), job.lines, Path(base.sweep_dir), hydra_files=job.files,
+                           error=job.error)
     return Outcome(idx, job.lines, True, value, os.getcwd(), _task_name(), True)
 
 

@@ -130,8 +130,12 @@ class WmrExpLauncher(_BatchLauncher):
             while pending and not broken:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 broken = any(isinstance(f.exception(), BrokenProcessPool) for f in finished)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:  # Ctrl-C, SIGTERM: the workers stop now, not after their batches
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            raise
+        pool.shutdown(wait=True, cancel_futures=True)
         done = [o for f in futures if f.done() and not f.cancelled() and f.exception() is None for o in f.result()]
         other = next((f.exception() for f in futures if f.done() and not f.cancelled() and f.exception() is not None
                       and not isinstance(f.exception(), BrokenProcessPool)), None)

@@ -66,7 +66,7 @@ class WmrExpSweeper(Sweeper):
         from wmr_exp.experiment.sweep.plan import check_jobs, validation_jobs
 
         hydra_lines = OmegaConf.to_container(self.config.hydra.overrides.hydra) if self.config is not None else []
-        check_jobs(validation_jobs([list(job) for job in batch]), hydra_lines)
+        check_jobs(validation_jobs([list(job) for job in batch]), hydra_lines, tolerate_interpolation=True)
 
     def sweep(self, arguments: List[str]) -> Any:
         from omegaconf import OmegaConf

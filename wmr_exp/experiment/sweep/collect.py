@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import math
 import sys
 from pathlib import Path
 
@@ -21,6 +22,8 @@ from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
+from ..config import shorten
+from ..io.run_files import atomic_target
 from . import journal
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
@@ -42,12 +45,21 @@ def override_columns_of(overrides) -> dict:
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def read_run(rd: Path) -> tuple[dict, list]:
-    """A run folder's metrics record and override lines."""
+def _warn(message: str) -> None:
+    print(f"wmr_exp: warning: {message}", file=sys.stderr)
+
+
+def read_run(sweep_dir: Path, rel: str, warn=_warn) -> tuple[dict, list]:
+    """A run folder's metrics record and override lines (an unreadable record is named
+    through ``warn`` and counts as failed)."""
+    rd = Path(sweep_dir) / rel
     try:
         rec = json.loads((rd / METRICS).read_text())
+        if not isinstance(rec, dict):
+            raise ValueError("not a JSON object")
     except (OSError, ValueError) as exc:
         rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
+        warn(f"{rel}/{METRICS}: unreadable ({shorten(exc, 80)}): recorded as failed")
     path = rd / HYDRA_DIR / "overrides.yaml"
     try:
         overrides = yaml.load(path.read_text(), Loader=_Loader) or []
@@ -77,7 +89,7 @@ def run_folders(sweep_dir: Path) -> dict[str, int]:
     return found
 
 
-def frame(items: list[tuple[dict, dict, str]]) -> pd.DataFrame:
+def frame(items: list[tuple[dict, dict, str]], warn=_warn) -> pd.DataFrame:
     """``(metrics record, override columns, run folder)`` items as metrics.parquet's table:
     run_dir, the override columns (in order of first appearance), the other lead columns,
     the metrics, then any other field (e.g. ``drawn_*``) sorted; sorted by run_dir."""
@@ -95,21 +107,32 @@ def frame(items: list[tuple[dict, dict, str]]) -> pd.DataFrame:
     extra = [c for c in df.columns if c not in columns]
     df = df[columns + sorted(extra)]
     for c in [*METRIC_NAMES, "wall_time"]:
-        df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        numbers = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        wrong = numbers.isna() & df[c].notna() & ~df[c].map(lambda v: isinstance(v, float) and math.isnan(v))
+        for i in df.index[wrong][:5]:  # reported, not silently missing
+            warn(f"{df.at[i, 'run_dir']}/{METRICS}: {c} = {shorten(repr(df.at[i, c]), 40)} is not a number "
+                 "(recorded as missing)")
+        df[c] = numbers
     for c in dict.fromkeys(["error", "run_id", "controller_name", "status", *override_keys]):
         if c != "seed":
             df[c] = df[c].astype("string")
-    df["seed"] = pd.to_numeric(df["seed"], errors="coerce").astype("Int64")
+    seeds = pd.to_numeric(df["seed"], errors="coerce")
+    try:
+        df["seed"] = seeds.astype("Int64")
+    except (TypeError, ValueError, OverflowError):  # a seed beyond int64 (validation now refuses them)
+        df["seed"] = pd.array([int(v) if isinstance(v, (int, float)) and abs(v) < 2**63 and v == v else pd.NA
+                               for v in seeds], dtype="Int64")
     return df.sort_values("run_dir", kind="stable").reset_index(drop=True)
 
 
-def collect(sweep_dir: Path, write: bool = True, full: bool = False) -> pd.DataFrame:
+def collect(sweep_dir: Path, write: bool = True, full: bool = False, warn=_warn) -> pd.DataFrame:
     """One row per run: overrides, metrics, status, error, wall time, run folder.
 
     A run's row comes from the journal while its ``metrics.json`` is the one the journal
     line was made from (same modification time), else from its folder; ``full`` reads every
     folder. With ``write``, metrics.parquet is replaced when its content changed and the
-    journal is compacted."""
+    journal is compacted. A record that cannot be read, or a metric that is not a number, is
+    named through ``warn``."""
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
@@ -119,16 +142,15 @@ def collect(sweep_dir: Path, write: bool = True, full: bool = False) -> pd.DataF
     for rd in sorted(folders):
         mtime = folders[rd]
         hit = next((e for e in reversed(known.get(rd, ())) if e.get("mtime_ns") == mtime), None)
-        rec, overrides = (hit["rec"], hit["overrides"]) if hit else read_run(sweep_dir / rd)
+        rec, overrides = (hit["rec"], hit["overrides"]) if hit else read_run(sweep_dir, rd, warn)
         items.append((rec, override_columns_of(overrides), rd))
         entries.append({"run": rd, "status": rec.get("status", "failed"), "rec": rec,
                         "overrides": overrides, "mtime_ns": mtime})
-    df = frame(items)
+    df = frame(items, warn)
     if write:
         if not _same_as_on_disk(df, sweep_dir / SUMMARY):
-            tmp = sweep_dir / (SUMMARY + ".tmp")
-            df.to_parquet(tmp, index=False)
-            os.replace(tmp, sweep_dir / SUMMARY)
+            with atomic_target(sweep_dir / SUMMARY) as tmp:
+                df.to_parquet(tmp, index=False)
         journal.compact(sweep_dir, entries, consumed)
     return df
 

@@ -21,6 +21,7 @@ from typing import Iterator
 from ...names import JOURNAL
 
 COMPACT = "rows.jsonl"
+LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"  # the launching process's id, set by wmr_exp.cli.main for its jobs
 
 
 def journal_dir(sweep_dir: Path) -> Path:
@@ -38,9 +39,13 @@ def entry_line(entry: dict) -> bytes:
 
 
 def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool, rec: dict | None = None,
-           overrides: list[str] | None = None, mtime_ns: int | None = None) -> None:
-    """Append one job's outcome (called inside the job, in any process)."""
-    entry = {"run": run, "status": status, "wall": round(wall, 4), "reused": reused}
+           overrides: list[str] | None = None, mtime_ns: int | None = None, recorded: bool = True) -> None:
+    """Append one job's outcome (called inside the job, in any process); ``recorded`` False:
+    the run's folder could not be written, so the run is in no metrics.json."""
+    entry = {"run": run, "status": status, "wall": round(wall, 4), "reused": reused,
+             "by": os.environ.get(LAUNCHER_PID, "")}
+    if not recorded:
+        entry["recorded"] = False
     if rec is not None:
         entry.update(rec=rec, overrides=list(overrides or []), mtime_ns=mtime_ns)
     folder = journal_dir(sweep_dir)

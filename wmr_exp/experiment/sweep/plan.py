@@ -4,13 +4,20 @@ folder as Hydra does (``override_dirname``)."""
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 import re
 from collections import OrderedDict
+from pathlib import Path
+
+from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
 from ...names import is_non_run_key
-from ..compose import _PARSER, compose_config, compose_plain
+from ..compose import _PARSER, compose_config, compose_plain, parse_overrides
 from ..config import validate
+
+ADHOC_NAME_CHARS = 80  # readable part of a default sweep folder's name
 
 
 class Parsed:
@@ -64,10 +71,30 @@ def sweep_params(hcfg) -> dict:
 
 def plan_jobs(overrides: list[str]) -> tuple[list[list[str]], object]:
     """Return (one override list per job, composed hydra config of the base)."""
-    parsed = _PARSER.parse_overrides(list(overrides))
+    parsed = parse_overrides(overrides)
     base = [o.input_line for o in parsed if not o.is_sweep_override()]
     hcfg = compose_config(base, return_hydra_config=True)
+    with read_write(hcfg.hydra), open_dict(hcfg.hydra):  # as Hydra's launcher sees them (the sweep folder's name)
+        hcfg.hydra.overrides.task = [o.input_line for o in parsed if not o.is_hydra_override()]
     return expand(sweep_params(hcfg), overrides), hcfg
+
+
+def as_lines(overrides) -> list[str]:
+    """Hydra's recorded overrides (``hydra.overrides.task``) as plain strings: a ``${...}`` in a
+    value is kept as written, not resolved (it may not resolve here)."""
+    if isinstance(overrides, ListConfig):
+        overrides = OmegaConf.to_container(overrides, resolve=False)
+    return [str(o) for o in overrides]
+
+
+def adhoc_sweep_name(task_overrides) -> str:
+    """The folder name of a sweep that sets no ``hydra.sweep.dir``: its run overrides, sorted,
+    made safe for a file name and cut to ADHOC_NAME_CHARS, then 8 hex digits of their hash.
+    The same command (in any order of its overrides) resumes the same folder."""
+    runs = sorted(o for o in as_lines(task_overrides) if not is_non_run_key(o.partition("=")[0]))
+    readable = re.sub(r"[^A-Za-z0-9._,=+\-\[\]]+", "~", "_".join(runs)).strip("._~")[:ADHOC_NAME_CHARS]
+    digest = hashlib.sha256(json.dumps(runs).encode()).hexdigest()[:8]
+    return f"{readable or 'default'}-{digest}"
 
 
 def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
@@ -86,19 +113,28 @@ def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
     return out
 
 
-def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None) -> None:
+def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None,
+               tolerate_interpolation: bool = False) -> None:
     """Compose and validate each job's config (jobs that differ only in keys that do not
     change a run, once); raise ConfigError naming the first mistake.
 
     ``hydra_overrides`` (the multirun's ``hydra.overrides.hydra``) go first, as Hydra's
-    launchers compose a job, so that the compositions made here are the ones the jobs reuse."""
+    launchers compose a job, so that the compositions made here are the ones the jobs reuse.
+    ``tolerate_interpolation``: a job whose interpolation cannot be resolved here is left to
+    run (it may resolve where the job runs; if not, that run is recorded as failed)."""
+    from ..compose import InterpolationError
+
     parse = parse or Parsed()
     seen = set()
     for job in jobs:
         values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
         if values not in seen:
             seen.add(values)
-            validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
+            try:
+                validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
+            except InterpolationError:
+                if not tolerate_interpolation:
+                    raise
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
@@ -131,3 +167,41 @@ def group_batches(jobs: list[tuple[int, list[str]]], step_of, size: int) -> list
         combos.setdefault(step_of(ov), []).append((idx, ov))
     return [(step, members[i:i + size]) for step, members in combos.items()
             for i in range(0, len(members), size)]
+
+
+NAME_MAX = 255  # bytes of one file name (Linux, macOS, Windows)
+
+
+def check_job_folders(jobs: list[list[str]], hcfg) -> None:
+    """Every job's run folder must be a real folder inside the sweep folder: no value with a
+    ``..`` part (``a=../../x`` would put its run outside) and no folder name longer than a file
+    system allows. Raise ConfigError for the first job that breaks either."""
+    from ..config import ConfigError
+
+    sep = hcfg.hydra.job.config.override_dirname
+    exclude = list(sep.exclude_keys)
+    sweep = OmegaConf.to_container(hcfg.hydra.sweep, resolve=False)
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir)) if sweep.get("subdir") == "${hydra.job.override_dirname}" else None
+    seen = set()
+    for job in jobs:
+        for line in job:
+            if line in seen:
+                continue
+            seen.add(line)
+            key, _, value = line.partition("=")
+            if ".." in re.split(r"[/\\]", value):
+                raise ConfigError(key, value, "a '..' in a swept value would put its run folder outside the sweep "
+                                              "folder; give an absolute path instead")
+        # Hydra's override_dirname (config_loader_impl.get_overrides_dirname), without parsing each job again
+        keys = [(line.partition("=")[0].lstrip("+~"), line) for line in job]
+        lines = sorted(line for k, line in keys if k not in exclude and k != "hydra"
+                       and not k.startswith(("hydra.", "hydra/")))
+        name = sep.item_sep.join(lines).replace("=", sep.kv_sep)
+        longest = max(name.split("/"), key=lambda part: len(part.encode()))
+        if len(longest.encode()) > NAME_MAX:
+            raise ConfigError("overrides", " ".join(job), f"the run folder's name would be {len(longest.encode())} "
+                                                         f"bytes, more than a file system allows ({NAME_MAX}): "
+                                                         "shorten the values")
+        if sweep_dir is not None and (sweep_dir / name).exists() and not (sweep_dir / name).is_dir():
+            raise ConfigError("overrides", " ".join(job), f"its run folder {sweep_dir / name} exists and is not a "
+                                                         "folder: move it away")

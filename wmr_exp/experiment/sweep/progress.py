@@ -4,18 +4,30 @@ Each finished job appends one line to the sweep journal (:mod:`.journal`); the l
 process tails it in a thread and prints a live line on a terminal, or one line per run
 otherwise. The ETA is the runs left over the rate at which runs finish here, measured from
 the first finished run on (so start-up, compiling and reused runs do not inflate it), for
-any number of workers and any batching.
+any number of workers and any batching. The journal
+is shared by every command running the sweep (two identical sweeps into one folder): a
+command counts only the lines written after it started by its own jobs (``by``: the
+launching process, which jobs know from ``$WMR_EXP_LAUNCHER_PID``), and each run once.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
 from pathlib import Path
 
 from . import journal
-from .journal import record  # noqa: F401 - the jobs' side, re-exported
+from .journal import LAUNCHER_PID, record  # noqa: F401 - the jobs' side, re-exported
+
+
+class _Null:
+    def write(self, text: str) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
 
 
 def _hms(seconds: float) -> str:
@@ -36,10 +48,13 @@ class Progress:
         self.interval = interval
         self.counts = {"ok": 0, "diverged": 0, "failed": 0}
         self.reused = 0
+        self.unrecorded = 0
         self.done = 0
         self.clock = clock
         self._t0 = clock()
         self._first = None  # (time, fresh runs done) at the first fresh run
+        self._seen: set[str] = set()
+        self._me = str(os.getpid())
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
 
@@ -49,6 +64,12 @@ class Progress:
         self._t0 = self.clock()
         self._thread.start()
         return self
+
+    def halt(self) -> None:
+        """Stop printing at once (a signal ends the multirun); safe in a signal handler."""
+        self._stop.set()
+        self.live = False
+        self.stream = _Null()
 
     def stop(self) -> None:
         self._stop.set()
@@ -80,9 +101,14 @@ class Progress:
 
     def poll(self) -> None:
         for rec in self._tail():
+            run, status = str(rec["run"]), str(rec["status"])
+            if rec.get("by") not in (None, "", self._me) or run in self._seen:  # another command's job
+                continue
+            self._seen.add(run)
             self.done += 1
-            self.counts[rec["status"]] = self.counts.get(rec["status"], 0) + 1
+            self.counts[status] = self.counts.get(status, 0) + 1
             self.reused += bool(rec.get("reused"))
+            self.unrecorded += rec.get("recorded") is False
             if not self.live:
                 tag = "reused" if rec.get("reused") else f"{rec['wall']:.2f} s"
                 self.stream.write(f"[{self.name}] [{self.done}/{self.total}] {rec['run']}: {rec['status']} ({tag})\n")
