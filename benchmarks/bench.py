@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -29,6 +31,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 PY = sys.executable
+
+
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far, their children included."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def best_of(fn, repeat: int) -> float:
@@ -132,25 +140,40 @@ def sim_time() -> tuple[float, float]:
     """Best-of simulate() (reference, kernel, metrics) and write_run() for a 20 s run."""
     from wmr_exp.core.simulate import simulate
     from wmr_exp.experiment.config import validate
-    from wmr_exp.experiment.runner import compose_plain, write_run
+    from wmr_exp.experiment.compose import compose_plain
+    from wmr_exp.experiment.runner import write_run
 
     cfg = compose_plain([*SIM_OVERRIDES, "seed=1"])
     run_cfg, traj = validate(cfg)
     holder = {}
     t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 7)
+    c_sim = best_of_cpu(lambda: simulate(run_cfg, traj), 7)
     with tempfile.TemporaryDirectory(prefix="wmr-bench-w-") as d:
         t_write = best_of(lambda: write_run(Path(d) / "run", cfg, run_cfg, holder["sim"], SIM_OVERRIDES, 0.0), 7)
-    return t_sim, t_write
+    return t_sim, t_write, c_sim
+
+
+def best_of_cpu(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+LAST_CPU = {}  # CPU seconds of the last sweep() and plain() command, workers included
 
 
 def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[float, float]:
     """Wall time of ``python -m wmr_exp ARGS`` (and the launching process's peak RSS in MB)."""
     code = ("import resource, sys; from wmr_exp.cli import main; rc = main(sys.argv[1:]); "
             "print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")
-    t0 = time.perf_counter()
+    c0, t0 = children_cpu(), time.perf_counter()
     proc = subprocess.run([PY, "-c", code, *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
                           cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
+    LAST_CPU["sweep"] = children_cpu() - c0
     if proc.returncode:
         raise RuntimeError(f"sweep {args} failed:\n{proc.stderr[-3000:]}")
     if not rss:
@@ -159,23 +182,30 @@ def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[
     return wall, kb / 1024
 
 
-def per_run_section(tmp: Path, t_sim: float, t_write: float) -> None:
+def per_run_section(tmp: Path, t_sim: float, t_write: float, c_sim: float) -> None:
     """Per-run cost inside a multirun: the marginal wall time of one more job on one worker
-    (33 vs 1 jobs of a 20 s run), against the simulation alone."""
+    (33 vs 1 jobs of a 20 s run), against the simulation alone; the same in CPU time (which
+    other load on the machine disturbs less)."""
     launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process"),
                  ("basic", ["hydra/launcher=basic"], "Hydra's basic launcher (Hydra composes every job)")]
     if importlib.util.find_spec("distributed") is not None:
         launchers.append(("dask", ["hydra/launcher=dask", "hydra.launcher.n_workers=1"],
                           "Dask launcher, a LocalCluster of 1 worker process"))
     for name, extra, label in launchers:
-        walls = {}
+        walls, cpus = {}, {}
         for n in (1, 33):
-            walls[n] = min(sweep(["-m", *SIM_OVERRIDES, f"seed=range({n})", *extra], tmp / f"per-{name}-{n}-{k}")
-                           for k in range(2))
+            runs = []
+            for k in range(2):
+                runs.append((sweep(["-m", *SIM_OVERRIDES, f"seed=range({n})", *extra], tmp / f"per-{name}-{n}-{k}"),
+                             LAST_CPU["sweep"]))
+            walls[n], cpus[n] = min(r[0] for r in runs), min(r[1] for r in runs)
         t_job = (walls[33] - walls[1]) / 32
+        c_job = (cpus[33] - cpus[1]) / 32
+        target = " (target <= 2)" if name == "wmr_exp" else ""
         print(f"per run  {label}: {t_job * 1e3:.1f} ms a job = simulation {t_sim * 1e3:.1f} ms + "
               f"{(t_job - t_sim) * 1e3:.1f} ms outside it (of which writing the run folder {t_write * 1e3:.1f} ms)")
-        print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.2f}" + (" (target <= 2)" if name == "wmr_exp" else ""))
+        print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.2f}{target}; in CPU time "
+              f"{c_job * 1e3:.1f} ms a job, simulation {c_sim * 1e3:.1f} ms: {(c_job - c_sim) / c_sim:.2f}")
 
 
 def dir_bytes(path: Path) -> int:
@@ -183,29 +213,34 @@ def dir_bytes(path: Path) -> int:
 
 
 def plain(sweep_dir: Path) -> float:
-    t0 = time.perf_counter()
+    c0, t0 = children_cpu(), time.perf_counter()
     subprocess.run([PY, str(ROOT / "benchmarks" / "plain_pool.py"), str(sweep_dir)], cwd=ROOT, check=True,
                    stdout=subprocess.DEVNULL)
+    LAST_CPU["plain"] = children_cpu() - c0
     return time.perf_counter() - t0
 
 
 def sweep_section(tmp: Path) -> Path:
     """The default sweep end to end against benchmarks/plain_pool.py (multiprocessing.Pool(2)
     mapping wmr_exp.run over the same jobs), alternated, best of 2 each."""
-    walls, plains = [], []
+    walls, plains, cpu, cpu_plain = [], [], [], []
     for k in range(2):
         walls.append(sweep(["+sweep=disturbance"], tmp / f"disturbance-{k}"))
+        cpu.append(LAST_CPU["sweep"])
         plains.append(plain(tmp / f"plain-{k}"))
+        cpu_plain.append(LAST_CPU["plain"])
     d = tmp / "disturbance-0"
     runs = len(list(d.rglob("metrics.json")))
-    assert runs == len(list((tmp / "plain-0").rglob("metrics.json")))
+    ids = [{json.loads(p.read_text())["run_id"] for p in (tmp / k).rglob("metrics.json")} for k in ("disturbance-0", "plain-0")]
+    assert ids[0] == ids[1] and len(ids[0]) == runs, "the plain script must run the sweep's runs"
     t_reuse = sweep(["+sweep=disturbance"], d)
     size = dir_bytes(d) / runs / 1e6
     t, t_plain = min(walls), min(plains)
     print(f"sweep    default sweep (+sweep=disturbance, {runs} runs, wmr_exp launcher on {os.cpu_count()} cores): "
           f"{t:.1f} s end to end; plain Pool({os.cpu_count()}) script (benchmarks/plain_pool.py) {t_plain:.1f} s")
-    print(f"ratio    sweep / plain script = {t / t_plain:.2f} (target <= 1.0); re-run reusing every run "
-          f"{t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
+    print(f"ratio    sweep / plain script = {t / t_plain:.2f} (target <= 1.0); in CPU time "
+          f"{min(cpu):.1f} s / {min(cpu_plain):.1f} s = {min(cpu) / min(cpu_plain):.2f}")
+    print(f"         re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
     return d
 
 
@@ -221,8 +256,8 @@ def scaling_section(tmp: Path, sizes=(100, 1000, 10000)) -> Path:
                         f"seed=range({n // 5})", "sim.duration=2"], d, rss=True)
         times.append(t)
         rows.append((n, t, rss))
-        print(f"scaling  {n:6d} runs in {t:7.1f} s = {t / n * 1e3:6.1f} ms a run; launching process peak RSS "
-              f"{rss:.0f} MB", flush=True)
+        print(f"scaling  {n:6d} runs in {t:7.1f} s = {t / n * 1e3:6.1f} ms a run (CPU {LAST_CPU['sweep'] / n * 1e3:.1f} "
+              f"ms a run, workers included); launching process peak RSS {rss:.0f} MB", flush=True)
         if n != sizes[-1]:
             shutil.rmtree(d, ignore_errors=True)
     slope, intercept = np.polyfit(sizes, times, 1)
@@ -271,9 +306,9 @@ def main() -> None:
     us = engine_section()
     baseline_section(us)
     run_section()
-    t_sim, t_write = sim_time()
+    t_sim, t_write, c_sim = sim_time()
     with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
-        per_run_section(Path(tmp), t_sim, t_write)
+        per_run_section(Path(tmp), t_sim, t_write, c_sim)
         if not args.quick:
             d = sweep_section(Path(tmp))
             report_section(d)

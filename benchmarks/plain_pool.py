@@ -4,9 +4,10 @@
 
 A ``multiprocessing.Pool`` maps ``wmr_exp.run(overrides, output_dir=...)`` over the sweep
 file's jobs (the cartesian product of ``conf/sweep/NAME.yaml``'s ``hydra.sweeper.params``,
-extra overrides appended to every job), one folder a run named like Hydra's
-(``key=value`` pairs, sorted, joined by commas). ``make bench`` times it against the same
-sweep through ``python -m wmr_exp`` in the same process run.
+each job with ``+sweep=NAME`` too, so that whatever else the file sets is set here as well,
+and the extra overrides), one folder a run named like Hydra's (the params' ``key=value``
+pairs, sorted, joined by commas). The runs are the sweep's own (same run ids). ``make bench``
+times it against the same sweep through ``python -m wmr_exp`` in the same process run.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def sweep_jobs(name: str, extra: list[str]) -> list[list[str]]:
         else:
             values = [v.strip() for v in spec.split(",")]
         axes.append([f"{key}={v}" for v in values])
-    return [[*job, *extra] for job in itertools.product(*axes)]
+    return [[*job, f"+sweep={name}", *extra] for job in itertools.product(*axes)]
 
 
 def run_one(job_and_dir: tuple[list[str], str]) -> str:
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
     jobs = sweep_jobs(args.sweep, args.overrides)
-    work = [(job, str(args.out / ",".join(sorted(job)))) for job in jobs]
+    work = [(job, str(args.out / ",".join(sorted(o for o in job if not o.startswith("+sweep="))))) for job in jobs]
     with multiprocessing.Pool(args.processes) as pool:
         statuses = pool.map(run_one, work)
     print(f"{len(statuses)} runs: {statuses.count('ok')} ok, {statuses.count('diverged')} diverged")

@@ -85,9 +85,13 @@ def multirun():
         m.close()
 
 
-@pytest.mark.parametrize("name, own_conf", [*((n, True) for n in SWEEPS), ("uncertainty", False), ("paper", False)])
+ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
+
+
+@pytest.mark.parametrize("name, own_conf", [*((n, True) for n in SWEEPS), ("uncertainty", False), ("paper", False),
+                                            ("ad hoc", True), ("ad hoc", False)])
 def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, own_conf, multirun):
-    m = multirun([f"+sweep={name}"])
+    m = multirun(ADHOC if name == "ad hoc" else [f"+sweep={name}"])
     # own_conf: through wmr_exp's cached compose_step (the app composes from conf/); else
     # through the app's config loader (load_sweep_config), as for any other Hydra app
     assert m.spec.own_conf
