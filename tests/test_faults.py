@@ -156,8 +156,8 @@ def test_two_identical_sweeps_compute_each_run_once(tmp_path):
         _no_traceback(proc)
         counts = [ln.split("] [")[1].split("]")[0] for ln in proc.stderr.splitlines() if "] [" in ln]
         assert counts and all(int(c.split("/")[0]) <= int(c.split("/")[1]) == 4 for c in counts), counts
-    records = [json.loads(ln) for p in (d / ".journal").glob("*.jsonl") for ln in p.read_text().splitlines()]
-    computed = [r["run"] for r in records if not r["reused"]]
+    computed = [ln.split("] ")[2].split(":")[0] for proc in procs for ln in proc.stderr.splitlines()
+                if "] [" in ln and not ln.endswith("(reused)")]
     assert sorted(computed) == sorted(set(computed)) and len(computed) == 4  # each run once
     df = pd.read_parquet(d / "metrics.parquet")
     assert len(df) == 4 and set(df["status"]) == {"ok"}

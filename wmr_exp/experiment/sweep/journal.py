@@ -1,8 +1,10 @@
 """The sweep journal: one JSON line per finished job, what progress and aggregation read.
 
-Each process that runs jobs appends to its own file, ``<sweep dir>/.journal/<host>-<pid>.jsonl``
-(one ``O_APPEND`` write a line), so lines from different processes or machines never
-interleave, on local and network file systems alike. A line holds the job's run folder, status,
+Each process that runs jobs appends to its own file,
+``<sweep dir>/.journal/<host>-<launcher pid>-<pid>.jsonl`` (one ``O_APPEND`` write a line), so
+lines from different processes or machines never interleave, on local and network file
+systems alike; a command compacts only its own jobs' files (another command may be running
+the same sweep). A line holds the job's run folder, status,
 wall time, whether it was reused and, for aggregation, the run's metrics record, its overrides
 and the modification time of the ``metrics.json`` they came from. Aggregation trusts a line
 only while that file is unchanged, and compacts the journal into ``rows.jsonl`` (one line a
@@ -24,6 +26,10 @@ COMPACT = "rows.jsonl"
 LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"  # the launching process's id, set by wmr_exp.cli.main for its jobs
 
 
+def _launcher() -> str:
+    return os.environ.get(LAUNCHER_PID, "")
+
+
 def journal_dir(sweep_dir: Path) -> Path:
     return Path(sweep_dir) / JOURNAL
 
@@ -42,14 +48,13 @@ def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool, re
            overrides: list[str] | None = None, mtime_ns: int | None = None, recorded: bool = True) -> None:
     """Append one job's outcome (called inside the job, in any process); ``recorded`` False:
     the run's folder could not be written, so the run is in no metrics.json."""
-    entry = {"run": run, "status": status, "wall": round(wall, 4), "reused": reused,
-             "by": os.environ.get(LAUNCHER_PID, "")}
+    entry = {"run": run, "status": status, "wall": round(wall, 4), "reused": reused, "by": _launcher()}
     if not recorded:
         entry["recorded"] = False
     if rec is not None:
         entry.update(rec=rec, overrides=list(overrides or []), mtime_ns=mtime_ns)
     folder = journal_dir(sweep_dir)
-    path = folder / f"{socket.gethostname()}-{os.getpid()}.jsonl"
+    path = folder / f"{socket.gethostname()}-{_launcher() or 'x'}-{os.getpid()}.jsonl"
     flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT
     try:
         fd = os.open(path, flags, 0o644)
@@ -64,10 +69,12 @@ def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool, re
 
 class Tail:
     """Reads the journal's new complete lines, file by file, from where it stopped
-    (``from_now``: lines already there are skipped)."""
+    (``from_now``: lines already there are skipped; ``compacted``: ``rows.jsonl`` too, which
+    holds no job's outcome but the runs' rows)."""
 
-    def __init__(self, sweep_dir: Path, from_now: bool = False):
+    def __init__(self, sweep_dir: Path, from_now: bool = False, compacted: bool = False):
         self.folder = journal_dir(sweep_dir)
+        self.compacted = compacted
         self._offsets: dict[str, int] = {}
         if from_now:
             for name in self._names():
@@ -78,7 +85,8 @@ class Tail:
 
     def _names(self) -> list[str]:
         try:
-            return sorted(e.name for e in os.scandir(self.folder) if e.name.endswith(".jsonl"))
+            return sorted(e.name for e in os.scandir(self.folder) if e.name.endswith(".jsonl")
+                          and (self.compacted or e.name != COMPACT))
         except FileNotFoundError:
             return []
 
@@ -87,6 +95,8 @@ class Tail:
             offset = self._offsets.get(name, 0)
             try:
                 with open(self.folder / name, "rb") as fh:
+                    if os.fstat(fh.fileno()).st_size < offset:
+                        offset = 0  # compacted away and begun anew
                     fh.seek(offset)
                     chunk = fh.read()
             except FileNotFoundError:
@@ -108,7 +118,7 @@ class Tail:
 def runs(sweep_dir: Path) -> tuple[dict[str, list[dict]], list[str]]:
     """Every journal line with a metrics record, by run folder (oldest file first), and the
     journal files read."""
-    tail = Tail(sweep_dir)
+    tail = Tail(sweep_dir, compacted=True)
     out: dict[str, list[dict]] = {}
     for e in tail():
         if isinstance(e.get("rec"), dict):
@@ -117,13 +127,16 @@ def runs(sweep_dir: Path) -> tuple[dict[str, list[dict]], list[str]]:
 
 
 def compact(sweep_dir: Path, entries: list[dict], consumed: list[str]) -> None:
-    """Replace the journal files read (``consumed``) by one line a run (``entries``)."""
+    """Write one line a run (``entries``) to ``rows.jsonl`` and remove the journal files read
+    (``consumed``) that this command's jobs wrote (or jobs of no command)."""
     folder = journal_dir(sweep_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / (COMPACT + ".tmp")
+    tmp = folder / f"{COMPACT}.{os.getpid()}.tmp"
     with open(tmp, "wb") as fh:
         fh.write(b"".join(entry_line(e) for e in entries))
     os.replace(tmp, folder / COMPACT)
+    mine = {str(os.getpid()), _launcher(), "x"} - {""}
     for name in consumed:
-        if name != COMPACT:
+        parts = name[: -len(".jsonl")].rsplit("-", 2)
+        if name != COMPACT and len(parts) == 3 and parts[1] in mine:
             (folder / name).unlink(missing_ok=True)
