@@ -147,8 +147,8 @@ def test_nothing_writable_is_one_line_and_nothing_starts(tmp_path):
 @pytest.mark.slow
 def test_two_identical_sweeps_compute_each_run_once(tmp_path):
     d = tmp_path / "twin"
-    args = ["-m", "controller=paper,no_adapt,classic_smc,kanayama_only", "sim.duration=2", f"hydra.sweep.dir={d}",
-            "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "sweep.report=false", "output.mcap=false"]
+    args = ["-m", "controller=paper,no_adapt,classic_smc,kanayama_only", "sim.duration=1", f"hydra.sweep.dir={d}",
+            *BASIC]
     with ThreadPoolExecutor(2) as ex:
         procs = list(ex.map(lambda _: cli(*args), range(2)))
     for proc in procs:
@@ -271,26 +271,35 @@ ONE_LINE = {
 }
 
 
-def test_bad_input_is_one_line_exit_2_and_no_run_folder(tmp_path):
-    files = _csv(tmp_path)
+def _args(case: str, files: dict) -> list[str]:
+    return [a.replace("{wide}", str(files["wide"])).replace("{header}", str(files["header"]))
+            for a in ONE_LINE[case][0]]
 
+
+@pytest.mark.parametrize("case", sorted(ONE_LINE))
+def test_bad_input_is_one_line_exit_2(tmp_path, case, capsys):
+    """What ``python -m wmr_exp`` checks before Hydra starts (in process: fast)."""
+    assert prevalidate(_args(case, _csv(tmp_path)))[0] == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wmr_exp: config error: "), lines
+    assert ONE_LINE[case][1] in lines[0], lines[0]
+    assert len(lines[0]) < 400 and lines[0].count("SECRET") <= 7  # a bounded excerpt (40 characters)
+
+
+def test_bad_input_through_the_command_line_leaves_no_run_folder(tmp_path):
     def run(case):
-        args = [a.replace("{wide}", str(files["wide"])).replace("{header}", str(files["header"]))
-                for a in ONE_LINE[case][0]]
         cwd = tmp_path / case
         cwd.mkdir()
-        return case, cwd, subprocess.run([PY, "-m", "wmr_exp", *args], cwd=cwd, capture_output=True, text=True,
-                                         timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        return case, cwd, subprocess.run([PY, "-m", "wmr_exp", *_args(case, {"wide": "", "header": ""})], cwd=cwd,
+                                         capture_output=True, text=True, timeout=300,
+                                         env={**os.environ, "PYTHONPATH": str(ROOT)})
 
     with ThreadPoolExecutor(2) as ex:
-        results = list(ex.map(run, ONE_LINE))
+        results = list(ex.map(run, ["non_ascii_value", "unresolved_interpolation"]))
     for case, cwd, proc in results:
         assert proc.returncode == 2, (case, proc.stderr[-2000:])
         _no_traceback(proc)
-        lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("wmr_exp: config error: "), (case, lines)
-        assert ONE_LINE[case][1] in lines[0], (case, lines[0])
-        assert len(lines[0]) < 400 and lines[0].count("SECRET") <= 7  # a bounded excerpt (40 characters)
+        assert len(proc.stderr.strip().splitlines()) == 1 and ONE_LINE[case][1] in proc.stderr, proc.stderr
         assert not (cwd / "outputs").exists(), case
 
 

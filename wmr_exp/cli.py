@@ -230,8 +230,10 @@ def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
         rec = finished_record(out_dir) or {}
     shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
     metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
-    if outcome.status != "ok" and isinstance(rec.get("t_diverged"), (int, float)):
-        metrics = f"at t = {rec['t_diverged']:.4g} s" + (f"; {metrics}" if metrics else "")
+    t_end = next((rec[k] for k in ("t_diverge", "t_diverged") if isinstance(rec.get(k), (int, float))
+                  and math.isfinite(rec[k])), None)  # SPEC §6.1 t_diverge (was t_diverged)
+    if outcome.status != "ok" and t_end is not None:
+        metrics = f"at t = {t_end:.4g} s" + (f"; {metrics}" if metrics else "")
     return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
 
 

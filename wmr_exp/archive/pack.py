@@ -20,7 +20,7 @@ from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTI
 from . import envinfo, zipio
 from .guard import TOLERANCES
 
-FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
+FORMAT, FORMAT_VERSION = "wmr_exp-archive", 2  # 2: sizes of the data files, runs' inputs/
 MANIFEST, INDEX, README, CITATION, CRATE = "MANIFEST.sha256", "archive.json", "README.md", "CITATION.cff", \
     "ro-crate-metadata.json"
 SKIP_NAMES = {PROGRESS, RUN_LOCK, ".write-probe"}

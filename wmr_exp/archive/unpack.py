@@ -94,9 +94,9 @@ def refusal(path: Path, infos: list[zipfile.ZipInfo], sizes: dict, limits: Limit
 
 def _size_problem(info: zipfile.ZipInfo, sizes: dict, limits: Limits) -> str:
     stated = sizes.get(info.filename)
-    if stated is None:
+    if stated is None:  # a metadata file (or an archive of format 1, which states no sizes: caps only)
         return (f"{_gib(info.file_size)}, and archive.json states no size for it (at most {_gib(limits.max_unlisted)})"
-                if info.file_size > limits.max_unlisted else "")
+                if sizes and info.file_size > limits.max_unlisted else "")
     if stated != info.file_size:
         return f"its ZIP entry says {info.file_size} bytes, archive.json {shown(stated, 20)}"
     return ""
