@@ -31,7 +31,7 @@ from .experiment.compose import CONF_DIR, InterpolationError, compose_plain, int
 from .experiment.config import ConfigError, excerpt, validate
 from .experiment.identity import run_id
 from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
-from .experiment.io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock
+from .experiment.io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock, temp_path
 from .names import ERROR, FAILED, HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
 from .experiment.sweep import progress
 from .callback import abort, finish, sweep_settings
@@ -113,8 +113,9 @@ def cannot_write(folder: Path) -> str:
     """Why nothing can be written in ``folder`` (made if missing), or "" when a file can be."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".write-probe"
-        atomic_write_bytes(probe, b"wmr_exp\n")
+        probe = temp_path(folder / ".write-probe")  # unique: two commands may probe at once
+        with open(probe, "xb") as fh:
+            fh.write(b"wmr_exp\n")
         probe.unlink()
         return ""
     except OSError as exc:
@@ -169,9 +170,12 @@ def _unresolved(cfg: DictConfig) -> dict:
 def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
     """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
     conf/config.yaml: the job writes them, atomically and under the run's lock)."""
-    hc = HydraConfig.instance().cfg
-    return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
-            "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
+    try:
+        hc = HydraConfig.instance().cfg
+        return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
+                "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
+    except Exception:  # noqa: BLE001 - Hydra's own record is a convenience; the run goes on without it
+        return {}
 
 
 def _write_hydra_files(out_dir: Path, files: dict[str, bytes]) -> None:

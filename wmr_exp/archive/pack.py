@@ -23,7 +23,7 @@ from .guard import TOLERANCES
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 2  # 2: sizes of the data files, runs' inputs/
 MANIFEST, INDEX, README, CITATION, CRATE = "MANIFEST.sha256", "archive.json", "README.md", "CITATION.cff", \
     "ro-crate-metadata.json"
-SKIP_NAMES = {PROGRESS, RUN_LOCK, ".write-probe"}
+SKIP_NAMES = {PROGRESS, RUN_LOCK}
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
