@@ -12,27 +12,24 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import os
 import signal
 import sys
 import time
-import traceback
-from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from .experiment.runner import execute, write_failed, write_run
-from .experiment.compose import CONF_DIR, InterpolationError, compose_plain, interpolation_reason, to_plain
+from .experiment.compose import CONF_DIR, InterpolationError, compose_plain
 from .experiment.config import ConfigError, excerpt, validate
 from .experiment.identity import run_id
+from .experiment.job import hydra_files, one_line, outcome_line, run_job
 from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
-from .experiment.io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock, temp_path
-from .names import ERROR, FAILED, HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
+from .experiment.io.run_files import finished_record, temp_path
+from .names import FAILED, METRICS, SUMMARY, is_non_run_key
 from .experiment.sweep import progress
 from .callback import abort, finish, sweep_settings
 from .experiment.sweep.plan import (as_lines, check_job_folders, job_config_overrides, plan_jobs, sweep_params,
@@ -43,11 +40,7 @@ PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate()
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
 LAUNCHER_PID = progress.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
-# the metrics a single run's line shows: the first three of these that it has
-HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
-REASON_CHARS = 300  # a failure's reason as printed
 
-log = logging.getLogger(__name__)
 
 
 def _overrides(argv: list[str]) -> list[str]:
@@ -119,126 +112,7 @@ def cannot_write(folder: Path) -> str:
         probe.unlink()
         return ""
     except OSError as exc:
-        return f"{type(exc).__name__}: {_one_line(exc, 160)}"
-
-
-def _finished(out_dir: Path, rid: str) -> str | None:
-    """Status of a complete earlier run with the same identity, else None."""
-    rec = finished_record(out_dir)
-    return rec["status"] if rec and rec.get("run_id") == rid else None
-
-
-def _one_line(text, limit: int = REASON_CHARS) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-@dataclass
-class Outcome:
-    """What one job did: its status, whether an earlier run was reused, the failure's reason,
-    and whether the run's record is on disk."""
-
-    status: str
-    reused: bool = False
-    error: str = ""
-    recorded: bool = True
-    record: dict | None = None
-
-
-def _record_failure(out_dir: Path, data: dict, overrides: list[str], error: str, trace: str, wall: float,
-                    rid: str) -> Outcome:
-    try:
-        write_failed(out_dir, data, overrides, error, trace, wall, rid)
-        return Outcome(FAILED, error=error)
-    except Exception as exc:  # noqa: BLE001 - not even the failure can be written: say so, go on
-        why = "nothing can be written there" if is_disk_full(exc) else "its record cannot be written"
-        print(f"wmr_exp: {out_dir}: failed ({_one_line(error, 160)}); {why} "
-              f"({type(exc).__name__}: {_one_line(exc, 120)}); a re-run will redo it", file=sys.stderr, flush=True)
-        return Outcome(FAILED, error=error, recorded=False)
-
-
-def _unresolved(cfg: DictConfig) -> dict:
-    """The job's config as written, interpolations left as they are (for a failed record)."""
-    try:
-        data = OmegaConf.to_container(cfg, resolve=False)
-        data.pop("hydra", None)
-        return data
-    except Exception:  # noqa: BLE001
-        return {}
-
-
-def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
-    """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
-    conf/config.yaml: the job writes them, atomically and under the run's lock)."""
-    try:
-        hc = HydraConfig.instance().cfg
-        return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
-                "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
-    except Exception:  # noqa: BLE001 - Hydra's own record is a convenience; the run goes on without it
-        return {}
-
-
-def _write_hydra_files(out_dir: Path, files: dict[str, bytes]) -> None:
-    folder = out_dir / HYDRA_DIR
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, data in files.items():
-        atomic_write_bytes(folder / name, data)
-
-
-def run_job(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool,
-            hydra_files: dict[str, bytes] | None = None) -> Outcome:
-    """Simulate one job and write its run folder under the folder's lock; never raises an
-    Exception (a failure is the run's ``failed`` record, see :func:`_record_failure`)."""
-    t0 = time.perf_counter()
-    try:
-        with run_lock(out_dir):
-            return _run_locked(cfg, out_dir, overrides, reuse, hydra_files or {}, t0)
-    except OSError as exc:  # the lock file cannot be made: the folder cannot be written
-        return _record_failure(out_dir, _unresolved(cfg), overrides, f"{type(exc).__name__}: {exc}",
-                               traceback.format_exc(), time.perf_counter() - t0, "")
-
-
-def _run_locked(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool, hydra_files: dict,
-                t0: float) -> Outcome:
-    error, trace = "", ""
-    try:
-        data = to_plain(cfg)
-        rid = run_id(data)
-    except Exception as exc:  # noqa: BLE001 - e.g. ${oc.env:UNSET}: this run fails, the sweep goes on
-        key = getattr(exc, "full_key", "") or "config"
-        error = f"config error: {key}: cannot resolve an interpolation: {interpolation_reason(exc)}"
-        data, rid, trace = _unresolved(cfg), "", traceback.format_exc()
-    if not error and reuse and not (data.get("cache") or {}).get("force", False):
-        status = _finished(out_dir, rid)
-        if status is not None:
-            return Outcome(status, reused=True)
-    try:
-        _write_hydra_files(out_dir, hydra_files)
-        if error:
-            return _record_failure(out_dir, data, overrides, error, trace, time.perf_counter() - t0, rid)
-        run_cfg, sim = execute(data)
-        write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
-        return Outcome(sim.status, record={**sim.metrics, "status": sim.status})
-    except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-        return _record_failure(out_dir, data, overrides, f"{type(exc).__name__}: {exc}",
-                               traceback.format_exc(), time.perf_counter() - t0, rid)
-
-
-def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
-    """A single run's one line: status, the headline metrics (or why it failed), its folder."""
-    if outcome.status == FAILED:
-        where = f" -> {out_dir} ({ERROR} has the traceback)" if outcome.recorded else ""
-        return f"wmr_exp: failed: {_one_line(outcome.error)}{where}"
-    rec = outcome.record or {}
-    if not rec:
-        rec = finished_record(out_dir) or {}
-    shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
-    metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
-    t_end = next((rec[k] for k in ("t_diverge", "t_diverged") if isinstance(rec.get(k), (int, float))
-                  and math.isfinite(rec[k])), None)  # SPEC §6.1 t_diverge (was t_diverged)
-    if outcome.status != "ok" and t_end is not None:
-        metrics = f"at t = {t_end:.4g} s" + (f"; {metrics}" if metrics else "")
-    return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
+        return f"{type(exc).__name__}: {one_line(exc, 160)}"
 
 
 def _log_to_file(line: str) -> None:
@@ -276,7 +150,7 @@ def task(cfg: DictConfig) -> dict:
         print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
               file=sys.stderr, flush=True)
         return {"status": FAILED, "reused": False}
-    outcome = run_job(cfg, out_dir, overrides, reuse=multirun, hydra_files=hydra_files(cfg))
+    outcome = run_job(cfg, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg))
     if multirun:
         name = os.path.relpath(out_dir.resolve(), sweep_dir)
         try:
@@ -311,7 +185,7 @@ def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
         df = collect(sweep_dir)
         done = f"{summary_line(df, name)} finished -> {sweep_dir / SUMMARY}"
     except Exception as err:  # noqa: BLE001 - nothing finished yet, or the folder cannot be written
-        done = f"no summary ({type(err).__name__}: {_one_line(err, 120)})"
+        done = f"no summary ({type(err).__name__}: {one_line(err, 120)})"
     print(f"wmr_exp: interrupted ({what}): {done}; re-run the same command to resume", flush=True)
     return 128 + signum
 

@@ -1,0 +1,151 @@
+"""One job of a sweep, or a single run: simulate and write its folder, and never raise.
+
+:func:`run_job` is what the Hydra task (``wmr_exp.cli.task``) does for each job, under the run
+folder's lock (:func:`.io.run_files.run_lock`): reuse a finished run with the same identity,
+else write Hydra's ``.hydra/`` record (``hydra.output_subdir`` is null in conf/config.yaml, so
+Hydra itself writes nothing into a run folder), simulate and write the run. Whatever goes wrong
+(a failing simulation, a full disk, a folder that cannot be written, an interpolation that does
+not resolve) becomes the run's ``failed`` record, or one line on stderr when not even that can
+be written; the :class:`Outcome` says which.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from ..names import ERROR, FAILED, HYDRA_DIR
+from .compose import interpolation_reason, to_plain
+from .identity import run_id
+from .io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock
+from .runner import execute, write_failed, write_run
+
+# the metrics a single run's line shows: the first three of these that it has
+HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
+REASON_CHARS = 300  # a failure's reason as printed
+
+
+def finished_status(out_dir: Path, rid: str) -> str | None:
+    """Status of a complete earlier run with the same identity, else None."""
+    rec = finished_record(out_dir)
+    return rec["status"] if rec and rec.get("run_id") == rid else None
+
+
+def one_line(text, limit: int = REASON_CHARS) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+@dataclass
+class Outcome:
+    """What one job did: its status, whether an earlier run was reused, the failure's reason,
+    and whether the run's record is on disk."""
+
+    status: str
+    reused: bool = False
+    error: str = ""
+    recorded: bool = True
+    record: dict | None = None
+
+
+def _record_failure(out_dir: Path, data: dict, overrides: list[str], error: str, trace: str, wall: float,
+                    rid: str) -> Outcome:
+    try:
+        write_failed(out_dir, data, overrides, error, trace, wall, rid)
+        return Outcome(FAILED, error=error)
+    except Exception as exc:  # noqa: BLE001 - not even the failure can be written: say so, go on
+        why = "nothing can be written there" if is_disk_full(exc) else "its record cannot be written"
+        print(f"wmr_exp: {out_dir}: failed ({one_line(error, 160)}); {why} "
+              f"({type(exc).__name__}: {one_line(exc, 120)}); a re-run will redo it", file=sys.stderr, flush=True)
+        return Outcome(FAILED, error=error, recorded=False)
+
+
+def _unresolved(cfg: DictConfig) -> dict:
+    """The job's config as written, interpolations left as they are (for a failed record)."""
+    try:
+        data = OmegaConf.to_container(cfg, resolve=False)
+        data.pop("hydra", None)
+        return data
+    except Exception:  # noqa: BLE001
+        return {}
+
+
+def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
+    """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
+    conf/config.yaml: the job writes them, atomically and under the run's lock)."""
+    try:
+        hc = HydraConfig.instance().cfg
+        return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
+                "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
+    except Exception:  # noqa: BLE001 - Hydra's own record is a convenience; the run goes on without it
+        return {}
+
+
+def _write_hydra_files(out_dir: Path, files: dict[str, bytes]) -> None:
+    folder = out_dir / HYDRA_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        atomic_write_bytes(folder / name, data)
+
+
+def run_job(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool,
+            hydra_record: dict[str, bytes] | None = None) -> Outcome:
+    """Simulate one job and write its run folder under the folder's lock; never raises an
+    Exception (a failure is the run's ``failed`` record, see :func:`_record_failure`)."""
+    t0 = time.perf_counter()
+    try:
+        with run_lock(out_dir):
+            return _run_locked(cfg, out_dir, overrides, reuse, hydra_record or {}, t0)
+    except OSError as exc:  # the lock file cannot be made: the folder cannot be written
+        return _record_failure(out_dir, _unresolved(cfg), overrides, f"{type(exc).__name__}: {exc}",
+                               traceback.format_exc(), time.perf_counter() - t0, "")
+
+
+def _run_locked(cfg: DictConfig, out_dir: Path, overrides: list[str], reuse: bool, hydra_record: dict,
+                t0: float) -> Outcome:
+    error, trace = "", ""
+    try:
+        data = to_plain(cfg)
+        rid = run_id(data)
+    except Exception as exc:  # noqa: BLE001 - e.g. ${oc.env:UNSET}: this run fails, the sweep goes on
+        key = getattr(exc, "full_key", "") or "config"
+        error = f"config error: {key}: cannot resolve an interpolation: {interpolation_reason(exc)}"
+        data, rid, trace = _unresolved(cfg), "", traceback.format_exc()
+    if not error and reuse and not (data.get("cache") or {}).get("force", False):
+        status = finished_status(out_dir, rid)
+        if status is not None:
+            return Outcome(status, reused=True)
+    try:
+        _write_hydra_files(out_dir, hydra_record)
+        if error:
+            return _record_failure(out_dir, data, overrides, error, trace, time.perf_counter() - t0, rid)
+        run_cfg, sim = execute(data)
+        write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
+        return Outcome(sim.status, record={**sim.metrics, "status": sim.status})
+    except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+        return _record_failure(out_dir, data, overrides, f"{type(exc).__name__}: {exc}",
+                               traceback.format_exc(), time.perf_counter() - t0, rid)
+
+
+def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
+    """A single run's one line: status, the headline metrics (or why it failed), its folder."""
+    if outcome.status == FAILED:
+        where = f" -> {out_dir} ({ERROR} has the traceback)" if outcome.recorded else ""
+        return f"wmr_exp: failed: {one_line(outcome.error)}{where}"
+    rec = outcome.record or {}
+    if not rec:
+        rec = finished_record(out_dir) or {}
+    shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
+    metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
+    t_end = next((rec[k] for k in ("t_diverge", "t_diverged") if isinstance(rec.get(k), (int, float))
+                  and math.isfinite(rec[k])), None)  # SPEC §6.1 t_diverge (was t_diverged)
+    if outcome.status != "ok" and t_end is not None:
+        metrics = f"at t = {t_end:.4g} s" + (f"; {metrics}" if metrics else "")
+    return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
