@@ -157,13 +157,13 @@ def read_index(root: Path, limits: Limits) -> tuple[dict, list[str]]:
     return index, problems
 
 
-def _parquet(path: Path, limits: Limits):
+def _parquet(path: Path, limits: Limits, max_rows: int):
     """A small parquet file as a DataFrame, its size checked before it is read (Unsafe if too big)."""
     import pandas as pd
     import pyarrow.parquet as pq
 
     meta = pq.read_metadata(path)
-    if meta.num_rows > limits.max_rows or meta.num_columns > 10_000:
+    if meta.num_rows > max_rows or meta.num_columns > 10_000:
         raise Unsafe(f"{meta.num_rows} rows, {meta.num_columns} columns: more than the verifier reads")
     size = sum(meta.row_group(i).total_byte_size for i in range(meta.num_row_groups))
     if size > limits.max_text:
@@ -178,7 +178,7 @@ def check_summaries(root: Path, index: dict, limits: Limits = Limits()) -> list[
     out = []
     for s in index["sweeps"]:
         try:
-            df = _parquet(inside(root, f"{s['path']}/{SUMMARY}", "file"), limits)
+            df = _parquet(inside(root, f"{s['path']}/{SUMMARY}", "file"), limits, limits.max_entries)
         except Exception as exc:  # noqa: BLE001 - unreadable, too large, a link, ...
             out.append((s["name"], f"{SUMMARY} unreadable: {type(exc).__name__}: {shown(exc, 100)}"))
             continue
@@ -189,10 +189,8 @@ def check_summaries(root: Path, index: dict, limits: Limits = Limits()) -> list[
         rows = set(df["run_dir"].astype(str))
         if rows != runs:
             out.append((s["name"], f"{SUMMARY} rows ({len(rows)}) are not the archived runs ({len(runs)})"))
-        for _, row in df.iterrows():
+        for _, row in df[df["run_dir"].astype(str).isin(runs)].iterrows():
             rd = str(row["run_dir"])
-            if rd not in runs:
-                continue
             try:
                 rec, _ = load_json(inside(root, f"{s['path']}/{rd}/{METRICS}", "file"), limits.max_text)
             except Unsafe:
