@@ -24,7 +24,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from .experiment.compose import CONF_DIR, InterpolationError, compose_plain
-from .experiment.config import ConfigError, excerpt, validate
+from .experiment.config import ConfigError, compile_check, excerpt, validate
 from .experiment.identity import run_id
 from .experiment.job import hydra_files, one_line, outcome_line, run_job
 from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
@@ -52,10 +52,12 @@ def _is_multirun(argv: list[str], hcfg) -> bool:
 
 
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
-    """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config)). In a multirun, a job whose interpolation cannot
-    be resolved here is left to run (it may resolve where the job runs; if not, that run is
-    recorded as failed); a single run must resolve."""
+    """Validate every job of this command and compile (or load) the engine of each pair of
+    loops it uses, so the workers load it from the disk cache and a loop Numba cannot compile
+    stops here; print the first error and return (2, None), else (0, (jobs, composed hydra
+    config)). In a multirun, a job whose interpolation cannot be resolved here is left to run
+    (it may resolve where the job runs; if not, that run is recorded as failed); a single run
+    must resolve."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
@@ -70,10 +72,12 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
                 continue
             seen.add(job_values)
             try:
-                validate(compose_plain(job_config_overrides(job)))
+                run_cfg, _ = validate(compose_plain(job_config_overrides(job)))
             except InterpolationError:
                 if not multirun:
                     raise
+                continue
+            compile_check(run_cfg)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..experiment.identity import run_id
+from ..experiment.identity import run_code_hash, run_id
 from ..names import CONFIG, HYDRA_DIR, INPUT_KEYS, METRICS, TIMESERIES
 from .guard import Unsafe, inside, load_json, read_bounded, shown
 
@@ -140,13 +141,16 @@ def _set(cfg: dict, key: str, value) -> None:
     node[leaf] = value
 
 
-def archived_config(root: Path, run: dict, conf_dir: str, limits: dict) -> tuple[dict, dict, str]:
+def archived_config(root: Path, run: dict, conf_dir: str, limits: dict,
+                    trust: bool = False) -> tuple[dict, dict, str]:
     """(the config as archived, the config a re-run runs, the file it came from).
 
     Read only from inside the archive: ``config.yaml`` (else Hydra's ``.hydra/config.yaml``),
     bounded; no interpolation is resolved except ``${wmr_conf:}``, which names the archived
     ``code/src/conf/``; every input file (:data:`wmr_exp.names.INPUT_KEYS`) must be one the
-    archive carries; the verifier's limits replace any ``limits`` node. NotReRun otherwise."""
+    archive carries; the verifier's limits replace any ``limits`` node; a loop from outside wmr_exp
+    (``controller.*.module``: code from the archive, or any module it names) only with ``trust``
+    (``--run-archived-code``). NotReRun otherwise."""
     import yaml
 
     run_dir = inside(root, run["path"], "dir")
@@ -178,6 +182,14 @@ def archived_config(root: Path, run: dict, conf_dir: str, limits: dict) -> tuple
                            f"re-run does not resolve")
         _set_path(run_cfg, key, value.replace(WMR_CONF, str(conf)))
     run_cfg.pop("limits", None)  # the verifier's limits apply (the defaults)
+    ctrl = run_cfg.get("controller") if isinstance(run_cfg.get("controller"), dict) else {}
+    for part in ("outer", "inner"):
+        node = ctrl.get(part)
+        if isinstance(node, dict) and node.get("module") is not None and not trust \
+                and not _installed_loop(part, node.get("kind"), node["module"]):
+            raise NotReRun(f"controller.{part}.module = {shown(repr(node['module']), 60)} is not a loop installed here: "
+                           "--verify runs no code an archive brings or names (--run-archived-code does, for an "
+                           "archive you trust)")
     for key in INPUT_KEYS:
         value = _get(run_cfg, key)
         if value is None:
@@ -197,6 +209,18 @@ def archived_config(root: Path, run: dict, conf_dir: str, limits: dict) -> tuple
                            "re-run reads only files inside it")
         _set(run_cfg, key, str(inside(root, rel_in, "file")))
     return cfg, run_cfg, rel
+
+
+def _installed_loop(part: str, kind, module) -> bool:
+    """Whether ``kind`` is a loop of the verifier's own installation (built in, or an installed
+    package's entry point) defined in ``module``: then no module is imported by its name."""
+    from ..core.controllers.registry import LoopError, find
+
+    try:
+        loop = find(part, kind)  # built-ins and entry points only
+    except LoopError:
+        return False
+    return isinstance(module, str) and (loop.module == module or loop.module.startswith(module + "."))
 
 
 def _set_path(cfg: dict, key: str, value) -> None:
@@ -224,13 +248,19 @@ def rerun_one(task: dict) -> dict:
 
     from ..experiment.runner import execute, failed_record, metrics_record
     from ..experiment.io.run_files import write_json, write_timeseries
+    from .pack import LOOPS_DIR
 
     root, run = Path(task["root"]), task["run"]
     limits = task.get("limits") or {}
+    trust = bool(task.get("trust_code"))
+    if trust:  # --run-archived-code: the archived sources of loops from outside wmr_exp are imported
+        loops_dir = root / LOOPS_DIR
+        if loops_dir.is_dir() and not loops_dir.is_symlink() and str(loops_dir) not in sys.path:
+            sys.path.insert(0, str(loops_dir))
     row = {"path": run["path"], "error": "", "config": "ok", "config_note": ""}
     t0 = time.perf_counter()
     try:
-        cfg, run_cfg_in, _ = archived_config(root, run, task.get("conf_dir", "code/src/conf"), limits)
+        cfg, run_cfg_in, _ = archived_config(root, run, task.get("conf_dir", "code/src/conf"), limits, trust)
         archived, why = load_json(inside(root, f"{run['path']}/{METRICS}", "file"), limits.get("max_text", MAX_CONFIG))
         if not isinstance(archived, dict):
             raise NotReRun(f"{METRICS}: {why or 'not a JSON object'}")
@@ -238,7 +268,16 @@ def rerun_one(task: dict) -> dict:
         return _fail_row(row, shown(exc, 200))
     except Exception as exc:  # noqa: BLE001 - anything else unreadable: the run cannot be checked
         return _fail_row(row, f"{type(exc).__name__}: {shown(exc, 160)}")
-    code = task.get("run_code_hash") or ""
+    code = task.get("run_code_hash") or ""  # the archived source's hash, computed by the verifier
+    if code:  # and the sources of loops from outside wmr_exp the run uses (modules only with trust)
+        try:
+            code = run_code_hash(run_cfg_in, base=code)
+        except Exception as exc:  # noqa: BLE001 - a loop that does not import: the re-run says why
+            row["code_note"] = f"its loops' code cannot be hashed ({type(exc).__name__}: {shown(exc, 100)})"
+    claimed = task.get("claimed_code_hash")
+    if code and claimed is not None and claimed != code:
+        row["code_note"] = (f"made with code hash {shown(claimed, 80)[:16] or '?'} (its provenance.json), but the "
+                            f"archived source hashes to {code[:16]} here: the archive does not hold this run's code")
     if code and archived.get("run_id") and run_id(cfg, code) != archived["run_id"]:
         row["config"] = "FAIL"
         row["config_note"] = (f"{CONFIG} is not the config this run was made from with the archived code "
@@ -304,5 +343,7 @@ def rerun_one(task: dict) -> dict:
             problems.append(f"... and {len(s['problems']) - 8} more columns")
     if row["config_note"]:
         problems.insert(0, row["config_note"])
+    if row.get("code_note"):
+        problems.insert(0, row["code_note"])
     row.update(problems=problems, seconds=time.perf_counter() - t0)
     return row

@@ -273,9 +273,11 @@ def tolerances(rtol: float | None = None, atol: float | None = None) -> dict:
 
 def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = None, exact: bool = False,
            rtol: float | None = None, atol: float | None = None, keep: Path | None = None,
-           limits: Limits | None = None, out=None, err=None) -> int:
+           limits: Limits | None = None, trust_code: bool = False, out=None, err=None) -> int:
     """Verify an archive (ZIP or unpacked folder). Prints the report; returns 0 if all matched,
-    1 on any mismatch or refusal, 2 for no such file, 128 + the signal when interrupted."""
+    1 on any mismatch or refusal, 2 for no such file, 128 + the signal when interrupted.
+    ``trust_code``: re-run runs whose loops come from outside wmr_exp, importing the archived
+    ``code/loops/`` (code from the archive: only for an archive you trust)."""
     out, err = out or sys.stdout, err or sys.stderr
     limits = limits or Limits()
     t0 = time.perf_counter()
@@ -290,7 +292,8 @@ def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = No
     try:
         with sigterm_raises():
             work = Path(tempfile.mkdtemp(prefix="wmr_exp_verify_"))
-            return _verify(path, work, sample, seed, jobs, exact, tolerances(rtol, atol), limits, keep, out, err, t0)
+            return _verify(path, work, sample, seed, jobs, exact, tolerances(rtol, atol), limits, keep, trust_code,
+                           out, err, t0)
     except KeyboardInterrupt as exc:
         signum = signal_number(exc)
         print(f"\nverify: interrupted ({signal.Signals(signum).name}); nothing was verified, "
@@ -302,7 +305,7 @@ def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = No
                 shutil.rmtree(work, ignore_errors=True)
 
 
-def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, t0) -> int:
+def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code, out, err, t0) -> int:
     say = lambda msg: print(msg, file=err, flush=True)  # noqa: E731
     failures: list[str] = []
     container: list[str] = []
@@ -450,15 +453,10 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
             prov = None
         prov = prov if isinstance(prov, dict) else {}
         mode = run_mode(prov, archived_env, now_env, snap != now_hash)
-        claimed = prov.get("code_hash", run["code_hash"])
-        code_problem = ""
-        if snap is not None and claimed != snap:
-            code_problem = (f"made with code hash {shown(claimed, 80)[:16] or '?'} (its {PROVENANCE}), but the archived "
-                            f"source hashes to {snap[:16]} here: the archive does not hold this run's code")
         tasks.append({"root": str(root), "run": run, "out": str(out_root),
                       "exact": exact or not mode, "tolerances": tol, "mode": mode,
-                      "run_code_hash": snap or "", "code_problem": code_problem,
-                      "conf_dir": "code/src/conf", "limits": asdict(limits),
+                      "run_code_hash": snap or "", "claimed_code_hash": str(prov.get("code_hash", run["code_hash"])),
+                      "trust_code": trust_code, "conf_dir": "code/src/conf", "limits": asdict(limits),
                       "bad": sorted(f for f in bad_files if f.startswith(run["path"] + "/"))})
     print("", file=out)
     what = f"{len(tasks)} of {len(runs)} runs (sample, seed {seed})" if len(tasks) < len(runs) else f"all {len(runs)} runs"
@@ -474,8 +472,7 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
                            _fmt_diff(row["max_diff"]) + (f" ({shown(row['column'], 20)})"
                                                          if row.get("column") and row["max_diff"] else ""),
                            mode])
-        problems = ([f"file {f}: {bad_files[f]}" for f in files_bad]
-                    + ([task["code_problem"]] if task["code_problem"] else []) + row["problems"]
+        problems = ([f"file {f}: {bad_files[f]}" for f in files_bad] + row["problems"]
                     + ([row["error"]] if row.get("error") else []))
         if problems:
             notes.append((run["path"], problems))
