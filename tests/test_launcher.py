@@ -179,7 +179,7 @@ def test_a_multirun_through_the_launcher_writes_what_hydras_basic_launcher_write
     pd.testing.assert_frame_equal(ma, mb)
 
 
-def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, hydra_files=None, error=""):
+def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, hydra_record=None, error=""):
     """A plain job that takes its worker process down for seed=2 (a segfault, the OOM killer)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

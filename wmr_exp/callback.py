@@ -2,7 +2,7 @@
 
 Registered in ``conf/config.yaml`` under ``hydra.callbacks``; it runs in the launching
 process for every launcher. The jobs themselves never raise for a failed run (see
-:func:`wmr_exp.experiment.sweep.job.run_job`), so Hydra always reaches ``on_multirun_end``.
+:func:`wmr_exp.experiment.job.run_job`), so Hydra always reaches ``on_multirun_end``.
 What it tracks between the two calls lives on the callback object Hydra made for this multirun.
 """
 
@@ -20,15 +20,6 @@ from .experiment.sweep.collect import collect, summary_line
 from .experiment.sweep.progress import Progress
 from .names import REPORT_HTML, REPORT_PDF, SUMMARY
 
-def warm_compiled_core(ideal: bool = False) -> None:
-    """Compile (or load) the Numba engine once here, so workers load it from the cache;
-    the kinematic engine too when ``ideal`` (some job uses the ideal inner loop)."""
-    from .experiment.config import validate
-    from .core.simulate import simulate
-
-    for inner in ("asmc", "ideal") if ideal else ("asmc",):
-        simulate(*validate({"controller": {"outer": {"kind": "paper"}, "inner": {"kind": inner}},
-                            "trajectory": {"kind": "circle"}, "sim": {"duration": 0.002}}))
 
 
 def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
@@ -97,7 +88,6 @@ class SweepCallback(Callback):
         for a in ax:
             total *= len(a)
         name, report = sweep_settings(config, sweep_dir)
-        warm_compiled_core(ideal=any("ideal" in line for a in ax for line in a))
         self.sweep = (sweep_dir, name, report)
         self.progress = Progress(sweep_dir, total, name).start()
         self._quiet_on_signals()

@@ -12,27 +12,25 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import os
 import signal
 import sys
 import time
-import traceback
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from .experiment.compose import CONF_DIR, compose_plain, interpolation_reason, to_plain
+from .experiment.compose import CONF_DIR, compose_plain
 from .experiment.config import ConfigError, excerpt
 from .experiment.identity import run_id
+from .experiment.job import hydra_files, one_line, outcome_line, plain_config, record_outcome, run_job, sweep_job
 from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
-from .experiment.io.run_files import atomic_write_bytes, finished_record
-from .names import ERROR, FAILED, METRICS, SUMMARY
+from .experiment.io.run_files import finished_record, temp_path
+from .names import FAILED, METRICS, SUMMARY
 from .experiment.sweep import journal
-from .experiment.sweep.job import Outcome, one_line, record_outcome, run_job, sweep_job
 from .callback import finish, sweep_settings
 from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, hydra_overrides_of,
                                     job_config_overrides, plan_jobs, validation_jobs)
@@ -40,10 +38,7 @@ from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_j
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
 LAUNCHER_PID = journal.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
-# the metrics a single run's line shows: the first three of these that it has
-HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
 
-log = logging.getLogger(__name__)
 
 
 def _overrides(argv: list[str]) -> list[str]:
@@ -55,10 +50,12 @@ def _is_multirun(argv: list[str], hcfg) -> bool:
 
 
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
-    """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config)). In a multirun, a job whose interpolation cannot
-    be resolved here is left to run (it may resolve where the job runs; if not, that run is
-    recorded as failed); a single run must resolve."""
+    """Validate every job of this command and compile (or load) the engine of each pair of
+    loops it uses, so the workers load it from the disk cache and a loop Numba cannot compile
+    stops here; print the first error and return (2, None), else (0, (jobs, composed hydra
+    config)). In a multirun, a job whose interpolation cannot be resolved here is left to run
+    (it may resolve where the job runs; if not, that run is recorded as failed); a single run
+    must resolve."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
@@ -66,7 +63,7 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
         if multirun:
             check_job_folders(all_jobs, hcfg)
         check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
-                   tolerate_interpolation=multirun)
+                   tolerate_interpolation=multirun, compile_loops=True)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -100,45 +97,13 @@ def cannot_write(folder: Path) -> str:
     """Why nothing can be written in ``folder`` (made if missing), or "" when a file can be."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".write-probe"
-        atomic_write_bytes(probe, b"wmr_exp\n")
+        probe = temp_path(folder / ".write-probe")  # unique: two commands may probe at once
+        with open(probe, "xb") as fh:
+            fh.write(b"wmr_exp\n")
         probe.unlink()
         return ""
     except OSError as exc:
         return f"{type(exc).__name__}: {one_line(exc, 160)}"
-
-
-def _unresolved(cfg: DictConfig) -> dict:
-    """The job's config as written, interpolations left as they are (for a failed record)."""
-    try:
-        data = OmegaConf.to_container(cfg, resolve=False)
-        data.pop("hydra", None)
-        return data
-    except Exception:  # noqa: BLE001
-        return {}
-
-
-def hydra_files(cfg: DictConfig) -> dict[str, bytes]:
-    """What Hydra would save in the job's ``.hydra/`` (``hydra.output_subdir`` is null in
-    conf/config.yaml: the job writes them, atomically and under the run's lock)."""
-    hc = HydraConfig.instance().cfg
-    return {"config.yaml": OmegaConf.to_yaml(cfg).encode(), "hydra.yaml": OmegaConf.to_yaml(hc).encode(),
-            "overrides.yaml": OmegaConf.to_yaml(hc.hydra.overrides.task).encode()}
-
-
-def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
-    """A single run's one line: status, the headline metrics (or why it failed), its folder."""
-    if outcome.status == FAILED:
-        where = f" -> {out_dir} ({ERROR} has the traceback)" if outcome.recorded else ""
-        return f"wmr_exp: failed: {one_line(outcome.error)}{where}"
-    rec = outcome.record or {}
-    if not rec:
-        rec = finished_record(out_dir) or {}
-    shown = [k for k in HEADLINE if isinstance(rec.get(k), (int, float)) and math.isfinite(rec[k])][:3]
-    metrics = ", ".join(f"{k} {rec[k]:.4g}" for k in shown)
-    if outcome.status != "ok" and isinstance(rec.get("t_diverged"), (int, float)):
-        metrics = f"at t = {rec['t_diverged']:.4g} s" + (f"; {metrics}" if metrics else "")
-    return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
 
 
 def _log_to_file(line: str) -> None:
@@ -175,14 +140,8 @@ def _job(cfg: DictConfig) -> dict:
         print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
               file=sys.stderr, flush=True)
         return {"status": FAILED, "reused": False}
-    error, trace = "", ""
-    try:
-        data = to_plain(cfg)
-    except Exception as exc:  # noqa: BLE001 - e.g. ${oc.env:UNSET}: this run fails, the sweep goes on
-        key = getattr(exc, "full_key", "") or "config"
-        error = f"config error: {key}: cannot resolve an interpolation: {interpolation_reason(exc)}"
-        data, trace = _unresolved(cfg), traceback.format_exc()
-    outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_files=hydra_files(cfg), error=error, trace=trace)
+    data, error, trace = plain_config(cfg)
+    outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg), error=error, trace=trace)
     if multirun:
         record_outcome(sweep_dir, out_dir, outcome, overrides, time.perf_counter() - t0)
     else:

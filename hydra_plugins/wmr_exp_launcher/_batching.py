@@ -379,7 +379,7 @@ def _plain_job(spec: Spec, base: Base, idx: int, job: Prepared) -> Outcome:
     if job.output_subdir is not None:  # what Hydra's run_job writes
         _write(job.out_dir, {os.path.join(job.output_subdir, k): v for k, v in job.files.items()})
     _configure_logging(job.logging)
-    value = spec.plain_job(job.cfg, Path(job.out_dir), job.lines, Path(base.sweep_dir), hydra_files=job.files,
+    value = spec.plain_job(job.cfg, Path(job.out_dir), job.lines, Path(base.sweep_dir), hydra_record=job.files,
                            error=job.error)
     return Outcome(idx, job.lines, True, value, os.getcwd(), _task_name(), True)
 

@@ -15,7 +15,8 @@ _LIMITS = Limits()
 USAGE = """
   python -m wmr_exp.archive DIR [DIR ...] [-o FILE] [--no-mcap | --summary-only]
   python -m wmr_exp.archive --verify FILE_OR_FOLDER [--sample N] [--seed S] [--jobs J] [--exact]
-                            [--rtol R] [--atol A] [--max-size GB] [--max-ratio R] [--keep DIR]"""
+                            [--rtol R] [--atol A] [--max-size GB] [--max-ratio R] [--keep DIR]
+                            [--run-archived-code]"""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -50,6 +51,10 @@ def parser() -> argparse.ArgumentParser:
                     help="refuse a ZIP whose members (from 1 MiB) or whole expand more than R times "
                          "(default %(default)g)")
     ap.add_argument("--keep", type=Path, metavar="DIR", help="write the re-runs here instead of a temporary folder")
+    ap.add_argument("--run-archived-code", action="store_true",
+                    help="also re-run runs whose loops come from outside wmr_exp, importing the archive's "
+                         "code/loops/: this runs code from the archive, so only for an archive you trust "
+                         "(without it such runs fail verification, unchecked)")
     return ap
 
 
@@ -68,7 +73,8 @@ def main(argv=None) -> int:
             ap.error("--max-size must be > 0 and --max-ratio >= 1")
         limits = Limits(max_bytes=int(min(args.max_size, 1e6) * 2**30), max_ratio=args.max_ratio)
         return verify(args.verify, sample=args.sample, seed=args.seed, jobs=args.jobs, exact=args.exact,
-                      rtol=args.rtol, atol=args.atol, keep=args.keep, limits=limits)
+                      rtol=args.rtol, atol=args.atol, keep=args.keep, limits=limits,
+                      trust_code=args.run_archived_code)
     if not args.dirs:
         ap.error("give sweep folders to pack, or --verify FILE")
     if args.output is None:

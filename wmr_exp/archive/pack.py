@@ -14,17 +14,19 @@ from pathlib import Path
 
 import yaml
 
+from ..core.controllers.registry import loop_source_hash, loop_sources
 from ..experiment.io.run_files import run_dirs
 from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTIRUN, JOURNAL, PROVENANCE, RUN_LOCK,
                      SUMMARY, TIMESERIES, TMP_SUFFIX)
 from . import envinfo, zipio
 from .guard import TOLERANCES
 
-FORMAT, FORMAT_VERSION = "wmr_exp-archive", 1
+FORMAT, FORMAT_VERSION = "wmr_exp-archive", 2  # 2: sizes of the data files, runs' inputs/
 MANIFEST, INDEX, README, CITATION, CRATE = "MANIFEST.sha256", "archive.json", "README.md", "CITATION.cff", \
     "ro-crate-metadata.json"
 SKIP_NAMES = {RUN_LOCK, ".write-probe"}
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
+LOOPS_DIR = "code/loops"  # the sources of loops from outside wmr_exp that the runs used
 MCAP_FILES = {MCAP, LAYOUT}
 SERIES_FILES = {TIMESERIES}
 
@@ -189,6 +191,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
             f"{', '.join(skipped[:5])}{' ...' if len(skipped) > 5 else ''}")
     entries: dict[str, object] = {}
     sweep_info, runs = [], []
+    loops = {}  # the loops from outside wmr_exp the runs used: module -> Loop
+    plain_hashes = Counter()  # code hashes of the runs that use wmr_exp's own loops only
     for name, d, files in sweeps:
         prefix = f"sweeps/{name}"
         for rel, p in files.items():
@@ -205,6 +209,10 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 overrides = []
             status = str(rec.get("status", "unknown"))
             statuses[status] += 1
+            if any(k.startswith("loop_") for k in prov):
+                loops.update((lp.module, lp) for lp in _external_loops(rd))
+            else:
+                plain_hashes[prov.get("code_hash", "") or "unknown"] += 1
             runs.append({
                 "sweep": name, "run_dir": rel, "path": f"{prefix}/{rel}", "run_id": str(rec.get("run_id", "")),
                 "status": status, "error": str(rec.get("error", "") or ""), "overrides": overrides,
@@ -225,6 +233,11 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     src = {rel: p.read_bytes() for rel, p in envinfo.source_files().items()}
     for rel, data in src.items():
         entries[f"code/src/{rel}"] = data
+    loop_hashes = {}
+    for module, lp in sorted(loops.items()):
+        for rel, path in loop_sources(lp).items():
+            entries[f"{LOOPS_DIR}/{rel}"] = path  # --verify --run-archived-code puts this folder on sys.path
+        loop_hashes[module] = loop_source_hash(lp)
     run_hashes = Counter(r["code_hash"] or "unknown" for r in runs)
     snapshot_hash = envinfo.snapshot_code_hash(src)
     version = {
@@ -232,6 +245,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
         "package_version": code["package_version"], "code_hash": code["code_hash"],
         "snapshot_code_hash": snapshot_hash,
         "snapshot_is_the_code_of_every_run": set(run_hashes) == {snapshot_hash},
+        "loops": {m: {"sha256": h, "path": LOOPS_DIR} for m, h in loop_hashes.items()},
         "runs": {"code_hashes": dict(run_hashes), "git_commits": dict(Counter(r["git_commit"] or "unknown"
                                                                              for r in runs))},
         "note": ("git_* and code_hash describe the tree at packing time; each run's own code hash and commit are "
@@ -245,8 +259,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     entries["environment/environment.json"] = json.dumps(env, indent=2, sort_keys=True).encode() + b"\n"
     entries["environment/pip-freeze.txt"] = envinfo.pip_freeze().encode()
 
-    if set(run_hashes) != {snapshot_hash}:
-        other = sum(n for h, n in run_hashes.items() if h != snapshot_hash)
+    if set(plain_hashes) - {snapshot_hash}:
+        other = sum(n for h, n in plain_hashes.items() if h != snapshot_hash)
         log(f"wmr_exp.archive: warning: {other} of {len(runs)} runs were made with other code than this checkout's "
             f"(code hash {snapshot_hash[:16]}): --verify will fail them, since the archive cannot hold their code; "
             "re-run the sweep with this code first")
@@ -286,6 +300,18 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     digest = sha256_file(output)
     return {"path": str(output), "sha256": digest, "bytes": size, "n_files": len(entries), "n_runs": len(runs),
             "sweeps": [s["name"] for s in sweep_info], "seconds": time.perf_counter() - t0}
+
+
+def _external_loops(run_dir: Path) -> list:
+    """The loops from outside wmr_exp a run's config selects (their modules must import now)."""
+    from ..experiment.identity import external_loops
+
+    cfg_path = run_dir / CONFIG if (run_dir / CONFIG).exists() else run_dir / HYDRA_CONFIG
+    try:
+        cfg = yaml.safe_load(cfg_path.read_text())
+    except (OSError, yaml.YAMLError):
+        return []
+    return external_loops(cfg)
 
 
 def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:

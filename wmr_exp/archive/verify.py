@@ -157,13 +157,13 @@ def read_index(root: Path, limits: Limits) -> tuple[dict, list[str]]:
     return index, problems
 
 
-def _parquet(path: Path, limits: Limits):
+def _parquet(path: Path, limits: Limits, max_rows: int):
     """A small parquet file as a DataFrame, its size checked before it is read (Unsafe if too big)."""
     import pandas as pd
     import pyarrow.parquet as pq
 
     meta = pq.read_metadata(path)
-    if meta.num_rows > limits.max_rows or meta.num_columns > 10_000:
+    if meta.num_rows > max_rows or meta.num_columns > 10_000:
         raise Unsafe(f"{meta.num_rows} rows, {meta.num_columns} columns: more than the verifier reads")
     size = sum(meta.row_group(i).total_byte_size for i in range(meta.num_row_groups))
     if size > limits.max_text:
@@ -178,7 +178,7 @@ def check_summaries(root: Path, index: dict, limits: Limits = Limits()) -> list[
     out = []
     for s in index["sweeps"]:
         try:
-            df = _parquet(inside(root, f"{s['path']}/{SUMMARY}", "file"), limits)
+            df = _parquet(inside(root, f"{s['path']}/{SUMMARY}", "file"), limits, limits.max_entries)
         except Exception as exc:  # noqa: BLE001 - unreadable, too large, a link, ...
             out.append((s["name"], f"{SUMMARY} unreadable: {type(exc).__name__}: {shown(exc, 100)}"))
             continue
@@ -189,10 +189,8 @@ def check_summaries(root: Path, index: dict, limits: Limits = Limits()) -> list[
         rows = set(df["run_dir"].astype(str))
         if rows != runs:
             out.append((s["name"], f"{SUMMARY} rows ({len(rows)}) are not the archived runs ({len(runs)})"))
-        for _, row in df.iterrows():
+        for _, row in df[df["run_dir"].astype(str).isin(runs)].iterrows():
             rd = str(row["run_dir"])
-            if rd not in runs:
-                continue
             try:
                 rec, _ = load_json(inside(root, f"{s['path']}/{rd}/{METRICS}", "file"), limits.max_text)
             except Unsafe:
@@ -275,9 +273,11 @@ def tolerances(rtol: float | None = None, atol: float | None = None) -> dict:
 
 def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = None, exact: bool = False,
            rtol: float | None = None, atol: float | None = None, keep: Path | None = None,
-           limits: Limits | None = None, out=None, err=None) -> int:
+           limits: Limits | None = None, trust_code: bool = False, out=None, err=None) -> int:
     """Verify an archive (ZIP or unpacked folder). Prints the report; returns 0 if all matched,
-    1 on any mismatch or refusal, 2 for no such file, 128 + the signal when interrupted."""
+    1 on any mismatch or refusal, 2 for no such file, 128 + the signal when interrupted.
+    ``trust_code``: re-run runs whose loops come from outside wmr_exp, importing the archived
+    ``code/loops/`` (code from the archive: only for an archive you trust)."""
     out, err = out or sys.stdout, err or sys.stderr
     limits = limits or Limits()
     t0 = time.perf_counter()
@@ -292,7 +292,8 @@ def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = No
     try:
         with sigterm_raises():
             work = Path(tempfile.mkdtemp(prefix="wmr_exp_verify_"))
-            return _verify(path, work, sample, seed, jobs, exact, tolerances(rtol, atol), limits, keep, out, err, t0)
+            return _verify(path, work, sample, seed, jobs, exact, tolerances(rtol, atol), limits, keep, trust_code,
+                           out, err, t0)
     except KeyboardInterrupt as exc:
         signum = signal_number(exc)
         print(f"\nverify: interrupted ({signal.Signals(signum).name}); nothing was verified, "
@@ -304,7 +305,7 @@ def verify(path, sample: int | None = None, seed: int = 0, jobs: int | None = No
                 shutil.rmtree(work, ignore_errors=True)
 
 
-def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, t0) -> int:
+def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code, out, err, t0) -> int:
     say = lambda msg: print(msg, file=err, flush=True)  # noqa: E731
     failures: list[str] = []
     container: list[str] = []
@@ -452,15 +453,10 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
             prov = None
         prov = prov if isinstance(prov, dict) else {}
         mode = run_mode(prov, archived_env, now_env, snap != now_hash)
-        claimed = prov.get("code_hash", run["code_hash"])
-        code_problem = ""
-        if snap is not None and claimed != snap:
-            code_problem = (f"made with code hash {shown(claimed, 80)[:16] or '?'} (its {PROVENANCE}), but the archived "
-                            f"source hashes to {snap[:16]} here: the archive does not hold this run's code")
         tasks.append({"root": str(root), "run": run, "out": str(out_root),
                       "exact": exact or not mode, "tolerances": tol, "mode": mode,
-                      "run_code_hash": snap or "", "code_problem": code_problem,
-                      "conf_dir": "code/src/conf", "limits": asdict(limits),
+                      "run_code_hash": snap or "", "claimed_code_hash": str(prov.get("code_hash", run["code_hash"])),
+                      "trust_code": trust_code, "conf_dir": "code/src/conf", "limits": asdict(limits),
                       "bad": sorted(f for f in bad_files if f.startswith(run["path"] + "/"))})
     print("", file=out)
     what = f"{len(tasks)} of {len(runs)} runs (sample, seed {seed})" if len(tasks) < len(runs) else f"all {len(runs)} runs"
@@ -476,8 +472,7 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, out, err, 
                            _fmt_diff(row["max_diff"]) + (f" ({shown(row['column'], 20)})"
                                                          if row.get("column") and row["max_diff"] else ""),
                            mode])
-        problems = ([f"file {f}: {bad_files[f]}" for f in files_bad]
-                    + ([task["code_problem"]] if task["code_problem"] else []) + row["problems"]
+        problems = ([f"file {f}: {bad_files[f]}" for f in files_bad] + row["problems"]
                     + ([row["error"]] if row.get("error") else []))
         if problems:
             notes.append((run["path"], problems))

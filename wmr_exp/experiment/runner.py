@@ -19,10 +19,11 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from .compose import compose_plain
-from .config import RunConfig, validate
+from .config import RunConfig, loop_compile_error, validate
 from ..core.metrics import METRIC_NAMES
+from ..core.engine_build import LoopCompileError
 from ..core.simulate import SimResult, simulate
-from .identity import code_hash, run_id
+from .identity import external_loop_provenance, run_code_hash, run_id
 from ..names import CONFIG, ERROR, FAILED, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
 from .io.run_files import (atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
@@ -49,9 +50,13 @@ class RunResult:
 
 
 def execute(cfg: dict) -> tuple[RunConfig, SimResult]:
-    """Validate then simulate a composed config (plain dict)."""
+    """Validate then simulate a composed config (plain dict); ConfigError for any mistake,
+    a loop Numba cannot compile included."""
     run_cfg, traj = validate(cfg)
-    return run_cfg, simulate(run_cfg, traj)
+    try:
+        return run_cfg, simulate(run_cfg, traj)
+    except LoopCompileError as exc:
+        raise loop_compile_error(exc) from None
 
 
 def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: str = "") -> dict:
@@ -75,7 +80,8 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
         atomic_write_bytes(hydra_dir / "overrides.yaml", yaml.safe_dump(list(overrides)).encode())
     rid = rid or run_id(cfg)
     atomic_write_bytes(out_dir / CONFIG, cfg_yaml.encode())
-    prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": code_hash()}
+    prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": run_code_hash(cfg)}
+    prov.update(external_loop_provenance(cfg))
     write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
     if run_cfg.output.mcap:
         from .io.mcap_writer import write_run_mcap

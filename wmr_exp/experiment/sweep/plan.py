@@ -114,15 +114,18 @@ def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
 
 
 def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None,
-               tolerate_interpolation: bool = False) -> None:
+               tolerate_interpolation: bool = False, compile_loops: bool = False) -> None:
     """Compose and validate each job's config (jobs that differ only in keys that do not
     change a run, once); raise ConfigError naming the first mistake.
 
     ``hydra_overrides`` (the multirun's ``hydra.overrides.hydra``) go first, as Hydra's
     launchers compose a job, so that the compositions made here are the ones the jobs reuse.
     ``tolerate_interpolation``: a job whose interpolation cannot be resolved here is left to
-    run (it may resolve where the job runs; if not, that run is recorded as failed)."""
+    run (it may resolve where the job runs; if not, that run is recorded as failed).
+    ``compile_loops``: compile (or load) each job's engine too, so that a loop Numba cannot
+    compile stops the command before any run."""
     from ..compose import InterpolationError
+    from ..config import compile_check
 
     parse = parse or Parsed()
     seen = set()
@@ -131,10 +134,13 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
         if values not in seen:
             seen.add(values)
             try:
-                validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
+                run_cfg, _ = validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
             except InterpolationError:
                 if not tolerate_interpolation:
                     raise
+                continue
+            if compile_loops:
+                compile_check(run_cfg)
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
@@ -147,8 +153,9 @@ def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[
 
 
 def job_config_overrides(job: list[str]) -> list[str]:
-    """A job's overrides without the hydra.* ones, which do not change its config."""
-    return [o for o in job if not o.lstrip("+~").startswith("hydra")]
+    """A job's overrides without the hydra.* ones, which do not change its config, but for
+    hydra.searchpath, which says where its config groups are found (e.g. a loop of one's own)."""
+    return [o for o in job if not o.lstrip("+~").startswith("hydra") or o.lstrip("+~").startswith("hydra.searchpath")]
 
 
 def override_dirname(parsed_task_overrides, exclude_keys, item_sep: str = ",", kv_sep: str = "=") -> str:
