@@ -4,7 +4,8 @@ The worked example ``examples/my_controller`` (a power-rate reaching law, Gao & 
 installed with pip into a folder of its own, like a user's package, and run through
 ``python -m wmr_exp`` from outside the repository: one run (checked against the closed-loop
 recursion of its surface and its finite reaching time), a multirun with the joblib launcher
-and its report, and an archive that re-runs where the package is not installed. A loop that
+and its report, and an archive that re-runs where the package is not installed (with
+--run-archived-code: --verify runs no code from an archive otherwise). A loop that
 Numba cannot compile, or a module that does not import, stops the command before any run
 with one line; an edit to the loop's source changes the run identity.
 """
@@ -109,8 +110,13 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
         version = json.loads(zf.read("code/version.json"))
     assert "code/loops/my_controller/power_rate.py" in names
     assert set(version["loops"]) == {"my_controller.power_rate"}
-    # where the package is not installed, the archive's copy of its source is re-run
-    check = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside)
+    # where the package is not installed, the archive's copy of its source is code from the
+    # archive: not run unless asked for (--run-archived-code), then re-run and matched
+    refused = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside)
+    assert refused.returncode == 1, refused.stdout[-3000:]
+    assert refused.stdout.count("is not a loop installed here: --verify runs no code an archive brings") == 2
+    check = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1", "--run-archived-code"],
+                   cwd=outside)
     assert check.returncode == 0, check.stdout[-3000:] + check.stderr[-2000:]
     assert "MISMATCH" not in check.stdout + check.stderr
 

@@ -1,15 +1,21 @@
 """``python -m wmr_exp [overrides]``: one run, or a multirun (``-m`` or ``+sweep=NAME``).
 
 Every job's config is validated before Hydra starts, so a user's mistake stops the
-command at once with one line naming the key, the value and what is allowed.
+command at once with one line naming the key, the value and what is allowed (exit 2).
+A job never raises: whatever goes wrong inside it (a failing simulation, a full disk, a
+folder that cannot be written, an interpolation that cannot be resolved) becomes that run's
+``failed`` record, or one line when not even that can be written, and the sweep goes on.
+SIGTERM and Ctrl-C stop the sweep and its workers and print the summary of what finished.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
+import signal
 import sys
 import time
-import traceback
 from pathlib import Path
 
 import hydra
@@ -17,43 +23,48 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .experiment.runner import execute, write_failed, write_run
-from .experiment.compose import CONF_DIR, compose_plain, to_plain
-from .experiment.config import ConfigError, compile_check, validate
+from .experiment.compose import CONF_DIR, compose_plain
+from .experiment.config import ConfigError, excerpt
 from .experiment.identity import run_id
-from .experiment.io.run_files import finished_record
-from .names import METRICS, SUMMARY, is_non_run_key
-from .experiment.sweep import progress
+from .experiment.job import hydra_files, one_line, outcome_line, plain_config, record_outcome, run_job, sweep_job
+from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
+from .experiment.io.run_files import finished_record, temp_path
+from .core.status import FAILED
+from .names import METRICS, SUMMARY
+from .experiment.sweep import journal
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import job_config_overrides, plan_jobs, sweep_params, validation_jobs
-
-PREVALIDATED = False  # True while Hydra runs a command whose jobs prevalidate() checked
+from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, hydra_overrides_of,
+                                    job_config_overrides, plan_jobs, validation_jobs)
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
+LAUNCHER_PID = journal.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
+
 
 
 def _overrides(argv: list[str]) -> list[str]:
     return [a for a in argv if not a.startswith("-") and "=" in a]
 
 
+def _is_multirun(argv: list[str], hcfg) -> bool:
+    return "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN
+
+
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     """Validate every job of this command and compile (or load) the engine of each pair of
     loops it uses, so the workers load it from the disk cache and a loop Numba cannot compile
     stops here; print the first error and return (2, None), else (0, (jobs, composed hydra
-    config))."""
+    config)). In a multirun, a job whose interpolation cannot be resolved here is left to run
+    (it may resolve where the job runs; if not, that run is recorded as failed); a single run
+    must resolve."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
-        jobs = validation_jobs(sweep_params(hcfg), overrides)
-        seen = set()
-        for job in jobs:
-            job_values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
-            if job_values in seen:
-                continue
-            seen.add(job_values)
-            run_cfg, _ = validate(compose_plain(job_config_overrides(job)))
-            compile_check(run_cfg)
+        multirun = _is_multirun(argv, hcfg)
+        if multirun:
+            check_job_folders(all_jobs, hcfg)
+        check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
+                   tolerate_interpolation=multirun, compile_loops=True)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -71,7 +82,11 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     done = {rec.get("run_id") for rec in records if rec}
     if len(done) < len(jobs):
         return None
-    if any(run_id(compose_plain(job_config_overrides(job))) not in done for job in jobs):
+    parse = Parsed()
+    try:
+        if any(run_id(compose_plain(job_config_overrides(job), parse)) not in done for job in jobs):
+            return None
+    except ConfigError:  # e.g. an interpolation only a job resolves: let the jobs decide
         return None
     name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
@@ -79,62 +94,78 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     return finish(sweep_dir, name, report, reused=len(jobs))
 
 
-def _finished(out_dir: Path, rid: str) -> str | None:
-    """Status of a complete earlier run with the same identity, else None."""
-    rec = finished_record(out_dir)
-    return rec["status"] if rec and rec.get("run_id") == rid else None
+def cannot_write(folder: Path) -> str:
+    """Why nothing can be written in ``folder`` (made if missing), or "" when a file can be."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = temp_path(folder / ".write-probe")  # unique: two commands may probe at once
+        with open(probe, "xb") as fh:
+            fh.write(b"wmr_exp\n")
+        probe.unlink()
+        return ""
+    except OSError as exc:
+        return f"{type(exc).__name__}: {one_line(exc, 160)}"
 
 
-@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
-def task(cfg: DictConfig) -> dict:
+def _log_to_file(line: str) -> None:
+    """Add ``line`` to the job's log file (Hydra's wmr_exp.log), not to the console again."""
+    record = logging.LogRecord(__name__, logging.INFO, __file__, 0, line, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            with contextlib.suppress(Exception):
+                handler.handle(record)
+
+
+def _die_with_launcher() -> None:
+    """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
+    launcher = os.environ.get(LAUNCHER_PID, "")
+    if launcher.isdigit():
+        die_with_parent(int(launcher))
+
+
+def _job(cfg: DictConfig) -> dict:
     """One Hydra job: simulate and write the run folder; never raise for a failed run.
 
     In a multirun a finished run with the same identity (config and code hash) is reused
-    unless ``cache.force=true``.
+    unless ``cache.force=true``. A single run prints one line (status, headline metrics, its
+    folder) and exits 1 when it failed.
     """
+    _die_with_launcher()
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
-    overrides = list(hc.overrides.task)
+    overrides = as_lines(hc.overrides.task)
     multirun = hc.mode == RunMode.MULTIRUN
-    data = to_plain(cfg)
-    if multirun and data.get("tune"):
-        return _trial(hc, out_dir, overrides, data)
-    rid = run_id(data)
     t0 = time.perf_counter()
-    status = None
-    if multirun and not data.get("cache", {}).get("force", False):
-        status = _finished(out_dir, rid)
-    reused = status is not None
-    if not reused:
-        try:
-            run_cfg, sim = execute(data)
-            write_run(out_dir, data, run_cfg, sim, overrides, time.perf_counter() - t0, rid)
-            status = sim.status
-        except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-            write_failed(out_dir, data, overrides, f"{type(exc).__name__}: {exc}", traceback.format_exc(),
-                         time.perf_counter() - t0, rid)
-            status = "failed"
+    sweep_dir = Path(hc.sweep.dir).resolve() if multirun else None
+    if sweep_dir is not None and not out_dir.resolve().is_relative_to(sweep_dir):
+        print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
+              file=sys.stderr, flush=True)
+        return {"status": FAILED, "reused": False}
+    data, error, trace = plain_config(cfg)
+    if multirun and not error and data.get("tune"):
+        return _trial(hc, out_dir, overrides, data, sweep_dir)
+    outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg), error=error, trace=trace)
     if multirun:
-        sweep_dir = Path(hc.sweep.dir).resolve()
-        name = os.path.relpath(out_dir.resolve(), sweep_dir)
-        try:
-            progress.record(sweep_dir, name, status, time.perf_counter() - t0, reused)
-        except OSError:
-            pass  # progress is a convenience; the run's files are what count
-    return {"status": status, "reused": reused}
+        record_outcome(sweep_dir, out_dir, outcome, overrides, time.perf_counter() - t0)
+    else:
+        line = outcome_line(outcome, out_dir, time.perf_counter() - t0)
+        print(line, file=sys.stderr if outcome.status == FAILED else sys.stdout, flush=True)
+        _log_to_file(line)
+        if outcome.status == FAILED:
+            raise SystemExit(1)
+    return {"status": outcome.status, "reused": outcome.reused}
 
 
-def _trial(hc, out_dir: Path, overrides: list[str], data: dict) -> float:
+def _trial(hc, out_dir: Path, overrides: list[str], data: dict, sweep_dir: Path) -> float:
     """One Optuna trial of a tuning study: its training runs, each its own run folder below
     ``out_dir``; the return value (the objective) goes to Hydra's Optuna sweeper."""
     from .experiment.tune.trial import run_trial
 
     t0 = time.perf_counter()
     value, rec = run_trial(out_dir, overrides, data, int(hc.job.num))
-    sweep_dir = Path(hc.sweep.dir).resolve()
     try:
-        progress.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
-                        time.perf_counter() - t0, rec["reused"] == rec["n_runs"])
+        journal.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
+                       time.perf_counter() - t0, rec["reused"] == rec["n_runs"])
     except OSError:
         pass
     return value
@@ -167,8 +198,35 @@ def prevalidate_tune(argv: list[str]) -> int:
     return 0
 
 
+# the wmr_exp launchers (hydra_plugins/wmr_exp_launcher) call this with the plain config they
+# composed, instead of building a DictConfig and Hydra's job context for every run
+_job.plain_job = sweep_job
+task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)
+
+
+def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
+    """The line that ends an interrupted command: what finished and where; 128 + the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a second signal ends at once, without a traceback
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signum = signal_number(exc)
+    what = signal.Signals(signum).name
+    if not multirun or hcfg is None:
+        print(f"wmr_exp: interrupted ({what}); nothing of this run was kept", file=sys.stderr, flush=True)
+        return 128 + signum
+    from .experiment.sweep.collect import collect, summary_line
+
+    sweep_dir = Path(str(hcfg.hydra.sweep.dir))
+    name, _ = sweep_settings(hcfg, sweep_dir)
+    try:
+        df = collect(sweep_dir)
+        done = f"{summary_line(df, name)} finished -> {sweep_dir / SUMMARY}"
+    except Exception as err:  # noqa: BLE001 - nothing finished yet, or the folder cannot be written
+        done = f"no summary ({type(err).__name__}: {one_line(err, 120)})"
+    print(f"wmr_exp: interrupted ({what}): {done}; re-run the same command to resume", flush=True)
+    return 128 + signum
+
+
 def main(argv: list[str] | None = None) -> int:
-    global PREVALIDATED
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
     from .experiment.tune.study import ALL, tune_choice, with_sweeper
@@ -180,25 +238,37 @@ def main(argv: list[str] | None = None) -> int:
         argv = with_sweeper(argv)
         if checked and prevalidate_tune(argv):
             return 2
-        checked = False  # the Optuna sweeper has no batch check to skip
-    if checked:
-        code, plan = prevalidate(argv)
-        if code:
-            return code
-        jobs, hcfg = plan
-        if "-m" in argv or "--multirun" in argv or hcfg.hydra.mode == RunMode.MULTIRUN:
-            code = reuse_finished_sweep(jobs, hcfg)
-            if code is not None:
-                return code
-    sys.argv = [sys.argv[0], *argv]
-    PREVALIDATED = checked  # the sweeper (hydra_plugins.wmr_exp_sweeper) then skips its own check
+        checked = False  # a study's jobs are Optuna's trials: validate_study has checked them
+    hcfg, multirun = None, "-m" in argv or "--multirun" in argv
     try:
-        task()
-    except ValueError as exc:
-        if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
-            raise
-        print(f"wmr_exp: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        PREVALIDATED = False
+        with sigterm_raises():
+            if checked:
+                code, plan = prevalidate(argv)
+                if code:
+                    return code
+                jobs, hcfg = plan
+                multirun = _is_multirun(argv, hcfg)
+                try:
+                    target = Path(str(hcfg.hydra.sweep.dir)) if multirun else Path(str(hcfg.hydra.run.dir)).parent
+                except Exception:  # noqa: BLE001 - a folder only Hydra can resolve: Hydra will say
+                    target = None
+                why = cannot_write(target) if target is not None else ""
+                if why:  # nothing can be written at all: one line, nothing started
+                    print(f"wmr_exp: cannot write in {target} ({why}): nothing was run", file=sys.stderr)
+                    return 1
+                if multirun:
+                    code = reuse_finished_sweep(jobs, hcfg)
+                    if code is not None:
+                        return code
+            sys.argv = [sys.argv[0], *argv]
+            os.environ[LAUNCHER_PID] = str(os.getpid())
+            try:
+                task()
+            except ValueError as exc:
+                if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
+                    raise
+                print(f"wmr_exp: {exc}", file=sys.stderr)
+                return 2
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc, hcfg, multirun)
     return 0

@@ -8,7 +8,6 @@
 # every sample; re-run one run with output.mcap=true to view it in Foxglove).
 defaults:
   - override /scenario: drawn
-  - override /hydra/launcher: joblib
 sweep:
   name: disturbance
   report: true

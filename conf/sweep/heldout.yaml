@@ -3,7 +3,6 @@
 # held-out seeds 0-9: the tuned presets on new draws of the distribution they were tuned on.
 # Use with controllers=tuned (each preset beside its tuned version).
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: heldout
   report: true

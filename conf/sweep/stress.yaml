@@ -4,7 +4,6 @@
 # default, until each controller breaks; the paper's 20 s on the circle, one fixed instance
 # per rung (deterministic: one seed).
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: stress
   report: true

@@ -2,7 +2,6 @@
 # Sensitivity to the control period: dt = 2, 1, 0.5, 0.2 ms on the paper's setup over 60 s
 # (when plain adaptation diverges, and how much the sign terms chatter, against dt).
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: timestep
   report: true

@@ -1,7 +1,5 @@
 # @package _global_
 # Every controller preset on every trajectory (the CSV one uses the shipped waypoints).
-defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: trajectory
   report: true

@@ -3,7 +3,6 @@
 # both), r within +-5 %, drawn per seed; 5 controllers x 3 levels x 5 seeds.
 defaults:
   - override /disturbance: param_mismatch
-  - override /hydra/launcher: joblib
 sweep:
   name: uncertainty
   report: true

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import functools
 import re
 from pathlib import Path
@@ -16,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ..names import non_run_override_keys
-from .config import ConfigError
+from .config import ConfigError, shorten
 from ..core.controllers.registry import all_loops, available, is_builtin
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
@@ -33,6 +32,18 @@ if not OmegaConf.has_resolver("wmr_with_tuned"):
 if not OmegaConf.has_resolver("wmr_loops"):
     # conf/sweep/factorial.yaml: every registered outer or inner loop
     OmegaConf.register_new_resolver("wmr_loops", lambda part: ",".join(available(str(part))))
+
+
+def _adhoc_sweep_name(task) -> str:
+    from .sweep.plan import adhoc_sweep_name
+
+    return adhoc_sweep_name(task)
+
+
+if not OmegaConf.has_resolver("wmr_sweep_name"):
+    # ${wmr_sweep_name:${hydra.overrides.task}}: the default sweep folder's name, from the overrides
+    # (cached under the argument's text, so a job, whose own overrides differ, gets the launcher's)
+    OmegaConf.register_new_resolver("wmr_sweep_name", _adhoc_sweep_name, use_cache=True)
 GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario", "metrics",
           "sweep", "tune", "controllers")
 
@@ -63,7 +74,7 @@ def group_options(group: str) -> list[str]:
     return sorted(set(loader.get_group_options(group)))
 
 
-def _explain(exc: Exception, overrides: list[str]) -> ConfigError:
+def explain(exc: Exception, overrides: list[str]) -> ConfigError:
     """Turn a Hydra/OmegaConf composition error into one ConfigError line."""
     msg = str(exc)
     m = re.search(r"Could not find '([^']+)'", msg) or re.search(r"Could not load '([^']+)'", msg)
@@ -130,7 +141,7 @@ def compose_config(overrides=(), return_hydra_config: bool = False) -> DictConfi
     try:
         return _compose(overrides, return_hydra_config)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise _explain(exc, overrides) from None
+        raise explain(exc, overrides) from None
 
 
 def to_plain(cfg: DictConfig) -> dict:
@@ -141,80 +152,161 @@ def to_plain(cfg: DictConfig) -> dict:
 
 
 _PARSER = OverridesParser.create()
+GRAMMAR = "https://hydra.cc/docs/advanced/override_grammar/basic/"
 
 
-def _is_group(key: str) -> bool:
-    return "/" in key or key.startswith("hydra") or (CONF_DIR / key).is_dir()
+class InterpolationError(ConfigError):
+    """A ``${...}`` in an override value that cannot be resolved here (in a sweep it may resolve in
+    the job's own environment; if not, that run is recorded as failed)."""
 
 
-@functools.lru_cache(maxsize=64)
-def _compose_groups(group_overrides: tuple) -> dict:
-    return to_plain(compose_config(list(group_overrides)))
-
-
-def _walk(data: dict, key: str, create: bool):
-    parts = key.split(".")
-    node = data
-    for i, p in enumerate(parts[:-1]):
-        if not isinstance(node, dict) or p not in node:
-            if create and isinstance(node, dict):
-                node[p] = {}
-            else:
-                return None, parts[:i + 1]
-        node = node[p]
-    return node, parts
-
-
-def _keys_of(data: dict, path: list) -> str:
-    node = data
-    for p in path:
-        node = node.get(p) if isinstance(node, dict) else None
-    if isinstance(node, dict):
-        return ", ".join(map(str, node)) or "(none)"
-    return "(not a mapping)"
-
-
-def compose_plain(overrides=()) -> dict:
-    """Compose to a plain dict, fast: group choices are composed by Hydra once and cached,
-    then value overrides (key=v, +key=v, ++key=v, ~key) are applied as Hydra would."""
+def parse_overrides(overrides) -> list:
+    """Hydra's parse of command-line overrides; a line it cannot parse is one ConfigError."""
     overrides = list(overrides)
     try:
-        parsed = _PARSER.parse_overrides(overrides)
-    except HydraException as exc:
-        raise ConfigError("overrides", " ".join(overrides), str(exc).splitlines()[0]) from None
-    groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group))
-    data = copy.deepcopy(_compose_groups(groups))
+        return _PARSER.parse_overrides(overrides)
+    except HydraException:
+        pass
+    for line in overrides:
+        try:
+            _PARSER.parse_overrides([line])
+        except HydraException as exc:
+            key, sep, value = line.partition("=")
+            first = str(exc).split("See https://")[0].split("\n")[0]
+            raise ConfigError(key if sep else line, value if sep else None,
+                              f"cannot parse this override ({shorten(first, 120)}); quote a value with other "
+                              f"characters, e.g. {shorten(key, 40) if sep else 'key'}='...' (see {GRAMMAR})") from None
+    raise ConfigError("overrides", " ".join(overrides), f"cannot parse these overrides together (see {GRAMMAR})")
+
+
+@functools.lru_cache(maxsize=1)
+def group_names() -> frozenset[str]:
+    """Every config group Hydra knows for conf/ (its own and its plugins' included)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance()
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
+    return all_groups(loader)
+
+
+def all_groups(loader) -> frozenset[str]:
+    """Every config group of a Hydra ``ConfigLoader`` (its public ``list_groups``), recursively."""
+    found, todo = set(), [""]
+    while todo:
+        parent = todo.pop()
+        for name in loader.list_groups(parent):
+            path = f"{parent}/{name}" if parent else name
+            if path not in found:
+                found.add(path)
+                todo.append(path)
+    return frozenset(found)
+
+
+def is_untyped(cfg) -> bool:
+    """Whether no node of ``cfg`` carries a structured-config type (then plain containers
+    behave as the DictConfig does under value overrides)."""
+    from typing import Any
+
+    from omegaconf import ListConfig
+
+    if isinstance(cfg, DictConfig):
+        if cfg._metadata.object_type not in (None, dict) or cfg._metadata.element_type is not Any:
+            return False
+        return all(is_untyped(cfg._get_node(k)) for k in cfg.keys())
+    if isinstance(cfg, ListConfig):
+        return cfg._metadata.element_type is Any and all(is_untyped(cfg._get_node(i)) for i in range(len(cfg)))
+    from omegaconf import AnyNode
+
+    return isinstance(cfg, AnyNode)
+
+
+@functools.lru_cache(maxsize=256)
+def compose_step(config_step: tuple) -> DictConfig:
+    """conf/ composed by Hydra with config-step overrides (group choices, hydra.*), hydra node
+    included. Cached: a multirun needs each combination of group choices once, whether for
+    the up-front check or for its jobs (the wmr_exp launcher's workers fork after the check).
+    Treat the result as read-only."""
+    return compose_config(list(config_step), return_hydra_config=True)
+
+
+def config_search_path() -> list[tuple]:
+    """(provider, path) of each config source :func:`compose_step` composes from."""
+    from hydra._internal.utils import create_config_search_path
+
+    return [(e.provider, e.path) for e in create_config_search_path(str(CONF_DIR)).get_path()]
+
+
+@functools.lru_cache(maxsize=256)
+def _task_base(config_step: tuple) -> dict | None:
+    """The unresolved task config of :func:`compose_step` as plain containers (None when a
+    node is typed)."""
+    cfg = compose_step(config_step)
+    task = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])
+    return OmegaConf.to_container(task, resolve=False) if is_untyped(task) else None
+
+
+def compose_plain(overrides=(), parse=None) -> dict:
+    """The resolved config of ``overrides`` as a plain dict, as Hydra composes it, fast.
+
+    Hydra composes each combination of group choices once (cached); the value overrides are
+    applied as Hydra applies them (:mod:`.overrides`), falling back to Hydra's full
+    composition where that could differ; then the interpolations are resolved
+    (:func:`resolve_values`). Raises ConfigError on any mistake. ``parse`` (a callable from
+    lines to Hydra overrides, e.g. a memo) replaces Hydra's parser."""
+    from .overrides import apply_values, copy_tree, is_config_step
+
+    overrides = list(overrides)
+    try:
+        parsed = parse(overrides) if parse is not None else parse_overrides(overrides)
+    except HydraException:
+        parsed = parse_overrides(overrides)  # one ConfigError naming the line
     for o in parsed:
-        key = o.key_or_group
-        if _is_group(key):
-            continue
         if o.is_sweep_override():
-            raise ConfigError(key, o.input_line.split("=", 1)[-1], "a sweep; run() takes one value per key (sweep with -m)")
-        node, parts = _walk(data, key, create=o.is_add() or o.is_force_add())
-        leaf = parts[-1]
-        parent = ".".join(parts[:-1])
-        hint = "; select parts with disturbance=NAME or 'disturbance=[a,b]'" if key.startswith("disturbance.") else ""
-        if node is None or not isinstance(node, dict):
-            where = ".".join(parts[:-1])
-            raise ConfigError(key, o.value(), f"no such key; allowed keys in {where or 'the config'}: "
-                                                          f"{_keys_of(data, parts[:-1])}{hint}")
-        if o.is_delete():
-            if leaf not in node:
-                raise ConfigError(key, None, f"cannot delete: no such key; allowed keys: {', '.join(node)}")
-            del node[leaf]
-        elif o.is_force_add():
-            node[leaf] = o.value()
-        elif o.is_add():
-            if leaf in node:
-                raise ConfigError(key, o.value(), "already set; override it without '+' (or force with '++')")
-            node[leaf] = o.value()
-        else:
-            if leaf not in node:
-                raise ConfigError(key, o.value(), f"unknown key; allowed keys in {parent or 'the config'}: "
-                                                  f"{', '.join(map(str, node)) or '(none)'}{hint} (add a new one with '+')")
-            node[leaf] = o.value()
+            raise ConfigError(o.key_or_group, o.input_line.split("=", 1)[-1],
+                              "a sweep; run() takes one value per key (sweep with -m)")
+    groups = group_names()
+    step = tuple(o.input_line for o in parsed if is_config_step(o, groups))
+    base = _task_base(step)
+    data = None
+    if base is not None:
+        data = apply_values(copy_tree(base), [o for o in parsed if not is_config_step(o, groups)])
+    if data is None:  # the plain step could differ from Hydra's: Hydra composes the whole job
+        data = OmegaConf.to_container(compose_config(overrides), resolve=False)
     _check_missing(data, "")
-    return data
+    return resolve_values(data)
+
+
+def _strings(node, path=""):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _strings(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _strings(v, f"{path}[{i}]")
+    elif isinstance(node, str):
+        yield path, node
+
+
+def resolve_values(data: dict) -> dict:
+    """Resolve the ``${...}`` interpolations override values brought in, as the job will (a value
+    that Hydra alone can resolve, ``${hydra:...}``, is left to the job); InterpolationError names
+    the key of one that cannot be resolved."""
+    found = [(k, v) for k, v in _strings(data) if "${" in v]
+    if not found or any("hydra:" in v for _, v in found):
+        return data
+    try:
+        return OmegaConf.to_container(OmegaConf.create(data), resolve=True)
+    except OmegaConfBaseException as exc:
+        key = str(getattr(exc, "full_key", "") or found[0][0])
+        value = dict(found).get(key, found[0][1])
+        raise InterpolationError(key, value, f"cannot resolve this interpolation: {interpolation_reason(exc)}") from None
+
+
+def interpolation_reason(exc: Exception) -> str:
+    """OmegaConf's reason a ``${...}`` cannot be resolved, on one short line."""
+    return shorten(re.sub(r"^\w+ raised while resolving interpolation: ", "", str(exc).split("\n")[0]))
 
 
 def _check_missing(node, path):

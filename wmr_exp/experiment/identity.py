@@ -63,15 +63,17 @@ def external_loops(cfg: dict) -> list:
     return loops
 
 
-def run_code_hash(cfg: dict) -> str:
-    """The hash of the code a run of ``cfg`` runs: :func:`code_hash`, combined with the sources
-    of the loops from outside wmr_exp it selects (so an edit there counts too)."""
+def run_code_hash(cfg: dict, base: str | None = None) -> str:
+    """The hash of the code a run of ``cfg`` runs: :func:`code_hash` (or ``base``: an archive's
+    source, hashed by its verifier), combined with the sources of the loops from outside wmr_exp
+    it selects (so an edit there counts too)."""
     from ..core.controllers.registry import loop_source_hash
 
+    base = code_hash() if base is None else base
     loops = external_loops(cfg)
     if not loops:
-        return code_hash()
-    text = code_hash() + "".join(f"\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
+        return base
+    text = base + "".join(f"\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
