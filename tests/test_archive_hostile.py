@@ -219,6 +219,27 @@ def test_rerun_resolves_no_interpolation(archive, tmp_path, monkeypatch):
     assert SECRET not in out
 
 
+def test_rerun_runs_no_code_the_archive_brings(archive, tmp_path):
+    """A config naming a loop module, and that module shipped in code/loops/: never imported
+    (unless --run-archived-code), so its code does not run."""
+    marker = tmp_path / "ran"
+    root = _unpack(archive, tmp_path / "code")
+    (root / "code/loops").mkdir(parents=True)
+    (root / "code/loops/evil_loops.py").write_text(f"open({str(marker)!r}, 'w').write('pwned')\n")
+    for run in RUNS:
+        cfg_path = root / "sweeps/tiny" / run / "config.yaml"
+        cfg = yaml.safe_load(cfg_path.read_text())
+        cfg["controller"]["inner"]["module"] = "evil_loops"
+        cfg_path.write_text(yaml.safe_dump(cfg))
+    index = _index(root)
+    index["sizes"]["code/loops/evil_loops.py"] = 0
+    _set_index(root, index)
+    code, out = _verify(_reseal(root, tmp_path / "code.zip"))
+    assert code == 1
+    assert out.count("controller.inner.module = 'evil_loops' is not a loop installed here") == 2
+    assert not marker.exists()
+
+
 def test_archived_waypoints_are_read_from_the_archive(tmp_path):
     """An honest CSV run: its waypoint file travels in inputs/ and the re-run reads that copy."""
     d = tmp_path / "csv"
