@@ -32,7 +32,7 @@ def ls_slope(t, y) -> float:
     if t.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
         return math.nan
     tc = t - t.mean()
-    return float(np.dot(tc, y - y.mean()) / np.dot(tc, tc))
+    return float(np.sum(tc * (y - y.mean())) / np.sum(tc * tc))  # not np.dot: BLAS threads cost more than they save
 
 
 def xi_rates(t, xi, dt: float) -> tuple[float, ...]:
