@@ -15,9 +15,8 @@ import threading
 import time
 from pathlib import Path
 
-from ..core.status import STATUSES
-
-PROGRESS_FILE = ".progress.jsonl"
+from ...core.status import STATUSES
+from ...names import PROGRESS as PROGRESS_FILE
 
 
 def record(sweep_dir: Path, run: str, status: str, wall: float, reused: bool) -> None:

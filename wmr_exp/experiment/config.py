@@ -12,10 +12,10 @@ import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .core.controllers.params import INNER_PARAMS, OUTER_PARAMS
-from .core.disturbances import DISTURBANCES
-from .core.fields import choice, num, vector
-from .core.trajectories import TRAJECTORIES
+from ..core.controllers.params import INNER_PARAMS, OUTER_PARAMS
+from ..core.disturbances import DISTURBANCES
+from ..core.fields import choice, num, vector
+from ..core.trajectories import TRAJECTORIES
 
 
 class ConfigError(ValueError):
@@ -138,7 +138,7 @@ def _check_number(key, value, meta):
 
 def _check_ranges(cls, key, value) -> dict:
     """A part's ``ranges``: parameter -> [low, high], each end within the parameter's bounds."""
-    from .core.disturbances import drawable
+    from ..core.disturbances import drawable
 
     if value is None:
         return {}
