@@ -65,7 +65,8 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     and metrics.json last: its presence marks the run complete."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
+    # libyaml's emitter where PyYAML has it: the same text as safe_dump, ~3x faster
+    cfg_yaml = yaml.dump(cfg, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), sort_keys=False)
     hydra_dir = out_dir / HYDRA_DIR
     if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)
