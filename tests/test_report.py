@@ -381,7 +381,10 @@ def test_too_few_seeds_is_said_plainly(small):
         if c["table"].startswith("tests-"):  # no p-value anywhere; each cell says why
             assert c["data-p"] == "nan"
             n = int(c["data-n"])
-            assert (f"too few seeds (n = {n})" if n else "no pairs") in c["text"]
+            if n:
+                assert f"too few seeds (n = {n})" in c["text"]
+            else:  # n/a metric, or both diverged on every seed: ties, not a sample
+                assert "no pairs" in c["text"] or "all tied at ∞" in c["text"]
     assert "too few seeds" in pdf_text(small / "report.pdf").lower()
 
 

@@ -210,7 +210,7 @@ def _cell(cell) -> dict:
 
 def _test_cell(t, unit: str) -> dict:
     if t.n == 0:
-        text, sub = "no pairs", ""
+        text, sub = ("all tied at ∞" if t.n_tied else "no pairs"), ""
     elif t.n < MIN_PAIRS:
         text, sub = f"too few seeds (n = {t.n})", ""
     else:
@@ -229,6 +229,8 @@ def _test_cell(t, unit: str) -> dict:
     note = t.note
     if t.n_worst:
         note = (note + "; " if note else "") + f"{t.n_worst} pair(s) with one side diverged (counted as worst)"
+    if t.n_tied and t.n:
+        note = (note + "; " if note else "") + f"{t.n_tied} pair(s) both ∞, dropped as ties"
     return {"text": text, "sub": sub, "p": attr(t.p), "p_holm": attr(t.p_holm), "r": attr(t.r), "n": t.n,
             "delta": delta, "median_diff": attr(t.median_diff), "diff_lo": attr(t.lo), "diff_hi": attr(t.hi),
             "note": note, "significant": t.significant}

@@ -157,6 +157,7 @@ class Paired:
     n: int = 0              # pairs compared (both values known, not both diverged)
     n_nonzero: int = 0
     n_worst: int = 0        # pairs where one side diverged (worst value)
+    n_tied: int = 0         # pairs dropped because both are +inf
     p: float = math.nan
     p_holm: float = math.nan
     r: float = math.nan     # rank-biserial correlation of x - x_paper
@@ -176,10 +177,12 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     x, ref = x[~x.index.duplicated()], ref[~ref.index.duplicated()]  # one run per seed (scenarios ensure it)
     both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float).sort_index()
     both = both[both["x"].notna() & both["ref"].notna()]
-    both = both[~(np.isposinf(both["x"]) & np.isposinf(both["ref"]))]  # both diverged / never: a tie
-    out = Paired(n=len(both))
+    tied = np.isposinf(both["x"]) & np.isposinf(both["ref"])  # both diverged / never: a tie
+    both = both[~tied]
+    out = Paired(n=len(both), n_tied=int(tied.sum()))
     if out.n == 0:
-        out.note = "no seed with a value in both"
+        out.note = ("every pair is a tie at ∞ (both diverged or never)" if out.n_tied
+                    else "no seed with a value in both")
         return out
     with np.errstate(invalid="ignore"):
         d = (both["x"] - both["ref"]).to_numpy()
