@@ -34,9 +34,10 @@ class ScenarioJob:
     index: int
     name: str
     slug: str
-    candidates: list[tuple[str, list[tuple[str, int]]]]   # (controller, [(run_dir, seed), ...])
-    colors: dict[str, tuple]
-    print_png: bool = False   # PNG copies for the PDF (see figures.scenario_figures)
+    candidates: list[tuple[str, list[tuple]]]   # (controller, [(run_dir, seed, status, t_fail), ...])
+    look: object                                 # scenario_figs.Look: colours, dashes, surfaces
+    t_transient: float = 5.0
+    print_png: bool = False   # PNG copies for the PDF (see scenario_figs.scenario_figures)
 
 
 @dataclass
@@ -46,31 +47,37 @@ class ScenarioFigures:
     unreadable: list[str] = field(default_factory=list)    # run folders whose series could not be read
     missing: list[str] = field(default_factory=list)       # controllers with no readable series
     shown: dict[str, int] = field(default_factory=dict)    # controller -> seed shown
+    facts: dict[str, dict] = field(default_factory=dict)   # controller -> scenario_figs.run_facts
 
 
 def run_scenario_job(root: str, job: ScenarioJob) -> ScenarioFigures:
     from . import figures as F
+    from . import scenario_figs as S
     from .load import SeriesError, read_series
 
     out = ScenarioFigures()
-    series = {}
-    for controller, runs in job.candidates:
-        for run_dir, seed in runs[:SERIES_TRIES]:
+    runs = []
+    for controller, cands in job.candidates:
+        for run_dir, seed, status, t_fail in cands[:SERIES_TRIES]:
             try:
-                series[controller] = read_series(Path(root), run_dir)
-                out.shown[controller] = seed
-                break
+                series = read_series(Path(root), run_dir)
             except SeriesError as exc:
                 out.problems.append({"run_dir": run_dir, "file": exc.file, "reason": exc.reason})
                 out.unreadable.append(run_dir)
+                continue
+            run = S.Run(controller, seed, series, status, t_fail)
+            runs.append(run)
+            out.shown[controller] = seed
+            out.facts[controller] = S.run_facts(run, job.t_transient)
+            break
         else:
             out.missing.append(controller)
-    if series:
+    if runs:
         seeds = set(out.shown.values())
         where = (f"seed {next(iter(seeds))}" if len(seeds) == 1
                  else "seeds " + ", ".join(f"{c}: {s}" for c, s in out.shown.items()))
         with F.style():
-            out.figs = F.scenario_figures(job.name, series, job.colors, job.slug, where, print_png=job.print_png)
+            out.figs = S.scenario_figures(job.name, runs, job.look, job.slug, where, print_png=job.print_png)
     return out
 
 

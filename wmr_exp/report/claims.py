@@ -1,0 +1,316 @@
+"""The paper's claims, each with a verdict computed from this sweep's data.
+
+A verdict is ``reproduced``, ``not reproduced`` or ``not tested here``; every one comes with
+the number that decides it and the runs it was computed on. The criteria (module constants)
+are stated in the report's method section:
+
+* Theorem 1 (s reaches zero in finite time): every run of the paper's law keeps tracking and
+  has ``|s_1|, |s_2| <= tol_s`` on at least ``BAND_SHARE`` of the post-transient window
+  (``s_band_frac``): on a sampled law with a sign term s can only reach a band, not 0.
+* Theorem 2 / Fig. 4 (tracking errors converge to zero): every run keeps tracking and
+  ``conv_time`` is finite (``e_pos <= tol_pos`` and ``|theta_e| <= tol_theta`` held to the end),
+  on the scenarios without a disturbance when the sweep has any, else on all.
+* Fig. 5 (velocities track): on the drawn runs (one seed per scenario), ``|v_c - v|`` and
+  ``|omega_c - omega|`` stay within ``VEL_TOL`` after the transient.
+* Fig. 6 (the torques under the disturbance settle): on the drawn runs, the chattering envelope
+  in the last second is at most ``ENV_GROWTH`` times that just after the transient (+ ``ENV_FLOOR``).
+* Fig. 8 (ξ̂ reach a stable state in finite time) and Remark 2 (the dead zone stops their
+  drift): every run keeps tracking and each estimate changed by at most ``XI_STABLE`` of its
+  final value over the second half (``xi_i_rate · T/2``).
+* Robustness (abstract, section 6): in every scenario with a disturbance or uncertainty,
+  every run keeps tracking and converges as for Theorem 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .evidence import Evidence, fail_text, failures
+
+REPRODUCED, NOT_REPRODUCED, NOT_TESTED = "reproduced", "not reproduced", "not tested here"
+BAND_SHARE = 0.99
+VEL_TOL = 0.02       # m/s and rad/s
+ENV_GROWTH = 2.0
+ENV_FLOOR = 0.05     # N m
+XI_STABLE = 0.01
+XI_FLOOR = 1e-9      # an estimate below this counts as 0 (relative change undefined)
+SUBSCRIPT = {"0": "₀", "1": "₁", "2": "₂"}
+
+
+@dataclass
+class Claim:
+    key: str
+    source: str       # "Theorem 1", "Fig. 8"
+    statement: str    # the paper's claim, in short
+    test: str         # what is measured here, and the criterion
+    verdict: str
+    number: str       # the number that decides it
+    runs: str = ""    # which runs
+
+    @property
+    def css(self) -> str:
+        return {REPRODUCED: "yes", NOT_REPRODUCED: "no"}.get(self.verdict, "untested")
+
+
+def _fmt(x, d=3):
+    from .content import fmt
+
+    return fmt(x, d)
+
+
+def _runs_text(rows: pd.DataFrame) -> str:
+    ctrls = list(dict.fromkeys(rows["controller_label"]))
+    n_s = rows["scenario"].nunique()
+    return f"{', '.join(ctrls)}: {len(rows)} run(s) in {n_s} scenario(s)"
+
+
+def _no_law(ev: Evidence, law: str) -> str:
+    what = {"paper": "the paper's law (15) + (23) with adaptation (22)",
+            "deadzone": "(15) + (23) with the dead-zone adaptation (31)–(33)"}[law]
+    return f"no controller in this sweep runs {what}"
+
+
+def _missing(col: str) -> str:
+    return f"this sweep's metrics.parquet has no {col} (SPEC §6.1)"
+
+
+def _unit(col: str) -> str:
+    from .figures import metric_units
+
+    return metric_units().get(col, "")
+
+
+def _horizon(ev: Evidence, rows: pd.DataFrame) -> str:
+    hs = sorted({ev.horizon.get(s, math.nan) for s in rows["scenario"].unique()})
+    hs = [h for h in hs if math.isfinite(h)]
+    return " / ".join(f"{_fmt(h)} s" for h in hs) if hs else "?"
+
+
+# --------------------------------------------------------------------------- the claims
+def theorem1(ev: Evidence) -> Claim:
+    c = Claim("thm1", "Theorem 1", "with (22) and (23), the sliding variable s reaches zero in finite time, "
+              "despite uncertainties and disturbances",
+              f"|s₁|, |s₂| ≤ {_fmt(ev.tol_s)} on ≥ {BAND_SHARE:.0%} of t ≥ {_fmt(ev.t_transient)} s "
+              f"(s_band_frac) in every run, none diverged or lost", NOT_TESTED, "")
+    ctrls = ev.laws["paper"]
+    if not ctrls:
+        c.number = _no_law(ev, "paper")
+        return c
+    rows = ev.rows(ctrls)
+    f = failures(rows)
+    ok = rows[rows["status"] == "ok"]
+    if not ev.has("s_band_frac") and not f["bad"]:
+        c.number = _missing("s_band_frac")
+        return c
+    c.runs = _runs_text(rows)
+    band = pd.to_numeric(ok.get("s_band_frac", pd.Series(dtype=float)), errors="coerce").dropna()
+    parts = []
+    if len(band):
+        parts.append(f"in the band on {band.min():.1%}–{band.max():.1%} of the window "
+                     f"({int((band >= BAND_SHARE).sum())} of {len(band)} finished runs ≥ {BAND_SHARE:.0%})")
+        s1 = pd.to_numeric(ok.get("s1_max_post"), errors="coerce").max() if "s1_max_post" in ok else math.nan
+        s2 = pd.to_numeric(ok.get("s2_max_post"), errors="coerce").max() if "s2_max_post" in ok else math.nan
+        if math.isfinite(s1) and math.isfinite(s2):
+            parts.append(f"max |s₁| = {_fmt(s1)} {_unit('s1_max_post')}, max |s₂| = {_fmt(s2)} {_unit('s2_max_post')}")
+    if f["bad"]:
+        parts.append(fail_text(f))
+    c.number = "; ".join(parts)
+    c.verdict = REPRODUCED if not f["bad"] and len(band) and (band >= BAND_SHARE).all() else NOT_REPRODUCED
+    return c
+
+
+def theorem2(ev: Evidence) -> Claim:
+    undisturbed = [s for s in ev.sweep.scenarios if not ev.disturbed.get(s, True)]
+    where = "the undisturbed scenario(s)" if undisturbed else "every scenario (none is undisturbed)"
+    c = Claim("thm2", "Theorem 2, Figs. 3–4", "the tracking errors x_e, y_e, θ_e converge to zero",
+              f"conv_time finite (e_pos ≤ {_fmt(ev.tol_pos)} m and |θ_e| ≤ {_fmt(ev.tol_theta)} rad held to the "
+              f"end) in every run on {where}, none diverged or lost", NOT_TESTED, "")
+    ctrls = ev.laws["paper"]
+    if not ctrls:
+        c.number = _no_law(ev, "paper")
+        return c
+    rows = ev.rows(ctrls, undisturbed or None)
+    f = failures(rows)
+    ok = rows[rows["status"] == "ok"]
+    conv = pd.to_numeric(ok["conv_time"], errors="coerce")
+    c.runs = _runs_text(rows)
+    n_conv = int(np.isfinite(conv).sum())
+    parts = [f"converged in {n_conv} of {len(rows)} runs"
+             + (f" by t = {_fmt(conv[np.isfinite(conv)].max())} s" if n_conv else "")]
+    if "ss_err_pos" in ok and len(ok):
+        parts.append(f"s.s. error ≤ {_fmt(pd.to_numeric(ok['ss_err_pos'], errors='coerce').max())} m")
+    if f["bad"]:
+        parts.append(fail_text(f))
+    parts.append(f"horizon {_horizon(ev, rows)}")
+    c.number = "; ".join(parts)
+    c.verdict = REPRODUCED if len(rows) and n_conv == len(rows) else NOT_REPRODUCED
+    return c
+
+
+def _drawn(ev: Evidence, ctrls, scenarios=None) -> list[tuple[str, str, dict]]:
+    return [(s, c, f) for (s, c), f in ev.facts.items() if c in ctrls and (scenarios is None or s in scenarios)]
+
+
+def fig5(ev: Evidence) -> Claim:
+    c = Claim("fig5", "Fig. 5", "the linear and angular velocities track the commanded ones",
+              f"|v_c − v| ≤ {_fmt(VEL_TOL)} m/s and |ω_c − ω| ≤ {_fmt(VEL_TOL)} rad/s for t ≥ "
+              f"{_fmt(ev.t_transient)} s on the drawn runs (one seed per scenario), none diverged or lost",
+              NOT_TESTED, "")
+    ctrls = ev.laws["paper"]
+    if not ctrls:
+        c.number = _no_law(ev, "paper")
+        return c
+    drawn = _drawn(ev, ctrls)
+    if not drawn:
+        c.number = "no series of the paper's law was drawn (or readable)"
+        return c
+    v = [f.get("v_err_post", math.nan) for _, _, f in drawn if f["status"] == "ok"]
+    w = [f.get("omega_err_post", math.nan) for _, _, f in drawn if f["status"] == "ok"]
+    bad = [(s, f["status"]) for s, _, f in drawn if f["status"] != "ok"]
+    c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
+    parts = []
+    if v:
+        parts.append(f"max |v_c − v| = {_fmt(np.nanmax(v))} m/s, max |ω_c − ω| = {_fmt(np.nanmax(w))} rad/s")
+    if bad:
+        parts.append(f"{len(bad)} of {len(drawn)} drawn runs " + ", ".join(sorted({b for _, b in bad})))
+    c.number = "; ".join(parts)
+    good = v and not bad and np.nanmax(v) <= VEL_TOL and np.nanmax(w) <= VEL_TOL
+    c.verdict = REPRODUCED if good else NOT_REPRODUCED
+    return c
+
+
+def fig6(ev: Evidence) -> Claim:
+    disturbed = [s for s in ev.sweep.scenarios if ev.disturbed.get(s, False)]
+    c = Claim("fig6", "Fig. 6", "the torques of (23) under the disturbance settle (no growing chattering)",
+              f"chattering envelope in the last second ≤ {_fmt(ENV_GROWTH)}× that in the first second after "
+              f"{_fmt(ev.t_transient)} s (+{_fmt(ENV_FLOOR)} N·m) on the drawn runs with a disturbance",
+              NOT_TESTED, "")
+    ctrls = ev.laws["paper"]
+    if not ctrls:
+        c.number = _no_law(ev, "paper")
+        return c
+    if not disturbed:
+        c.number = "no scenario of this sweep has a disturbance"
+        return c
+    drawn = [d for d in _drawn(ev, ctrls, disturbed) if "tau_env_first" in d[2]]
+    if not drawn:
+        c.number = "no series of the paper's law under a disturbance was drawn (or readable)"
+        return c
+    c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
+    grow = [(s, f) for s, _, f in drawn if f["status"] != "ok"
+            or f["tau_env_last"] > ENV_GROWTH * f["tau_env_first"] + ENV_FLOOR]
+    worst = max(drawn, key=lambda d: d[2]["tau_env_last"] - d[2]["tau_env_first"])
+    s, _, f = worst
+    c.number = (f"envelope ±{_fmt(f['tau_env_first'], 2)} N·m after the transient → ±{_fmt(f['tau_env_last'], 2)} "
+                f"N·m at t = {_fmt(f['t_end'])} s ({s}" + (f", {f['status']}" if f["status"] != "ok" else "") + ")"
+                + (f"; grows in {len(grow)} of {len(drawn)} drawn runs" if grow else ""))
+    c.verdict = NOT_REPRODUCED if grow else REPRODUCED
+    return c
+
+
+def _xi_growth(ev: Evidence, rows: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Per finished run and estimate: the rate and the relative change over the second half."""
+    ok = rows[rows["status"] == "ok"]
+    out, used = {}, []
+    for i in ("0", "1", "2"):
+        rate, final = f"xi_{i}_rate", f"xi_{i}_final"
+        if rate not in ok or final not in ok:
+            continue
+        r = pd.to_numeric(ok[rate], errors="coerce")
+        v = pd.to_numeric(ok[final], errors="coerce").abs()
+        half = ok["scenario"].map(ev.horizon).astype(float) / 2
+        rel = (r.abs() * half) / v.where(v > XI_FLOOR)
+        rel = rel.where(~((v <= XI_FLOOR) & (r.abs() * half <= XI_FLOOR)), 0.0)  # stays at 0: stable
+        out[f"rate{i}"], out[f"rel{i}"] = r, rel
+        used.append(i)
+    return pd.DataFrame(out, index=ok.index), used
+
+
+def _xi_claim(ev: Evidence, c: Claim, law: str) -> Claim:
+    ctrls = ev.laws[law]
+    if not ctrls:
+        c.number = _no_law(ev, law)
+        return c
+    rows = ev.rows(ctrls)
+    f = failures(rows)
+    g, used = _xi_growth(ev, rows)
+    if not used and not f["bad"]:
+        c.number = _missing("xi_0_rate, xi_1_rate, xi_2_rate")
+        return c
+    c.runs = _runs_text(rows)
+    parts = []
+    stable = True
+    if used and len(g):
+        rel = g[[f"rel{i}" for i in used]]
+        worst = max(used, key=lambda i: np.nanmedian(g[f"rel{i}"].to_numpy(dtype=float)))
+        r = g[f"rate{worst}"].to_numpy(dtype=float)
+        med, top = float(np.nanmedian(r)), float(np.nanmax(np.abs(r)))
+        rising = bool(np.nanmedian(g[f"rel{worst}"]) > XI_STABLE)
+        unstable = int((rel.max(axis=1).fillna(np.inf) > XI_STABLE).sum())
+        stable = unstable == 0
+        word = ("still rising" if med > 0 else "still falling") if rising else "settled:"
+        parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {_fmt(med)} {_unit(f'xi_{worst}_rate')} at "
+                     f"{_horizon(ev, rows)} (median over {len(r)} run(s), up to {_fmt(top)}); "
+                     f"{unstable} of {len(g)} finished run(s) changed by > {XI_STABLE:.0%} over the second half")
+    if f["bad"]:
+        parts.append(fail_text(f))
+    c.number = "; ".join(parts)
+    c.verdict = REPRODUCED if stable and not f["bad"] and used and len(g) else NOT_REPRODUCED
+    return c
+
+
+def fig8(ev: Evidence) -> Claim:
+    c = Claim("fig8", "Fig. 8", "the adaptive estimates ξ̂₀, ξ̂₁, ξ̂₂ reach a stable state in finite time",
+              f"each ξ̂_i changes by ≤ {XI_STABLE:.0%} of its final value over the second half (xi_i_rate · T/2) "
+              f"in every run, none diverged or lost", NOT_TESTED, "")
+    return _xi_claim(ev, c, "paper")
+
+
+def remark2(ev: Evidence) -> Claim:
+    c = Claim("remark2", "Remark 2, (31)–(33)", "the dead-zone adaptation stops ξ̂ from rising all the time",
+              f"as for Fig. 8, for the dead-zone variant (ι in the controller table)", NOT_TESTED, "")
+    return _xi_claim(ev, c, "deadzone")
+
+
+def robustness(ev: Evidence) -> Claim:
+    disturbed = [s for s in ev.sweep.scenarios if ev.disturbed.get(s, False)]
+    c = Claim("robust", "Abstract, section 6", "the controller is robust to external disturbances and parameter "
+              "uncertainties", "in every scenario with a disturbance or uncertainty, every run keeps tracking "
+              "and converges (as for Theorem 2)", NOT_TESTED, "")
+    ctrls = ev.laws["paper"]
+    if not ctrls:
+        c.number = _no_law(ev, "paper")
+        return c
+    if not disturbed:
+        c.number = "no scenario of this sweep has a disturbance or uncertainty"
+        return c
+    rows = ev.rows(ctrls, disturbed)
+    c.runs = _runs_text(rows)
+    bad = []
+    for s, g in rows.groupby("scenario", sort=False):
+        f = failures(g)
+        conv = pd.to_numeric(g["conv_time"], errors="coerce")
+        unconverged = int(((g["status"] == "ok") & ~np.isfinite(conv)).sum())
+        if f["bad"] or unconverged:
+            text = fail_text(f, of=False)
+            if unconverged:
+                text += ("; " if text else "") + f"not converged in {unconverged}"
+            bad.append(f"{s} ({text} of {f['n']})")
+    kept = len(disturbed) - len(bad)
+    c.number = f"kept tracking in {kept} of {len(disturbed)} disturbed scenario(s)"
+    if bad:
+        shown = bad[:3]
+        c.number += "; failed under " + "; ".join(shown) + (f"; and {len(bad) - 3} more" if len(bad) > 3 else "")
+    c.verdict = NOT_REPRODUCED if bad else REPRODUCED
+    return c
+
+
+CLAIMS = (theorem1, theorem2, fig5, fig6, fig8, remark2, robustness)
+
+
+def evaluate(ev: Evidence) -> list[Claim]:
+    return [f(ev) for f in CLAIMS]

@@ -1,0 +1,131 @@
+"""What the claims and findings are computed from: the sweep's table, which controllers
+implement which of the paper's laws, which scenarios are disturbed, the horizon, and the
+numbers measured on the drawn runs' series. Plain data, built once per report.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .load import Sweep, finite
+
+FAILED = ("diverged", "lost")   # statuses of a run that stopped tracking
+
+
+@dataclass
+class Evidence:
+    sweep: Sweep
+    laws: dict[str, list[str]]          # "paper": (15)+(23)+(22); "deadzone": (15)+(23)+(31)-(33); "frozen"
+    disturbed: dict[str, bool]          # scenario -> has any disturbance, uncertainty, noise or limit
+    horizon: dict[str, float]           # scenario -> sim.duration (s)
+    t_transient: float = 5.0
+    tol_s: float = 0.01
+    tol_pos: float = 0.02
+    tol_theta: float = 0.02
+    lost_pos: float = 0.5
+    facts: dict[tuple[str, str], dict] = field(default_factory=dict)  # (scenario, controller) -> run_facts
+    describe: dict[str, str] = field(default_factory=dict)             # scenario -> short parameter text
+
+    @property
+    def df(self) -> pd.DataFrame:
+        return self.sweep.df
+
+    def has(self, col: str) -> bool:
+        """The column exists and has a value in at least one run that finished."""
+        df = self.df
+        return col in df and df.loc[df["status"].isin(["ok", "lost"]), col].notna().any()
+
+    def rows(self, controllers, scenarios=None) -> pd.DataFrame:
+        df = self.df
+        sel = df["controller_label"].isin(controllers) & (df["status"] != "failed")
+        if scenarios is not None:
+            sel &= df["scenario"].isin(scenarios)
+        return df[sel]
+
+
+def t_fail(df: pd.DataFrame) -> pd.Series:
+    """When each run diverged or was lost (``t_diverge``; the older ``t_diverged``), inf otherwise."""
+    t = pd.Series(math.inf, index=df.index, dtype="float64")
+    for col in ("t_diverged", "t_diverge"):
+        if col in df:
+            v = pd.to_numeric(df[col], errors="coerce")
+            t = t.where(~np.isfinite(v), v)
+    bad = df["status"].isin(FAILED)
+    return t.where(bad, math.inf)
+
+
+def laws(configs: dict[str, dict]) -> dict[str, list[str]]:
+    """Controllers by which of the paper's laws they run (from their resolved configs)."""
+    out = {"paper": [], "deadzone": [], "frozen": []}
+    for c, cfg in configs.items():
+        ctrl = cfg.get("controller") or {}
+        outer, inner = ctrl.get("outer") or {}, ctrl.get("inner") or {}
+        if outer.get("kind") != "paper" or inner.get("kind") != "asmc":
+            continue
+        key = {"plain": "paper", "deadzone": "deadzone", "frozen": "frozen"}.get(str(inner.get("adaptation")))
+        if key:
+            out[key].append(c)
+    return out
+
+
+def is_disturbed(cfg: dict) -> bool:
+    """Any disturbance part, a parameter mismatch, measurement noise or a torque limit."""
+    d = cfg.get("disturbance")
+    return bool(d) and any(isinstance(v, dict) for v in d.values())
+
+
+def build(sweep: Sweep, controller_cfgs: dict[str, dict], scenario_cfgs: dict[str, dict],
+          describe: dict[str, str]) -> Evidence:
+    sweep.df["t_fail"] = t_fail(sweep.df)
+    any_cfg = next(iter(scenario_cfgs.values()), {})
+    sim = any_cfg.get("sim") or {}
+    met = any_cfg.get("metrics") or {}
+
+    def num(node, key, default):
+        v = node.get(key, default)
+        return float(v) if finite(v) else default
+
+    return Evidence(
+        sweep=sweep, laws=laws(controller_cfgs),
+        disturbed={s: is_disturbed(cfg) for s, cfg in scenario_cfgs.items()},
+        horizon={s: num(cfg.get("sim") or {}, "duration", math.nan) for s, cfg in scenario_cfgs.items()},
+        t_transient=num(met, "t_transient", 5.0), tol_s=num(sim, "tol_s", 0.01),
+        tol_pos=num(sim, "tol_pos", 0.02), tol_theta=num(sim, "tol_theta", 0.02),
+        lost_pos=num(met, "lost_pos", 0.5), describe=describe)
+
+
+# --------------------------------------------------------------------------- small summaries
+def failures(rows: pd.DataFrame) -> dict:
+    """Counts and times of the runs in ``rows`` that diverged or were lost."""
+    st = rows["status"]
+    out = {"n": len(rows), "ok": int((st == "ok").sum())}
+    for s in FAILED:
+        sel = rows[st == s]
+        t = sel["t_fail"].to_numpy(dtype=float) if "t_fail" in sel else np.array([])
+        t = t[np.isfinite(t)]
+        out[s] = len(sel)
+        out[f"{s}_t"] = (float(t.min()), float(np.median(t)), float(t.max())) if t.size else None
+        out[f"{s}_scenarios"] = list(dict.fromkeys(sel["scenario"]))
+    out["bad"] = out["diverged"] + out["lost"]
+    return out
+
+
+def fail_text(f: dict, of: bool = True) -> str:
+    """'diverged in 27 of 30 runs at t = 24.7–36.6 s; lost in 3'; '' when none failed."""
+    from .content import fmt
+
+    parts = []
+    for s in FAILED:
+        if not f[s]:
+            continue
+        text = f"{s} in {f[s]}" + (f" of {f['n']} runs" if of else "")
+        t = f[f"{s}_t"]
+        if t:
+            word = "at" if s == "diverged" else "from"
+            text += f" {word} t = {fmt(t[0], 3)} s" if t[0] == t[2] else f" {word} t = {fmt(t[0], 3)}–{fmt(t[2], 3)} s"
+        parts.append(text)
+    return "; ".join(parts)

@@ -1,0 +1,351 @@
+"""The per-scenario figures of the appendices: one representative run per controller.
+
+Rules every figure here follows (issue 11):
+
+* a run that diverged is drawn up to its divergence, one that was lost (finite but off the
+  track) in full; neither sets the axis limits (:func:`figures.fit`), and a cross marks the
+  last point of each inside the axes;
+* no panel of an identically zero signal (no d figure without a disturbance, no ξ̂ of a
+  controller without adaptation, no s of a controller without a surface);
+* every controller has its own colour *and* dash pattern, and curves that coincide are
+  named in the caption;
+* sliding variables are compared only between controllers with the same surface.
+
+Long full-rate signals are thinned for display (an evenly strided subset, or the min/max
+envelope per bin for the torques, so chattering still shows as a band); the zoom windows
+are drawn at the full control rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from . import figures as F
+
+ZOOM_SECONDS = 0.05      # full-rate torque window
+COINCIDE = 1e-3          # curves closer than this share of the panel's span are "the same"
+CHATTER_SAMPLES = 25     # moving-mean length that separates the chattering from the torque's slow part
+
+
+@dataclass
+class Run:
+    """One representative run as the figures need it."""
+
+    controller: str
+    seed: int
+    series: pd.DataFrame
+    status: str = "ok"
+    t_fail: float = math.inf   # t_diverge: when it diverged or was lost
+
+    @property
+    def failed(self) -> bool:
+        return self.status in ("diverged", "lost")
+
+    def tag(self) -> str:
+        if self.status == "diverged":
+            return f"{self.controller} (diverged at {self.t_fail:.3g} s)"
+        if self.status == "lost":
+            return f"{self.controller} (lost from {self.t_fail:.3g} s)"
+        return self.controller
+
+
+@dataclass
+class Look:
+    """How each controller is drawn, and which sliding surface it has (None: none)."""
+
+    color: dict[str, tuple]
+    dash: dict[str, object]
+    surface: dict[str, str | None] = field(default_factory=dict)
+
+    def kw(self, c: str, **extra) -> dict:
+        return {"color": self.color[c], "ls": self.dash[c], **extra}
+
+
+# --------------------------------------------------------------------------- helpers
+def _zero(runs: list[Run], col: str) -> bool:
+    return all(np.nanmax(np.abs(r.series[col].to_numpy()), initial=0.0) == 0 for r in runs)
+
+
+def _finite(runs: list[Run], col: str) -> list[Run]:
+    return [r for r in runs if np.isfinite(r.series[col].to_numpy()).any()]
+
+
+def _curve(ax, run: Run, t: np.ndarray, y: np.ndarray, look: Look, **kw) -> None:
+    t, y = F.thin(t, y)
+    style = look.kw(run.controller, **kw)
+    if run.failed:
+        F.draw_failed(ax, t, y, style.pop("color"), run.tag(), **style)
+    else:
+        ax.plot(t, y, **style)
+        F.show(ax, t, y)
+
+
+def coinciding(runs: list[Run], cols: list[str]) -> list[list[str]]:
+    """Groups of controllers whose curves in ``cols`` agree within COINCIDE of the panel span."""
+    groups: list[list[str]] = []
+    ok = [r for r in runs if not r.failed]
+    for i, a in enumerate(ok):
+        for b in ok[i + 1:]:
+            n = min(len(a.series), len(b.series))
+            same = True
+            for c in cols:
+                ya, yb = a.series[c].to_numpy()[:n], b.series[c].to_numpy()[:n]
+                span = np.nanmax(np.abs(np.concatenate([ya, yb])), initial=0.0)
+                if not (np.isfinite(ya).all() and np.isfinite(yb).all()) or \
+                        np.max(np.abs(ya - yb), initial=0.0) > COINCIDE * max(span, 1e-12):
+                    same = False
+                    break
+            if same:
+                for g in groups:
+                    if a.controller in g or b.controller in g:
+                        g.extend(x for x in (a.controller, b.controller) if x not in g)
+                        break
+                else:
+                    groups.append([a.controller, b.controller])
+    return groups
+
+
+def _coincide_note(runs, cols) -> str:
+    groups = coinciding(runs, cols)
+    if not groups:
+        return ""
+    return " Coinciding curves (within 0.1 % of the span, told apart by their dash pattern): " + \
+        "; ".join(" = ".join(g) for g in groups) + "."
+
+
+def _fail_note(runs: list[Run]) -> str:
+    bad = [r for r in runs if r.failed]
+    if not bad:
+        return ""
+    return (" × marks the last point inside the axes of " + ", ".join(r.tag() for r in bad)
+            + "; the axes are those of the runs that kept tracking.")
+
+
+def _legend(fig, runs: list[Run], look: Look, extra=()) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], lw=1.2, **look.kw(r.controller)) for r in runs]
+    labels = [r.tag() for r in runs]
+    for h, lab in extra:
+        handles.append(h)
+        labels.append(lab)
+    F.top_legend(fig, None, ncols=3, handles=handles, labels=labels)
+
+
+# --------------------------------------------------------------------------- figures
+def fig_xy(runs: list[Run], look: Look, key: str, shown: str, print_png=False):
+    from matplotlib.lines import Line2D
+
+    fig = F.new_figure(F.HALF_WIDTH, 5.2, margins=(0.65, 0.15, 0.7, 0.45))
+    ax = fig.add_subplot()
+    ref = max((r.series for r in runs), key=len)
+    _, xr, yr = F.thin(ref["t"].to_numpy(), ref["x_ref"].to_numpy(), ref["y_ref"].to_numpy())
+    ax.plot(xr, yr, color="black", lw=1.8, ls=(0, (4, 2)), zorder=1, alpha=0.7)
+    F.show(ax, xr, yr)
+    for r in runs:
+        s = r.series
+        x, y = s["x"].to_numpy(), s["y"].to_numpy()
+        _curve(ax, r, x, y, look, lw=1.1)
+        ax.plot(x[:1], y[:1], "o", color=look.color[r.controller], ms=3)
+    ax.plot(ref["x_ref"].iloc[:1], ref["y_ref"].iloc[:1], "s", color="black", ms=3)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    F.fit(ax, equal=True)
+    F.few_ticks(ax, 6, 6)
+    _legend(fig, runs, look, extra=[(Line2D([], [], color="black", lw=1.8, ls=(0, (4, 2))), "reference")])
+    cap = (f"Reference and robot paths ({shown}); dots mark the start, equal scales."
+           + _fail_note(runs) + _coincide_note(runs, ["x", "y"]))
+    return F.finish(fig, key, "Paths", cap, print_png=print_png)
+
+
+def fig_lines(runs: list[Run], look: Look, cols: list[str], key: str, title: str, caption: str,
+              height=1.45, print_png=False, glyph_paths=False, transforms=None):
+    """One panel per column (identically zero columns left out, and said so)."""
+    transforms = transforms or {}
+
+    def values(r, c):
+        return transforms[c](r.series) if c in transforms else r.series[c].to_numpy()
+
+    zero = [c for c in cols if all(np.nanmax(np.abs(values(r, c)), initial=0.0) == 0 for r in runs)]
+    cols = [c for c in cols if c not in zero]
+    if not cols:
+        return None
+    h = 1.0 + height * len(cols)
+    fig = F.new_figure(F.HALF_WIDTH, h, margins=(0.8, 0.15, 0.62, 0.42))
+    axes = fig.subplots(len(cols), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, name in zip(axes, cols):
+        for r in runs:
+            _curve(ax, r, r.series["t"].to_numpy(), values(r, name), look)
+        ax.set_ylabel(F.label(name))
+    t_end = max(float(r.series["t"].iloc[-1]) for r in runs)
+    t_0 = min(float(r.series["t"].iloc[0]) for r in runs)
+    for ax in axes:
+        F.fit(ax, xlim=(t_0, t_end))
+        F.few_ticks(ax)
+    axes[-1].set_xlabel("t (s)")
+    fig.align_ylabels(axes)
+    _legend(fig, runs, look)
+    if zero:
+        caption += " Identically zero, not drawn: " + ", ".join(F.SYMBOL.get(c, c).strip("$") for c in zero) + "."
+    caption += _fail_note(runs)
+    if not transforms:
+        caption += _coincide_note(runs, cols)
+    return F.finish(fig, key, title, caption, print_png=print_png, glyph_paths=glyph_paths)
+
+
+def zoom_window(t: np.ndarray) -> tuple[float, float]:
+    """A short full-rate window in the settled part (from 75 % of the horizon)."""
+    t0 = t[0] + 0.75 * (t[-1] - t[0])
+    return t0, min(t[-1], t0 + ZOOM_SECONDS)
+
+
+def fig_torques(runs: list[Run], look: Look, key: str, shown: str):
+    fig = F.new_figure(F.HALF_WIDTH, 4.3, margins=(0.8, 0.12, 0.75, 0.42), wspace=0.32)
+    axes = fig.subplots(2, 2, sharex="col", width_ratios=[2.2, 1], squeeze=False)
+    ok = [r for r in runs if not r.failed] or runs
+    longest = max((r.series for r in ok), key=len)["t"].to_numpy()
+    a, b = zoom_window(longest)
+    t_end = max(float(r.series["t"].iloc[-1]) for r in runs)
+    for row, name in enumerate(("tau_1", "tau_2")):
+        full, zoom = axes[row, 0], axes[row, 1]
+        for r in runs:
+            t, y = r.series["t"].to_numpy(), r.series[name].to_numpy()
+            tb, lo, hi, mean = F.envelope(t, y)
+            c = look.color[r.controller]
+            if r.failed:
+                F.draw_failed(full, tb, mean, c, r.tag(), ls=look.dash[r.controller], lw=0.8)
+            else:
+                full.fill_between(tb, lo, hi, color=c, alpha=0.22, lw=0)
+                full.plot(tb, mean, color=c, ls=look.dash[r.controller], lw=0.8)
+                F.show(full, tb, lo)
+                F.show(full, tb, hi)
+            sel = (t >= a) & (t <= b)
+            if sel.any():
+                if r.failed:
+                    F.draw_failed(zoom, t[sel], y[sel], c, r.tag(), lw=0.7, drawstyle="steps-post")
+                else:
+                    zoom.plot(t[sel], y[sel], color=c, lw=0.7, drawstyle="steps-post")
+                    F.show(zoom, t[sel], y[sel])
+        full.axvspan(a, b, color="0.5", alpha=0.2, lw=0)
+        full.set_ylabel(F.label(name))
+        F.fit(full, xlim=(float(longest[0]), t_end))
+        F.fit(zoom, xlim=(a, b))
+        F.few_ticks(full)
+        F.few_ticks(zoom, nx=3)
+        if row == 0:
+            zoom.set_title(f"{a:.2f}–{b:.2f} s, full rate", fontsize=7.5, pad=3)
+    axes[1, 0].set_xlabel("t (s)")
+    axes[1, 1].set_xlabel("t (s)")
+    fig.align_ylabels(axes[:, 0])
+    _legend(fig, runs, look)
+    cap = (f"Wheel torques ({shown}). Left: min–max band per bin and the bin mean over the horizon; right: the "
+           f"shaded window at full rate, which shows the chattering." + _fail_note(runs))
+    return F.finish(fig, key, "Wheel torques", cap, png=True)
+
+
+def fig_sliding(runs: list[Run], look: Look, key: str, shown: str, print_png=False):
+    """s_1, s_2 per surface: one row of panels per group of controllers that share a surface."""
+    groups: dict[str, list[Run]] = {}
+    for r in _finite(runs, "s_1"):
+        surf = look.surface.get(r.controller)
+        if surf:
+            groups.setdefault(surf, []).append(r)
+    groups = {k: g for k, g in groups.items() if not (_zero(g, "s_1") and _zero(g, "s_2"))}
+    if not groups:
+        return None
+    n = len(groups)
+    fig = F.new_figure(F.HALF_WIDTH, 0.95 + 1.75 * n, margins=(0.8, 0.15, 0.62, 0.42), hspace=0.55, wspace=0.38)
+    axes = fig.subplots(n, 2, squeeze=False)
+    drawn = []
+    for row, (surf, g) in enumerate(groups.items()):
+        drawn += g
+        for col, name in enumerate(("s_1", "s_2")):
+            ax = axes[row, col]
+            for r in g:
+                _curve(ax, r, r.series["t"].to_numpy(), r.series[name].to_numpy(), look)
+            ax.set_ylabel(F.label(name))
+            F.fit(ax)
+            F.few_ticks(ax, 4, 4)
+            ax.set_title(surf if len(surf) < 48 else surf[:47] + "…", fontsize=7, pad=2, loc="left") if col == 0 \
+                else None
+        axes[row, 0].set_xlabel("t (s)")
+        axes[row, 1].set_xlabel("t (s)")
+    _legend(fig, drawn, look)
+    none = [r.controller for r in runs if not look.surface.get(r.controller)]
+    cap = (f"Sliding variables ({shown}), one row per surface: only controllers with the same surface are "
+           f"compared." + (f" No sliding surface: {', '.join(none)}." if none else "")
+           + _fail_note(drawn) + _coincide_note(drawn, ["s_1", "s_2"]))
+    return F.finish(fig, key, "Sliding variables", cap, print_png=print_png)
+
+
+def scenario_figures(scenario: str, runs: list[Run], look: Look, slug: str, shown: str,
+                     print_png: bool = False) -> list[F.Fig]:
+    """The appendix figures of one scenario from its representative runs (one a controller).
+
+    ``print_png``: also a PNG of each for the PDF (WeasyPrint takes ~0.1 s to draw one of
+    these SVGs, which with many scenarios is most of the PDF's time).
+    """
+    pp = {"print_png": print_png}
+    figs = [fig_xy(runs, look, f"{slug}-xy", shown, **pp),
+            fig_lines(runs, look, ["x_e", "y_e", "theta_e"], f"{slug}-err", "Tracking errors",
+                      f"Tracking errors (6) against time ({shown}); θ_e wrapped to (−π, π].", **pp),
+            fig_lines(runs, look, ["v_e", "omega_e"], f"{slug}-vel", "Velocity tracking errors",
+                      f"Velocity tracking errors μ_e = μ_c − μ (17) ({shown}).", height=1.5,
+                      transforms={"v_e": lambda s: (s["v_c"] - s["v"]).to_numpy(),
+                                  "omega_e": lambda s: (s["omega_c"] - s["omega"]).to_numpy()}, **pp),
+            fig_torques(runs, look, f"{slug}-tau", shown),
+            fig_sliding(runs, look, f"{slug}-s", shown, **pp)]
+    adaptive = [r for r in runs if not _zero([r], "xi_0") or not _zero([r], "xi_1") or not _zero([r], "xi_2")]
+    if adaptive:
+        fixed = [r.controller for r in runs if r not in adaptive]
+        figs.append(fig_lines(adaptive, look, ["xi_0", "xi_1", "xi_2"], f"{slug}-xi", "Adaptive estimates",
+                              f"Adaptive estimates ξ̂ ({shown})."
+                              + (f" ξ̂ stays at 0 for {', '.join(fixed)}: not drawn." if fixed else ""),
+                              height=1.2, glyph_paths=True, **pp))
+    if not _zero(runs, "d_1") or not _zero(runs, "d_2"):
+        figs.append(fig_lines(runs, look, ["d_1", "d_2"], f"{slug}-d", "Disturbance",
+                              f"External disturbance τ̄_d applied to the plant, incl. friction ({shown}).",
+                              height=1.2, **pp))
+    return [f for f in figs if f is not None]
+
+
+# --------------------------------------------------------------------------- facts for the claims
+def run_facts(run: Run, t_transient: float) -> dict[str, float]:
+    """Numbers the claims about Figs. 5 and 6 need from a drawn run's series (cheap, vectorised).
+
+    ``vel_err_post``: max over t >= T_tr of |v_c - v| and |omega_c - omega| (m/s, rad/s);
+    ``tau_env_first``, ``tau_env_last``: the chattering envelope, half the peak-to-peak of the
+    torque about its moving mean over CHATTER_SAMPLES samples (N m, the larger wheel), in the
+    first second after T_tr and in the last second drawn.
+    """
+    s = run.series
+    t = s["t"].to_numpy()
+    w = t >= t[0] + t_transient
+    out = {"t_end": float(t[-1]), "status": run.status}
+    if not w.any():
+        return out
+    ve = np.abs((s["v_c"] - s["v"]).to_numpy()[w])
+    we = np.abs((s["omega_c"] - s["omega"]).to_numpy()[w])
+    out["v_err_post"] = float(np.nanmax(ve)) if np.isfinite(ve).any() else math.nan
+    out["omega_err_post"] = float(np.nanmax(we)) if np.isfinite(we).any() else math.nan
+    tw = t[w]
+    first = tw <= tw[0] + 1.0
+    last = tw >= tw[-1] - 1.0
+    env = [0.0, 0.0]
+    kernel = np.ones(CHATTER_SAMPLES) / CHATTER_SAMPLES
+    for c in ("tau_1", "tau_2"):
+        y = s[c].to_numpy()[w]
+        if y.size <= CHATTER_SAMPLES:
+            continue
+        hf = y - np.convolve(y, kernel, mode="same")   # the chattering about a 25 ms moving mean
+        for i, sel in enumerate((first, last)):
+            v = hf[sel][CHATTER_SAMPLES:-CHATTER_SAMPLES] if sel.sum() > 3 * CHATTER_SAMPLES else hf[sel]
+            v = v[np.isfinite(v)]
+            if v.size:
+                env[i] = max(env[i], 0.5 * float(np.max(v) - np.min(v)))
+    out["tau_env_first"], out["tau_env_last"] = env
+    return out

@@ -1,0 +1,227 @@
+"""The setup tables: every scenario parameter and every controller gain of the sweep, as the
+runs' resolved configs state them, with units, drawn ranges and where each gain came from.
+
+One config is read per scenario and per controller (the first readable one), so the cost
+does not grow with the number of seeds; the drawn values come from ``metrics.parquet``'s
+``drawn_*`` columns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .load import Sweep, run_config
+
+#: Config nodes that say what a scenario is (the rest: the controller, and how to run and write).
+SCENARIO_NODES = ("trajectory", "disturbance", "scenario", "plant", "sim", "metrics")
+SKIP_NODES = ("controller", "output", "sweep", "cache", "hydra", "seed")
+
+#: Units of config leaves by their last key (presentation only; the config files say the same in comments).
+UNITS = {
+    "F": "N", "T": "N·m", "A": "N, N·m", "w": "rad/s", "phase": "rad", "t0": "s", "t_start": "s",
+    "dm": "kg", "dI": "kg·m²", "std_F": "N", "std_T": "N·m", "cutoff_hz": "Hz", "viscous": "N·s/m",
+    "coulomb": "N", "viscous_w": "N·m·s", "coulomb_w": "N·m", "std_pos": "m", "std_theta": "rad",
+    "std_v": "m/s", "std_w": "rad/s", "tau_max": "N·m", "m": "kg", "I": "kg·m²", "b": "m", "r": "m",
+    "q0": "m, m, rad", "mu0": "m/s, rad/s", "v_r": "m/s", "omega_r": "rad/s", "x0": "m", "y0": "m",
+    "theta0": "rad", "dt": "s", "duration": "s", "divergence_limit": "", "tol_pos": "m", "tol_theta": "rad",
+    "tol_s": "", "ic_pos": "m", "ic_heading": "rad", "offset_x": "m", "offset_y": "m", "tau_authority": "N·m",
+    "t_transient": "s", "onset_window": "s", "hf_cutoff_hz": "Hz", "lost_pos": "m",
+    # gains
+    "k1": "1/s", "k2": "rad/s", "k_x": "1/s", "k_y": "1/m²", "k_theta": "1/m", "k_p": "1/s", "lam": "1/s",
+    "k": "m/s², rad/s²", "phi": "", "beta1": "", "beta2": "", "sigma1": "", "sigma2": "", "eps1": "", "eps2": "",
+    "eta1": "", "eta2": "", "iota": "", "xi_init": "",
+}
+SYMBOLS = {"beta1": "β1", "beta2": "β2", "sigma1": "σ1", "sigma2": "σ2", "eps1": "ε1", "eps2": "ε2",
+           "eta1": "η1", "eta2": "η2", "iota": "ι", "xi_init": "ξ̂(0)", "lam": "λ", "k": "K", "phi": "φ",
+           "k_x": "K_x", "k_y": "K_y", "k_theta": "K_θ", "k_p": "K_p", "tau_max": "τ_max", "omega_r": "ω_r",
+           "theta0": "θ_r(0)", "q0": "q(0)", "mu0": "μ(0)", "dm": "Δm", "dI": "ΔI", "std_v": "σ_v",
+           "std_w": "σ_ω", "std_pos": "σ_pos", "std_theta": "σ_θ"}
+PAPER_GAIN = "paper §5"
+#: Where each gain's default value comes from, by (loop kind, key).
+GAIN_SOURCES = {
+    **{("paper", k): PAPER_GAIN for k in ("k1", "k2")},
+    **{("asmc", k): PAPER_GAIN for k in ("beta1", "beta2", "sigma1", "sigma2", "eps1", "eps2", "eta1", "eta2")},
+    ("asmc", "adaptation"): "the ablation: plain (22), dead zone (31)–(33), or frozen",
+    ("asmc", "iota"): "SPEC default (the paper: “a small positive constant”)",
+    ("asmc", "xi_init"): "SPEC §1 (the paper gives none)",
+    **{("kanayama", k): "SPEC §4 default (the paper gives none)" for k in ("k_x", "k_y", "k_theta")},
+    ("velocity", "k_p"): "SPEC §4 default (the paper gives none)",
+    ("smc", "lam"): "SPEC §4 default (the paper gives none)",
+    ("smc", "k"): "SPEC §4 default (the paper gives none)",
+    ("smc", "phi"): "SPEC §4: no boundary layer unless configured",
+}
+LOOP_NAMES = {"paper": "(15)", "kanayama": "Kanayama [14]", "asmc": "ASMC (18)–(23)", "smc": "classic SMC",
+              "velocity": "velocity loop", "ideal": "ideal (μ = μ_c)"}
+
+
+def flatten(node, prefix: str = "") -> list[tuple[str, object]]:
+    """``[(dotted.key, leaf), ...]`` of a nested mapping; lists stay leaves."""
+    out = []
+    if isinstance(node, dict):
+        for k, v in node.items():
+            out += flatten(v, f"{prefix}{k}.")
+        return out
+    return [(prefix[:-1], node)]
+
+
+def value_text(v) -> str:
+    from .content import fmt, frac
+
+    if isinstance(v, bool) or v is None:
+        return str(v).lower() if isinstance(v, bool) else "null"
+    if isinstance(v, (int, float)):
+        return frac(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, (list, tuple)):
+        if len(v) == 2 and all(isinstance(x, (int, float)) for x in v):
+            return f"[{fmt(v[0])}, {fmt(v[1])}]"
+        return "(" + ", ".join(value_text(x) for x in v) + ")"
+    return str(v)
+
+
+def param_text(key: str, v) -> str:
+    """``F = 2 N``; a range ``F ∈ [4, 16] N``; with the paper's symbol where it has one."""
+    leaf = key.split(".")[-1]
+    sym = SYMBOLS.get(leaf)
+    unit = UNITS.get(leaf, "")
+    name = f"{leaf} ({sym})" if sym else leaf
+    return f"{name} = {value_text(v)}" + (f" {unit}" if unit else "")
+
+
+# --------------------------------------------------------------------------- scenarios
+@dataclass
+class ScenarioRow:
+    name: str
+    groups: list[dict]                 # [{"node": "disturbance.step", "params": [...], "ranges": [...]}]
+    drawn: list[str] = field(default_factory=list)    # "drawn_step_F: 4.3 – 15.2 (10 seeds)"
+    authority: list[str] = field(default_factory=list)  # magnitudes relative to the control authority
+    stochastic: bool | None = None
+
+
+def scenario_configs(sweep: Sweep) -> dict[str, dict]:
+    """One resolved config per scenario (its first run with a readable one)."""
+    out = {}
+    df = sweep.df
+    for name, g in df.groupby("scenario", sort=False):
+        for rd in list(g["run_dir"])[:3]:
+            cfg = run_config(sweep.root, rd)
+            if cfg:
+                out[name] = cfg
+                break
+    return out
+
+
+def _scenario_leaves(cfg: dict) -> dict[str, object]:
+    leaves = {}
+    for node in SCENARIO_NODES:
+        if node in cfg:
+            for k, v in flatten(cfg[node], f"{node}."):
+                leaves[k] = v
+    return leaves
+
+
+def _range(values: np.ndarray) -> str:
+    from .content import fmt
+
+    v = values[np.isfinite(values)]
+    if not v.size:
+        return "n/a"
+    lo, hi = float(v.min()), float(v.max())
+    return fmt(lo, 3) if lo == hi else f"{fmt(lo, 3)} – {fmt(hi, 3)}"
+
+
+def scenario_table(sweep: Sweep, configs: dict[str, dict]) -> dict:
+    """Parameters common to every scenario (once) and, per scenario, those that differ."""
+    leaves = {s: _scenario_leaves(configs[s]) for s in sweep.scenarios if s in configs}
+    keys = list(dict.fromkeys(k for lv in leaves.values() for k in lv))
+    common = [k for k in keys if all(k in lv for lv in leaves.values())
+              and len({repr(lv[k]) for lv in leaves.values()}) == 1]
+    df = sweep.df
+    drawn_cols = [c for c in df.columns if c.startswith("drawn_")]
+    by = {s: g for s, g in df.groupby("scenario", sort=False)}
+    rows = []
+    for s in sweep.scenarios:
+        lv = leaves.get(s, {})
+        groups: dict[str, dict] = {}
+        for k, v in lv.items():
+            if k in common:
+                continue
+            node, _, leaf = k.rpartition(".")
+            is_range = ".ranges." in f".{k}." or node.endswith(".ranges")
+            node = node[: -len(".ranges")] if node.endswith(".ranges") else node
+            g = groups.setdefault(node, {"node": node, "params": [], "ranges": []})
+            if is_range:
+                g["ranges"].append(param_text(leaf, v).replace(" = ", " ∈ ", 1))
+            else:
+                g["params"].append(param_text(leaf, v))
+        row = ScenarioRow(s, list(groups.values()))
+        g = by.get(s)
+        if g is not None:
+            for c in drawn_cols:
+                vals = pd.to_numeric(g[c], errors="coerce").to_numpy(dtype=float)
+                if np.isfinite(vals).any():
+                    row.drawn.append(f"{c[len('drawn_'):]}: {_range(vals)}")
+        rows.append(row)
+    common_rows = []
+    for k in common:
+        v = next(iter(leaves.values()))[k]
+        node, _, leaf = k.rpartition(".")
+        common_rows.append({"node": node, "text": param_text(leaf, v)})
+    return {"common": _group_common(common_rows), "rows": rows, "missing": [s for s in sweep.scenarios
+                                                                          if s not in configs]}
+
+
+def _group_common(rows: list[dict]) -> list[dict]:
+    out: dict[str, list[str]] = {}
+    for r in rows:
+        out.setdefault(r["node"], []).append(r["text"])
+    return [{"node": k, "params": v} for k, v in out.items()]
+
+
+# --------------------------------------------------------------------------- controllers
+def _surface(inner: dict) -> str | None:
+    from .content import frac
+
+    kind = inner.get("kind")
+    if kind == "asmc":
+        return ("surface (18): β1 = {}, β2 = {}, ε1 = {}, ε2 = {}".format(
+            *(frac(float(inner.get(k, math.nan))) for k in ("beta1", "beta2", "eps1", "eps2"))))
+    if kind == "smc":
+        return f"linear surface s = μ_e + λ∫μ_e: λ = {frac(float(inner.get('lam', math.nan)))}"
+    return None
+
+
+def surfaces(configs: dict[str, dict]) -> dict[str, str | None]:
+    """controller -> a label of its sliding surface (the same label = the same surface), None without one."""
+    return {c: _surface((cfg.get("controller") or {}).get("inner") or {}) for c, cfg in configs.items()}
+
+
+def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None) -> list[dict]:
+    """Per controller and loop: every parameter with its value, unit and source.
+
+    ``sources`` may add or replace sources by (loop kind, key) (e.g. a tuning study's results).
+    """
+    src = {**GAIN_SOURCES, **(sources or {})}
+    swept = {k.split(".")[-1]: k for k in sweep.override_keys if k.startswith("controller.")
+             and k not in sweep.fixed}
+    rows = []
+    for c in sweep.controllers:
+        cfg = (configs.get(c) or {}).get("controller") or {}
+        loops = []
+        for loop in ("outer", "inner"):
+            node = cfg.get(loop) or {}
+            kind = str(node.get("kind", "?"))
+            params = []
+            for k, v in node.items():
+                if k == "kind":
+                    continue
+                where = src.get((kind, k), "config default")
+                if k in swept:
+                    where = f"swept ({swept[k]})"
+                params.append({"text": param_text(k, v), "source": where})
+            loops.append({"loop": loop, "kind": kind, "name": LOOP_NAMES.get(kind, kind), "params": params})
+        rows.append({"controller": c, "loops": loops, "missing": c not in configs})
+    return rows
