@@ -245,17 +245,21 @@ def _xi_claim(ev: Evidence, c: Claim, law: str) -> Claim:
     parts = []
     stable = True
     if used and len(g):
-        rel = g[[f"rel{i}" for i in used]]
-        worst = max(used, key=lambda i: np.nanmedian(g[f"rel{i}"].to_numpy(dtype=float)))
-        r = g[f"rate{worst}"].to_numpy(dtype=float)
-        med, top = float(np.nanmedian(r)), float(np.nanmax(np.abs(r)))
-        rising = bool(np.nanmedian(g[f"rel{worst}"]) > XI_STABLE)
-        unstable = int((rel.max(axis=1).fillna(np.inf) > XI_STABLE).sum())
+        rel = g[[f"rel{i}" for i in used]].fillna(np.inf)
+        moving = {i: int((rel[f"rel{i}"] > XI_STABLE).sum()) for i in used}
+        unstable = int((rel.max(axis=1) > XI_STABLE).sum())
         stable = unstable == 0
-        word = ("still rising" if med > 0 else "still falling") if rising else "settled:"
-        parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {_fmt(med)} {_unit(f'xi_{worst}_rate')} at "
-                     f"{_horizon(ev, rows)} (median over {len(r)} run(s), up to {_fmt(top)}); "
-                     f"{unstable} of {len(g)} finished run(s) changed by > {XI_STABLE:.0%} over the second half")
+        if stable:
+            parts.append(f"every ξ̂_i changed by ≤ {XI_STABLE:.0%} over the second half in all {len(g)} finished run(s)")
+        else:
+            worst = max(used, key=lambda i: (moving[i], float(np.nanmedian(rel[f"rel{i}"].replace(np.inf, np.nan)))))
+            sel = rel[f"rel{worst}"] > XI_STABLE
+            r = g.loc[sel, f"rate{worst}"].to_numpy(dtype=float)
+            med = float(np.nanmedian(r))
+            word = "still rising" if med > 0 else "still falling"
+            parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {_fmt(med)} {_unit(f'xi_{worst}_rate')} at "
+                         f"{_horizon(ev, rows)} (median over the {moving[worst]} of {len(g)} finished run(s) where it "
+                         f"changed by > {XI_STABLE:.0%} over the second half; up to {_fmt(np.nanmax(np.abs(r)))})")
     if f["bad"]:
         parts.append(fail_text(f))
     c.number = "; ".join(parts)
@@ -298,8 +302,8 @@ def robustness(ev: Evidence) -> Claim:
         if f["bad"] or unconverged:
             text = fail_text(f, of=False)
             if unconverged:
-                text += ("; " if text else "") + f"not converged in {unconverged}"
-            bad.append(f"{s} ({text} of {f['n']})")
+                text += ("; " if text else "") + f"not converged in {unconverged} of {f['n']}"
+            bad.append(f"{s} ({text})")
     kept = len(disturbed) - len(bad)
     c.number = f"kept tracking in {kept} of {len(disturbed)} disturbed scenario(s)"
     if bad:

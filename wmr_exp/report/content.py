@@ -16,18 +16,28 @@ from .stats import MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, ScenarioSt
 MAX_LISTED = 200  # failed/diverged runs listed by name
 
 METRIC_TITLES = {
+    "iae_pos_post": "IAE pos. after T_tr", "peak_err_post": "peak error after T_tr", "onset_peak": "onset peak",
+    "recovery_time": "recovery time", "chatter_rms": "chatter RMS", "control_effort": "control effort",
+    "switch_rate": "switch rate", "xi_drift": "ξ̂ drift",
     "iae_pos": "IAE pos.", "itae_pos": "ITAE pos.", "conv_time": "conv. time", "reach_time": "reach time",
     "ss_err_pos": "s.s. error", "chattering_tv": "chatter TV", "chattering_hf": "chatter HF",
-    "energy": "energy", "peak_torque": "peak torque",
+    "peak_torque": "peak torque",
 }
 METRIC_HELP = {
+    "iae_pos_post": "sum of e_pos dt over W = [T_tr, T), after the start-up transient",
+    "peak_err_post": "max e_pos over W", "onset_peak": "max e_pos within the onset window after the "
+    "disturbance onset, minus e_pos at the onset (n/a: no onset)",
+    "recovery_time": "first t - t_on from which e_pos stays within tol_pos to the end (n/a: no onset)",
+    "chatter_rms": "RMS over W of the torque above the cut-off (zero-phase Butterworth high-pass, order 4)",
+    "control_effort": "sum ||tau||^2 dt over the run", "switch_rate": "sign changes of tau_(k+1) - tau_k per "
+    "second over W, mean of the wheels", "xi_drift": "||xi_hat(T) - xi_hat(T/2)|| / (T/2)",
     "iae_pos": "sum |e_pos| dt", "itae_pos": "sum t |e_pos| dt",
     "conv_time": "first t from which e_pos and |theta_e| stay within tolerance to the end",
     "reach_time": "first t from which ||s|| stays within tolerance to the end",
     "ss_err_pos": "RMS of e_pos over the last 20 %",
     "chattering_tv": "torque total variation per second over the second half",
     "chattering_hf": "share of the torque power above 50 Hz over the second half",
-    "energy": "sum ||tau||^2 dt", "peak_torque": "max |tau_i|",
+    "peak_torque": "max |tau_i|",
 }
 
 
@@ -94,15 +104,19 @@ def summary(sweep: Sweep) -> dict:
     bad = df[df["status"] != "ok"].sort_values(["status", "run_dir"], kind="stable")
     rows = []
     for _, r in bad.head(MAX_LISTED).iterrows():
+        t = r.get("t_diverge", math.nan)
         if r["status"] == "diverged":
-            t = r.get("t_diverged", math.nan)
             reason = (f"diverged at t = {fmt(t)} s: the state left the divergence limit" if finite(t)
                       else "diverged")
+        elif r["status"] == "lost":
+            reason = (f"lost from t = {fmt(t)} s: e_pos stayed above metrics.lost_pos to the end" if finite(t)
+                      else "lost")
         else:
             reason = one_line(r.get("error", "") or "") or "no message recorded"
         rows.append({"run_dir": r["run_dir"], "controller": r["controller_label"], "scenario": r["scenario"],
                      "seed": "" if pd.isna(r["seed"]) else int(r["seed"]), "status": r["status"], "reason": reason})
-    return {"n_runs": len(df), "ok": counts.get("ok", 0), "diverged": counts.get("diverged", 0),
+    return {"n_runs": len(df), "ok": counts.get("ok", 0), "lost": counts.get("lost", 0),
+            "diverged": counts.get("diverged", 0),
             "failed": counts.get("failed", 0), "swept": swept, "fixed": sweep.fixed, "bad": rows,
             "bad_more": max(0, len(bad) - MAX_LISTED), "n_controllers": len(sweep.controllers),
             "n_scenarios": len(sweep.scenarios), "n_seeds": len(sweep.seeds)}
@@ -121,56 +135,6 @@ def controller_configs(sweep: Sweep) -> dict[str, dict]:
                 break
         else:
             sweep.problem(dirs[0], f"{dirs[0]}/config.yaml", "missing or unreadable (and .hydra/config.yaml)")
-    return out
-
-
-def notes(sweep: Sweep, configs: dict[str, dict]) -> list[str]:
-    """Where the simulated setup departs from the paper's assumptions (SPEC §1–§3)."""
-    out = []
-    names = {"eps1": "ε1", "eps2": "ε2", "eta1": "η1", "eta2": "η2"}
-
-    def inner(cfg):
-        return (cfg.get("controller") or {}).get("inner") or {}
-
-    outside: dict[str, list[str]] = {}
-    for c, cfg in configs.items():
-        if inner(cfg).get("kind") != "asmc":
-            continue
-        bad = [f"{names[k]} = {frac(float(inner(cfg)[k]))}" for k in names
-               if k in inner(cfg) and finite(inner(cfg)[k]) and not 0 < float(inner(cfg)[k]) < 1]
-        if bad:
-            outside.setdefault(", ".join(bad), []).append(c)
-    for params, ctrls in outside.items():
-        out.append(f"Parameters outside the proof's ranges: {params} ({', '.join(ctrls)}). The proof of "
-                   "Theorem 1 assumes 0 < ε_i < 1 and 0 < η_i < 1, but the paper simulates ε1 = 4/3, η1 = 1.5 and "
-                   "η2 = 1.1; they are kept as the paper simulates them (SPEC §1), so the paper's argument does not "
-                   "guarantee finite-time reaching for these runs.")
-    if any(inner(cfg).get("kind") == "asmc" for cfg in configs.values()):
-        durations = sorted({float((cfg.get("sim") or {}).get("duration", math.nan)) for cfg in configs.values()})
-        out.append("‖q‖ in the adaptive bound d̂ = ξ̂0 + ξ̂1‖q‖ + ξ̂2‖q'‖² is the norm of the posture with the "
-                   "unwrapped heading θ, as the paper writes it (SPEC §1), so on the circle it grows with every "
-                   "turn. With plain adaptation (22) and a sampled sign term ‖s‖ never reaches exactly 0 and ξ̂ "
-                   "keeps growing: the paper preset diverges after about 33 s on the circle; the dead-zone variant "
-                   "(31)–(33) does not. Horizon here: " + ", ".join(f"{fmt(d)} s" for d in durations) + ".")
-    out.append("The outer loop (15) uses half angles, so it is 4π-periodic in θ_e: with the wrapped θ_e, μ_c "
-               "jumps when |θ_e| passes π, and the exact μ_c' does not see that jump (SPEC §2).")
-    plant = {(fmt((cfg.get("plant") or {}).get("r", math.nan)), str((cfg.get("plant") or {}).get("mu0", "?")))
-             for cfg in configs.values()}
-    xi0 = {str(inner(cfg).get("xi_init")) for cfg in configs.values() if inner(cfg).get("xi_init") is not None}
-    if plant:
-        out.append("Left open by the paper and fixed here: wheel radius r = "
-                   + " / ".join(sorted({p[0] for p in plant})) + " m, initial velocities μ(0) = "
-                   + " / ".join(sorted({p[1] for p in plant}))
-                   + (f", initial estimates ξ̂(0) = {' / '.join(sorted(xi0))}" if xi0 else "") + " (SPEC §1).")
-    sims = {(str((cfg.get("sim") or {}).get("mu_c_dot", "?")), fmt((cfg.get("sim") or {}).get("dt", math.nan)))
-            for cfg in configs.values()}
-    if sims:
-        how = sorted({"exact (chain rule through (7))" if s[0] == "exact" else "a backward difference"
-                      for s in sims})
-        out.append("Time stepping: the controller is sampled every " + " / ".join(sorted({f"{s[1]} s" for s in sims}))
-                   + ", its torque held, and the plant integrated by RK4 over each period (the paper used Simulink "
-                   "and does not state its solver); μ_c' is " + " / ".join(how) + " (SPEC §2–§3). The μ'' of (10)–(12) "
-                   "is read as μ' (a typo in the paper).")
     return out
 
 

@@ -115,14 +115,14 @@ def failures(rows: pd.DataFrame) -> dict:
 
 
 def fail_text(f: dict, of: bool = True) -> str:
-    """'diverged in 27 of 30 runs at t = 24.7–36.6 s; lost in 3'; '' when none failed."""
+    """'diverged in 27 of 30 runs at t = 24.7–36.6 s; lost in 3 of 30 runs from t = 0 s'; '' when none failed."""
     from .content import fmt
 
     parts = []
     for s in FAILED:
         if not f[s]:
             continue
-        text = f"{s} in {f[s]}" + (f" of {f['n']} runs" if of else "")
+        text = f"{s} in {f[s]} of {f['n']}" + (" runs" if of else "")
         t = f[f"{s}_t"]
         if t:
             word = "at" if s == "diverged" else "from"

@@ -99,7 +99,7 @@ def parting_finding(ev: Evidence) -> Finding | None:
                 e = pd.to_numeric(lost["ss_err_pos"], errors="coerce").dropna()
                 if len(e):
                     t += f", s.s. error {_fmt(e.min())}" + (f"–{_fmt(e.max())}" if e.max() > e.min() else "") + " m"
-            ftexts.append(f"{c} ({t} of {f['n']})")
+            ftexts.append(f"{c} ({t})")
         held = g[g["controller_label"].isin(hold) & (g["status"] == "ok")]
         keep = ""
         if "peak_err_post" in held and pd.to_numeric(held["peak_err_post"], errors="coerce").notna().any():
@@ -142,16 +142,23 @@ class Axis:
     key: str
     name: str
     levels: list[float]
-    groups: list[str]                               # the other scenario keys' combinations ("" = one)
-    cells: dict[tuple[str, str], dict]              # (controller, group) -> {break, hold, status, t}
+    other_keys: list[str]                           # the other scenario keys
+    groups: list[str]                               # their combinations ("" = one)
+    cells: dict[tuple[str, str], dict]              # (controller, group) -> {fail, held, levels, status, t}
+
+
+def group_labels(df: pd.DataFrame, keys: list[str]) -> list[str]:
+    """'disturbance=step, ...' per row: the values of the other scenario keys."""
+    if not keys:
+        return [""] * len(df)
+    return [", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(keys, vals)) for vals in zip(*(df[k] for k in keys))]
 
 
 def axis_breaks(ev: Evidence, key: str) -> Axis:
     df = ev.df[ev.df["status"] != "failed"].copy()
     df["_level"] = df[key].astype(float)
     others = [k for k in ev.sweep.scenario_keys if k != key]
-    df["_group"] = [", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, vals))
-                    for vals in zip(*(df[k] for k in others))] if others else ""
+    df["_group"] = group_labels(df, others)
     levels = sorted(df["_level"].unique())
     groups = list(dict.fromkeys(df["_group"]))
     cells = {}
@@ -169,7 +176,7 @@ def axis_breaks(ev: Evidence, key: str) -> Axis:
             cell["t"] = float(np.median(t)) if t.size else math.nan
         cells[(c, g)] = cell
     short = key.split(".")[-1]
-    return Axis(key, AXIS_NAMES.get(short, key), levels, groups, cells)
+    return Axis(key, AXIS_NAMES.get(short, key), levels, others, groups, cells)
 
 
 def cell_text(cell: dict | None) -> str:

@@ -37,7 +37,7 @@ class ScenarioJob:
     candidates: list[tuple[str, list[tuple]]]   # (controller, [(run_dir, seed, status, t_fail), ...])
     look: object                                 # scenario_figs.Look: colours, dashes, surfaces
     t_transient: float = 5.0
-    print_png: bool = False   # PNG copies for the PDF (see scenario_figs.scenario_figures)
+    why: str = ""             # which seed is drawn, and why
 
 
 @dataclass
@@ -77,7 +77,7 @@ def run_scenario_job(root: str, job: ScenarioJob) -> ScenarioFigures:
         where = (f"seed {next(iter(seeds))}" if len(seeds) == 1
                  else "seeds " + ", ".join(f"{c}: {s}" for c, s in out.shown.items()))
         with F.style():
-            out.figs = S.scenario_figures(job.name, runs, job.look, job.slug, where, print_png=job.print_png)
+            out.figs = S.scenario_figures(job.name, runs, job.look, job.slug, where)
     return out
 
 

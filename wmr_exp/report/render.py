@@ -18,39 +18,82 @@ import jinja2
 
 from . import figures as F
 from . import jobs as J
-from .content import (controller_configs, fmt, metric_headers, notes, provenance, scenario_tables, slugify,
-                      summary)
+from .claims import evaluate as evaluate_claims
+from .content import controller_configs, fmt, metric_headers, provenance, scenario_tables, slugify, summary
+from ..core.status import FINISHED
+from .evidence import FAILED, Evidence, build as build_evidence
+from .findings import (axis_breaks, axis_finding, cell_text, failure_finding, numeric_axes, parting_finding,
+                       significance_finding)
+from .headline import headline_tables, what_to_see
 from ..experiment.io.run_files import atomic_write_bytes
 from ..names import REPORT_HTML, REPORT_PDF
 from .load import SeriesError, Sweep, load_sweep, read_series
-from .paper_figs import paper_figures, pick_run
-from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, TABLE_METRICS, all_scenarios
+from .notes import notes
+from .paper_figs import figure_notes, paper_figures, pick_run
+from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
+from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, SIGNIFICANCE, all_scenarios
+from . import overview_figs as O
+from .scenario_figs import Look
 
 TEMPLATE_DIR_ENV = "WMR_EXP_REPORT_TEMPLATES"
 MAX_FIGURE_SCENARIOS = 12   # per-run figures for at most this many scenarios (the cost stays bounded)
-PRINT_PNG_FROM = 4          # from this many scenarios with figures on, the PDF gets their PNG copies
-HEATMAP_METRICS = ("iae_pos", "chattering_tv", "energy")
+MAX_BODY_SCENARIOS = 16     # more scenarios than this: the headline tables move to the appendix
+DOT_METRICS = ("iae_pos_post", "peak_err_post", "chatter_rms")
+AXIS_METRIC = "peak_err_post"
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
+#: Optional report sections: each ``f(sweep, numbers) -> dict | None``; a dict has ``id``, ``title``,
+#: ``template`` (a file in report_templates/ that the page includes) and any data that template reads
+#: as ``section``. Appended by other parts of wmr_exp (e.g. a tuning study's protocol and fronts).
+SECTION_PROVIDERS: list = []
 
 
-def scenario_jobs(sweep: Sweep, colors: dict) -> list[J.ScenarioJob]:
-    """One figure job per scenario shown (the first MAX_FIGURE_SCENARIOS)."""
+class Numbers:
+    """Table and figure numbers, handed out in the order the page shows them."""
+
+    def __init__(self):
+        self.count = {"Table": 0, "Figure": 0}
+
+    def __call__(self, kind: str) -> str:
+        self.count[kind] += 1
+        return f"{kind} {self.count[kind]}"
+
+
+def _candidates(g, first) -> list[tuple]:
+    rows = [(rd, int(s) if s is not None and s == s else 0, st, float(t))
+            for rd, s, st, t in zip(g["run_dir"], g["seed"].astype("float64"), g["status"], g["t_fail"])]
+    return sorted(rows, key=lambda r: r[1] != first)  # the chosen seed first, then by seed (stable)
+
+
+def shown_seed(g) -> int | None:
+    """The seed to draw a scenario with: among the seeds every controller has, the one with the most
+    runs that diverged or were lost (the lowest such seed), so a failure is shown, not hidden."""
+    sets = [set(h["seed"].dropna().astype(int)) for _, h in g.groupby("controller_label")]
+    common = sorted(set.intersection(*sets)) if sets else []
+    if not common:
+        return None
+    bad = g[g["status"].isin(FAILED)].groupby("seed").size()
+    return max(common, key=lambda s: (int(bad.get(s, 0)), -s))
+
+
+def scenario_jobs(sweep: Sweep, look: Look, t_transient: float) -> list[J.ScenarioJob]:
+    """One figure job per scenario shown (the first MAX_FIGURE_SCENARIOS): one run per controller,
+    the same seed for all (:func:`shown_seed`)."""
     df = sweep.df
-    usable = df[df["status"].isin(["ok", "diverged"])].sort_values(["seed", "run_dir"], kind="stable")
-    by = {key: g for key, g in usable.groupby(["scenario", "controller_label"], sort=False)}
+    usable = df[df["status"].isin(FINISHED)].sort_values(["seed", "run_dir"], kind="stable")
+    by_scen = {s: g for s, g in usable.groupby("scenario", sort=False)}
     jobs = []
     shown = sweep.scenarios[:MAX_FIGURE_SCENARIOS]
     for i, name in enumerate(shown):
-        cands = []
-        for c in sweep.controllers:
-            g = by.get((name, c))
-            if g is not None:
-                runs = [(rd, int(s) if s is not None and s == s else 0)
-                        for rd, s in zip(g["run_dir"], g["seed"].astype("float64"))]
-                cands.append((c, runs))
-        jobs.append(J.ScenarioJob(i, name, section_slug(i, name), cands, colors,
-                                  print_png=len(shown) >= PRINT_PNG_FROM))
+        g = by_scen.get(name, usable.iloc[:0])
+        first = shown_seed(g)
+        by = {c: h for c, h in g.groupby("controller_label", sort=False)}
+        cands = [(c, _candidates(by[c], first)) for c in sweep.controllers if c in by]
+        n_bad = int((g["status"].isin(FAILED) & (g["seed"] == first)).sum()) if first is not None else 0
+        why = (f"Figures: seed {first}, of the seeds every controller ran, the one with the most runs that diverged or "
+               f"were lost ({n_bad})." if n_bad else
+               f"Figures: seed {first} (no run of this seed diverged or was lost)." if first is not None else "")
+        jobs.append(J.ScenarioJob(i, name, section_slug(i, name), cands, look, t_transient, why))
     return jobs
 
 
@@ -58,21 +101,28 @@ def section_slug(i: int, name: str) -> str:
     return f"s{i + 1}-{slugify(name)}"[:60]
 
 
-def heatmaps(sweep: Sweep) -> tuple[list, str]:
-    if not sweep.scenario_keys or len(sweep.scenarios) < 2:
-        return [], "One scenario only: no controller × scenario heatmap."
-    if "disturbance" in sweep.scenario_keys:
-        key = "disturbance"
-        declared = sweep.declared.get("disturbance", [])
-        cols = sorted(sweep.df["disturbance"].unique(),
-                      key=lambda v: (declared.index(v) if v in declared else len(declared), v))
-    else:
-        key, cols = "scenario", sweep.scenarios
-    return [F.fig_heatmap(sweep.df, sweep.controllers, cols, key, m, f"heatmap-{m}") for m in HEATMAP_METRICS], ""
+def _stats(sweep: Sweep):
+    """The statistics of every scenario and the report's family of tests (SPEC §6.2)."""
+    out = all_scenarios(sweep)
+    return out if isinstance(out, tuple) else (out, None)
 
 
-def paper_section(sweep: Sweep) -> dict:
-    """The paper's Figs. 3–8 from the ``paper`` sweep."""
+def paired_tests(scen_stats) -> list[dict]:
+    """Every paired test of the report, flat (for the significance finding)."""
+    out = []
+    for st in scen_stats:
+        for c, by_metric in st.tests.items():
+            for m, t in by_metric.items():
+                p_holm = getattr(t, "p_holm", float("nan"))
+                if p_holm == p_holm:
+                    out.append({"scenario": st.name, "controller": c, "reference": REFERENCE, "metric": m,
+                                "n": t.n, "diff": t.median_diff, "lo": getattr(t, "lo", float("nan")),
+                                "hi": getattr(t, "hi", float("nan")), "p": t.p, "p_holm": p_holm})
+    return out
+
+
+def paper_section(sweep: Sweep, ev: Evidence, claims: dict) -> dict:
+    """The paper's Figs. 3–8 from the ``paper`` sweep, each with what this run shows against the paper."""
     r = pick_run(sweep.df)
     if r is None:
         return {"figs": [], "note": "No finished run of the paper controller: Figs. 3–8 cannot be regenerated."}
@@ -81,38 +131,122 @@ def paper_section(sweep: Sweep) -> dict:
     except SeriesError as exc:
         sweep.problem(r["run_dir"], exc.file, exc.reason)
         return {"figs": [], "note": f"Figs. 3–8 cannot be regenerated: {exc.file} is unreadable ({exc.reason})."}
+    from .scenario_figs import Run, run_facts
+
+    facts = run_facts(Run("paper", 0, s, str(r["status"]), float(r["t_fail"])), ev.t_transient)
     d = str(r["disturbance"]) if "disturbance" in r.index else ""
     where = (f"Regenerated from run {r['run_dir']} (controller paper" + (f", disturbance {d}" if d else "")
              + f", seed {int(r['seed']) if r['seed'] == r['seed'] else 0}).")
-    return {"figs": paper_figures(s, where), "note": where}
+    fnotes = figure_notes(r, facts, claims, ev.horizon.get(r["scenario"], float("nan")))
+    figs = paper_figures(s, where, str(r["status"]), fnotes)
+    note = where
+    if not any(f.key == "paper-fig7" for f in figs):
+        note += " Fig. 7 is not drawn: this run has no disturbance (d ≡ 0)."
+    return {"figs": figs, "note": note}
+
+
+def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> list[dict]:
+    out = []
+    for key in numeric_axes(ev):
+        ax = axis_breaks(ev, key)
+        finding = axis_finding(ev, ax)
+        table = {"number": number("Table"), "axis": ax.name, "key": key, "groups": ax.groups,
+                 "levels": [fmt(v) for v in ax.levels],
+                 "rows": [{"controller": c, "cells": [cell_text(ax.cells.get((c, g))) for g in ax.groups]}
+                          for c in ev.sweep.controllers]}
+        with F.style():
+            fig = O.fig_axis(ax, ev.df, ev.sweep.controllers, colors, dash, AXIS_METRIC, f"axis-{slugify(key)}")
+        if fig is not None:
+            fig.number = number("Figure")
+            fig.caption = (f"{AXIS_METRIC} (median over the runs that kept tracking) against {ax.name}, one panel per "
+                           f"combination of the other scenario keys; × on the top edge: the controller breaks there "
+                           f"(at least half of its runs diverged or were lost). What to see: where each curve stops "
+                           f"and how the error grows before it does.")
+        out.append({"finding": finding, "table": table, "fig": fig})
+    return out
 
 
 def build_context(sweep: Sweep) -> tuple[dict, list]:
-    colors = F.colors(sweep.controllers)
-    jobs = scenario_jobs(sweep, colors)
+    number = Numbers()
+    ctrl_cfgs = controller_configs(sweep)
+    scen_cfgs = scenario_configs(sweep)
+    setup = scenario_table(sweep, scen_cfgs)
+    ev = build_evidence(sweep, ctrl_cfgs, scen_cfgs, {r.name: r.short for r in setup["rows"]})
+    colors, dash = F.colors(sweep.controllers), F.dashes(sweep.controllers)
+    look = Look(colors, dash, surfaces(ctrl_cfgs))
+    jobs = scenario_jobs(sweep, look, ev.t_transient)
     workers = J.Workers(str(sweep.root), jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats = all_scenarios(sweep)
-        configs = controller_configs(sweep)
-        with F.style():
-            box = F.fig_boxplots(sweep.df, sweep.controllers, TABLE_METRICS, colors)
-            heat, heat_note = heatmaps(sweep)
-            paper = paper_section(sweep) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
-        prov = provenance(sweep)
+        scen_stats, family = _stats(sweep)
         results = workers.results()
     finally:
         workers.close()
+    for i, res in enumerate(results):
+        for c, f in res.facts.items():
+            ev.facts[(jobs[i].name, c)] = f
+    claims = evaluate_claims(ev)
+    by_key = {c.key: c for c in claims}
+    claims_table = number("Table")
+
+    findings = [failure_finding(ev)]
+    part = parting_finding(ev)
+    if part:
+        findings.append(part)
+    axes = _axis_section(ev, number, colors, dash)
+    tests = paired_tests(scen_stats)
+    fam_size = getattr(family, "size", 0) if family is not None else 0
+    findings.append(significance_finding(tests, fam_size, SIGNIFICANCE,
+                                         "" if family is not None else "(this build has no multiple-test "
+                                         "correction: no test is reported as significant)"))
+
+    body_headline = len(sweep.scenarios) <= MAX_BODY_SCENARIOS
+    headline = headline_tables(scen_stats, sweep.controllers)
+    for t in headline:
+        t["number"] = number("Table")
+        t["see"] = what_to_see(t)
+    setup["number"] = number("Table")
+    controllers = {"number": number("Table"), "rows": controller_table(sweep, ctrl_cfgs)}
+
+    body_figs = []
+    with F.style():
+        dots = O.fig_dots(scen_stats, sweep.controllers, list(DOT_METRICS), colors) if body_headline else None
+        fails = O.fig_failures(sweep.df, sweep.scenarios, sweep.controllers, colors,
+                               max([h for h in ev.horizon.values() if h == h] or [1.0]))
+    if dots is not None:
+        dots.number = number("Figure")
+        dots.caption = ("Mean over seeds (open marker: a scenario whose seeds give one run) and 95 % CI of the "
+                        "post-transient metrics, per scenario; log scales; the number at the right edge: runs that "
+                        "diverged or were lost (not in the mean). What to see: the spread between controllers "
+                        "within each scenario row; rows are never pooled.")
+        body_figs.append(dots)
+    if fails is not None:
+        fails.number = number("Figure")
+        fails.caption = ("Each run that diverged (×) or was lost (○), at the time it stopped tracking, per scenario "
+                         "and controller. What to see: which controllers fail, and how the failure times cluster.")
+        body_figs.append(fails)
+    for a in axes:
+        if a["fig"] is not None:
+            body_figs.append(a["fig"])
+    paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
+    for f in paper["figs"]:
+        f.number = number("Figure")
+
+    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]
+
     sections = []
     for i, st in enumerate(scen_stats):
-        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors),
-               "figs": [], "fig_note": ""}
+        tables = scenario_tables(st, colors, family) if family is not None else scenario_tables(st, colors)
+        sec = {"name": st.name, "slug": section_slug(i, st.name), **tables, "figs": [], "fig_note": "",
+               "table_numbers": [number("Table") for _ in range(3)]}
         if i < len(results):
             res = results[i]
             for p in res.problems:
                 sweep.problem(p["run_dir"], p["file"], p["reason"])
+            for f in res.figs:
+                f.number = number("Figure")
             sec["figs"] = res.figs
-            parts = []
+            parts = [jobs[i].why] if jobs[i].why else []
             if res.unreadable:
                 parts.append("Series unreadable, left out (see the summary): " + ", ".join(res.unreadable) + ".")
             if res.missing:
@@ -123,24 +257,33 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "title": f"wmr_exp report: {sweep.name}",
         "name": sweep.name,
         "summary": summary(sweep),
-        "notes": notes(sweep, configs),
+        "claims": claims,
+        "claims_number": claims_table,
+        "findings": findings,
+        "axes": axes,
+        "headline": headline,
+        "body_headline": body_headline,
+        "setup": setup,
+        "controllers": controllers,
+        "notes": notes(ev, ctrl_cfgs, scen_cfgs),
+        "body_figs": body_figs,
         "sections": sections,
         "more_scenarios": max(0, len(sections) - MAX_FIGURE_SCENARIOS),
         "max_fig_scenarios": MAX_FIGURE_SCENARIOS,
         "metrics": metric_headers(),
-        "box": box,
-        "heatmaps": heat,
-        "heat_note": heat_note,
         "paper": paper,
         "is_paper": sweep.name == PAPER_SWEEP,
+        "extra_sections": extra,
         "problems": sweep.problems,
-        "provenance": prov,
+        "provenance": provenance(sweep),
         "reference": REFERENCE,
         "alpha": ALPHA_CVAR,
         "min_pairs": MIN_PAIRS,
         "scenario_keys": sweep.scenario_keys,
+        "t_transient": ev.t_transient,
+        "family": family,
     }
-    all_figs = [f for s in sections for f in s["figs"]] + ([box] if box else []) + heat + paper["figs"]
+    all_figs = body_figs + paper["figs"] + [f for s in sections for f in s["figs"]]
     return ctx, all_figs
 
 

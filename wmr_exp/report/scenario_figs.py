@@ -137,7 +137,7 @@ def _legend(fig, runs: list[Run], look: Look, extra=()) -> None:
 
 
 # --------------------------------------------------------------------------- figures
-def fig_xy(runs: list[Run], look: Look, key: str, shown: str, print_png=False):
+def fig_xy(runs: list[Run], look: Look, key: str, shown: str):
     from matplotlib.lines import Line2D
 
     fig = F.new_figure(F.HALF_WIDTH, 5.2, margins=(0.65, 0.15, 0.7, 0.45))
@@ -159,11 +159,11 @@ def fig_xy(runs: list[Run], look: Look, key: str, shown: str, print_png=False):
     _legend(fig, runs, look, extra=[(Line2D([], [], color="black", lw=1.8, ls=(0, (4, 2))), "reference")])
     cap = (f"Reference and robot paths ({shown}); dots mark the start, equal scales."
            + _fail_note(runs) + _coincide_note(runs, ["x", "y"]))
-    return F.finish(fig, key, "Paths", cap, print_png=print_png)
+    return F.finish(fig, key, "Paths", cap, png=True)
 
 
 def fig_lines(runs: list[Run], look: Look, cols: list[str], key: str, title: str, caption: str,
-              height=1.45, print_png=False, glyph_paths=False, transforms=None):
+              height=1.45, transforms=None):
     """One panel per column (identically zero columns left out, and said so)."""
     transforms = transforms or {}
 
@@ -194,7 +194,7 @@ def fig_lines(runs: list[Run], look: Look, cols: list[str], key: str, title: str
     caption += _fail_note(runs)
     if not transforms:
         caption += _coincide_note(runs, cols)
-    return F.finish(fig, key, title, caption, print_png=print_png, glyph_paths=glyph_paths)
+    return F.finish(fig, key, title, caption, png=True)
 
 
 def zoom_window(t: np.ndarray) -> tuple[float, float]:
@@ -247,7 +247,7 @@ def fig_torques(runs: list[Run], look: Look, key: str, shown: str):
     return F.finish(fig, key, "Wheel torques", cap, png=True)
 
 
-def fig_sliding(runs: list[Run], look: Look, key: str, shown: str, print_png=False):
+def fig_sliding(runs: list[Run], look: Look, key: str, shown: str):
     """s_1, s_2 per surface: one row of panels per group of controllers that share a surface."""
     groups: dict[str, list[Run]] = {}
     for r in _finite(runs, "s_1"):
@@ -279,37 +279,34 @@ def fig_sliding(runs: list[Run], look: Look, key: str, shown: str, print_png=Fal
     cap = (f"Sliding variables ({shown}), one row per surface: only controllers with the same surface are "
            f"compared." + (f" No sliding surface: {', '.join(none)}." if none else "")
            + _fail_note(drawn) + _coincide_note(drawn, ["s_1", "s_2"]))
-    return F.finish(fig, key, "Sliding variables", cap, print_png=print_png)
+    return F.finish(fig, key, "Sliding variables", cap, png=True)
 
 
-def scenario_figures(scenario: str, runs: list[Run], look: Look, slug: str, shown: str,
-                     print_png: bool = False) -> list[F.Fig]:
+def scenario_figures(scenario: str, runs: list[Run], look: Look, slug: str, shown: str) -> list[F.Fig]:
     """The appendix figures of one scenario from its representative runs (one a controller).
 
-    ``print_png``: also a PNG of each for the PDF (WeasyPrint takes ~0.1 s to draw one of
-    these SVGs, which with many scenarios is most of the PDF's time).
+    PNG (130 dpi) for both the HTML and the PDF: half the drawing of an SVG plus a PNG copy
+    (WeasyPrint draws these many-line SVGs slowly), and about the same bytes.
     """
-    pp = {"print_png": print_png}
-    figs = [fig_xy(runs, look, f"{slug}-xy", shown, **pp),
+    figs = [fig_xy(runs, look, f"{slug}-xy", shown),
             fig_lines(runs, look, ["x_e", "y_e", "theta_e"], f"{slug}-err", "Tracking errors",
-                      f"Tracking errors (6) against time ({shown}); θ_e wrapped to (−π, π].", **pp),
+                      f"Tracking errors (6) against time ({shown}); θ_e wrapped to (−π, π]."),
             fig_lines(runs, look, ["v_e", "omega_e"], f"{slug}-vel", "Velocity tracking errors",
                       f"Velocity tracking errors μ_e = μ_c − μ (17) ({shown}).", height=1.5,
                       transforms={"v_e": lambda s: (s["v_c"] - s["v"]).to_numpy(),
-                                  "omega_e": lambda s: (s["omega_c"] - s["omega"]).to_numpy()}, **pp),
+                                  "omega_e": lambda s: (s["omega_c"] - s["omega"]).to_numpy()}),
             fig_torques(runs, look, f"{slug}-tau", shown),
-            fig_sliding(runs, look, f"{slug}-s", shown, **pp)]
+            fig_sliding(runs, look, f"{slug}-s", shown)]
     adaptive = [r for r in runs if not _zero([r], "xi_0") or not _zero([r], "xi_1") or not _zero([r], "xi_2")]
     if adaptive:
         fixed = [r.controller for r in runs if r not in adaptive]
         figs.append(fig_lines(adaptive, look, ["xi_0", "xi_1", "xi_2"], f"{slug}-xi", "Adaptive estimates",
                               f"Adaptive estimates ξ̂ ({shown})."
-                              + (f" ξ̂ stays at 0 for {', '.join(fixed)}: not drawn." if fixed else ""),
-                              height=1.2, glyph_paths=True, **pp))
+                              + (f" ξ̂ stays at 0 for {', '.join(fixed)}: not drawn." if fixed else ""), height=1.2))
     if not _zero(runs, "d_1") or not _zero(runs, "d_2"):
         figs.append(fig_lines(runs, look, ["d_1", "d_2"], f"{slug}-d", "Disturbance",
                               f"External disturbance τ̄_d applied to the plant, incl. friction ({shown}).",
-                              height=1.2, **pp))
+                              height=1.2))
     return [f for f in figs if f is not None]
 
 

@@ -95,10 +95,10 @@ def param_text(key: str, v) -> str:
 @dataclass
 class ScenarioRow:
     name: str
-    groups: list[dict]                 # [{"node": "disturbance.step", "params": [...], "ranges": [...]}]
-    drawn: list[str] = field(default_factory=list)    # "drawn_step_F: 4.3 – 15.2 (10 seeds)"
-    authority: list[str] = field(default_factory=list)  # magnitudes relative to the control authority
-    stochastic: bool | None = None
+    groups: list[dict]                 # [{"node": "disturbance.step", "params": ["F ∈ [4, 16] N, drawn …", ...]}]
+    drawn: list[str] = field(default_factory=list)       # "step_F: 4.3 – 15.2"
+    authority: str = ""                # the applied disturbance's peak as a share of the control authority
+    short: str = ""                    # a few words for the findings: "tau_max 1.5–4 N·m (drawn)"
 
 
 def scenario_configs(sweep: Sweep) -> dict[str, dict]:
@@ -133,10 +133,34 @@ def _range(values: np.ndarray) -> str:
     return fmt(lo, 3) if lo == hi else f"{fmt(lo, 3)} – {fmt(hi, 3)}"
 
 
+def _part_params(node: str, part: dict, randomize: bool, drawn: dict[str, str]) -> tuple[list[str], list[str]]:
+    """The texts of one disturbance part's parameters, and a short form for the findings."""
+    ranges = part.get("ranges") if isinstance(part.get("ranges"), dict) else {}
+    texts, short = [], []
+    name = node.split(".")[-1]
+    for k, v in part.items():
+        if k in ("kind", "ranges"):
+            continue
+        unit = UNITS.get(k, "")
+        u = f" {unit}" if unit else ""
+        if k in ranges and randomize:
+            texts.append(param_text(k, ranges[k]).replace(" = ", " ∈ ", 1) + f", drawn (preset {value_text(v)}{u} "
+                                                                             f"not used)")
+            seen = drawn.get(f"{name}_{k}")
+            short.insert(sum(1 for x in short if " = " not in x), f"{k} {seen}{u}" if seen else
+                         f"{k} ∈ {value_text(ranges[k])}{u}")   # drawn ones first
+        else:
+            texts.append(param_text(k, v) + (f" (range {value_text(ranges[k])} not used: randomize off)"
+                                             if k in ranges else ""))
+            short.append(f"{k} = {value_text(v)}{u}")
+    return texts, short
+
+
 def scenario_table(sweep: Sweep, configs: dict[str, dict]) -> dict:
-    """Parameters common to every scenario (once) and, per scenario, those that differ."""
+    """Parameters common to every scenario (once) and, per scenario, those that differ; the
+    disturbance parts in full, with the drawn ranges and the observed draws."""
     leaves = {s: _scenario_leaves(configs[s]) for s in sweep.scenarios if s in configs}
-    keys = list(dict.fromkeys(k for lv in leaves.values() for k in lv))
+    keys = list(dict.fromkeys(k for lv in leaves.values() for k in lv if not k.startswith("disturbance.")))
     common = [k for k in keys if all(k in lv for lv in leaves.values())
               and len({repr(lv[k]) for lv in leaves.values()}) == 1]
     df = sweep.df
@@ -144,34 +168,45 @@ def scenario_table(sweep: Sweep, configs: dict[str, dict]) -> dict:
     by = {s: g for s, g in df.groupby("scenario", sort=False)}
     rows = []
     for s in sweep.scenarios:
+        cfg = configs.get(s, {})
         lv = leaves.get(s, {})
-        groups: dict[str, dict] = {}
-        for k, v in lv.items():
-            if k in common:
-                continue
-            node, _, leaf = k.rpartition(".")
-            is_range = ".ranges." in f".{k}." or node.endswith(".ranges")
-            node = node[: -len(".ranges")] if node.endswith(".ranges") else node
-            g = groups.setdefault(node, {"node": node, "params": [], "ranges": []})
-            if is_range:
-                g["ranges"].append(param_text(leaf, v).replace(" = ", " ∈ ", 1))
-            else:
-                g["params"].append(param_text(leaf, v))
-        row = ScenarioRow(s, list(groups.values()))
         g = by.get(s)
+        drawn = {}
         if g is not None:
             for c in drawn_cols:
                 vals = pd.to_numeric(g[c], errors="coerce").to_numpy(dtype=float)
                 if np.isfinite(vals).any():
-                    row.drawn.append(f"{c[len('drawn_'):]}: {_range(vals)}")
+                    drawn[c[len("drawn_"):]] = _range(vals)
+        randomize = bool((cfg.get("scenario") or {}).get("randomize", False))
+        groups, short = [], []
+        for name, part in (cfg.get("disturbance") or {}).items():
+            if isinstance(part, dict):
+                texts, sh = _part_params(f"disturbance.{name}", part, randomize, drawn)
+                groups.append({"node": f"disturbance.{name}", "params": texts})
+                short += sh
+        other: dict[str, list[str]] = {}
+        for k, v in lv.items():
+            if k in common or k.startswith("disturbance."):
+                continue
+            node, _, leaf = k.rpartition(".")
+            other.setdefault(node, []).append(param_text(leaf, v))
+        groups += [{"node": n, "params": p} for n, p in other.items()]
+        row = ScenarioRow(s, groups, drawn=[f"{k}: {v}" for k, v in drawn.items()],
+                          short=", ".join(short[:3]) + (", …" if len(short) > 3 else ""))
+        if g is not None and "dist_frac" in g:
+            v = pd.to_numeric(g.loc[g["status"].isin(["ok", "lost"]), "dist_frac"], errors="coerce").dropna()
+            v = v[v > 0]
+            if len(v):
+                row.authority = (f"{100 * v.min():.3g} %" if v.min() == v.max()
+                                 else f"{100 * v.min():.3g}–{100 * v.max():.3g} %")
         rows.append(row)
     common_rows = []
     for k in common:
         v = next(iter(leaves.values()))[k]
         node, _, leaf = k.rpartition(".")
         common_rows.append({"node": node, "text": param_text(leaf, v)})
-    return {"common": _group_common(common_rows), "rows": rows, "missing": [s for s in sweep.scenarios
-                                                                          if s not in configs]}
+    return {"common": _group_common(common_rows), "rows": rows,
+            "missing": [s for s in sweep.scenarios if s not in configs]}
 
 
 def _group_common(rows: list[dict]) -> list[dict]:

@@ -26,9 +26,10 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ..core.metrics import HEADLINE
+
 #: The comparison table's metrics, in column order; every one is lower-is-better.
-TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
+TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
 #: Metrics of the boxplots.
 BOX_METRICS = TABLE_METRICS
 REFERENCE = "paper"
