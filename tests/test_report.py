@@ -28,10 +28,11 @@ from scipy import stats
 from wmr_exp.report import ReportInputError, render_report
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLE_METRICS = ("iae_pos", "itae_pos", "conv_time", "reach_time", "ss_err_pos", "chattering_tv",
-                 "chattering_hf", "energy", "peak_torque")
-SECTION_TITLES = ("1. Summary", "2. Where the setup departs from the paper", "3. Results per scenario",
-                  "4. Across scenarios", "Method", "Provenance")
+from wmr_exp.report.stats import TABLE_METRICS  # noqa: E402 - the column names only; every number is computed here
+
+SECTION_TITLES = ("1. The paper's claims, checked", "2. Findings", "3. Post-transient metrics",
+                  "4. Setup: scenarios and controllers", "5. Where the setup departs from the paper", "Method",
+                  "Appendices", "B. The runs", "C. Provenance")
 PAPER_CAPTIONS = ("Fig. 3. Circular track tracking.", "Fig. 4. Circular trajectory tracking error.",
                   "Fig. 5. Linear and angular velocity.", "Fig. 6. Adaptive control torque.",
                   "Fig. 7. Disturbance.", "Fig. 8. Adaptive gains.")
@@ -206,7 +207,7 @@ def test_paper_sweep_renders_its_report_and_the_papers_figures(paper_sweep):
         "a sweep renders its report when it ends"
     html = htmllib.unescape((paper_sweep / "report.html").read_text())
     for cap in PAPER_CAPTIONS:
-        assert f"<figcaption>{cap}</figcaption>" in html, cap  # the paper's caption, word for word
+        assert re.search(r"<figcaption><b>Figure \d+\.</b> " + re.escape(cap) + " ", html), cap  # word for word
     assert "Regenerated from run controller=paper,disturbance=sinusoidal" in html
     for f in range(3, 9):
         assert (paper_sweep / "report_figures" / f"paper-fig{f}.svg").is_file()
@@ -426,7 +427,7 @@ def test_html_is_self_contained(sweep3):
     assert 'name="viewport"' in html
     # nothing fetched from elsewhere: figures inline, no external scripts or styles
     assert not re.search(r'<(img|script|link)[^>]+(src|href)="(?!data:|#)', html)
-    assert html.count('src="data:image/svg+xml;base64,') >= 10
+    assert html.count('src="data:image/svg+xml;base64,') + html.count('src="data:image/png;base64,') >= 10
     assert "<script>" in html and "table.sortable" in html
 
 
@@ -449,10 +450,10 @@ def test_failed_diverged_and_unreadable_runs_are_shown(small):
     assert "Series unreadable, left out" in html
     # the figures of that scenario fall back to the next seed of no_adapt
     slug = scenario_ids(html)["divergence_limit=10000"]
-    assert (small / "report_figures" / f"{slug}-xy.svg").is_file()
+    assert (small / "report_figures" / f"{slug}-xy.png").is_file()
     assert "seeds paper: 0, no_adapt: 1" in html
     # diverged runs are drawn up to where they stopped
-    assert (small / "report_figures" / f"{scenario_ids(html)['divergence_limit=3.05']}-err.svg").is_file()
+    assert (small / "report_figures" / f"{scenario_ids(html)['divergence_limit=3.05']}-err.png").is_file()
     text = " ".join(pdf_text(small / "report.pdf").split())
     assert "failed" in text and "diverged at t =" in text and "corrupt" in text
 

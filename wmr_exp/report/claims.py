@@ -62,10 +62,13 @@ def _fmt(x, d=3):
     return fmt(x, d)
 
 
-def _runs_text(rows: pd.DataFrame) -> str:
+def _runs_text(rows: pd.DataFrame, ev: Evidence | None = None) -> str:
     ctrls = list(dict.fromkeys(rows["controller_label"]))
     n_s = rows["scenario"].nunique()
-    return f"{', '.join(ctrls)}: {len(rows)} run(s) in {n_s} scenario(s)"
+    out = f"{', '.join(ctrls)}: {len(rows)} run(s) in {n_s} scenario(s)"
+    if ev is not None and ev.out_of_scope:
+        out += (f"; without {', '.join(ev.out_of_scope)}: the paper leaves input saturation to future work")
+    return out
 
 
 def _no_law(ev: Evidence, law: str) -> str:
@@ -106,7 +109,7 @@ def theorem1(ev: Evidence) -> Claim:
     if not ev.has("s_band_frac") and not f["bad"]:
         c.number = _missing("s_band_frac")
         return c
-    c.runs = _runs_text(rows)
+    c.runs = _runs_text(rows, ev)
     band = pd.to_numeric(ok.get("s_band_frac", pd.Series(dtype=float)), errors="coerce").dropna()
     parts = []
     if len(band):
@@ -124,7 +127,7 @@ def theorem1(ev: Evidence) -> Claim:
 
 
 def theorem2(ev: Evidence) -> Claim:
-    undisturbed = [s for s in ev.sweep.scenarios if not ev.disturbed.get(s, True)]
+    undisturbed = [s for s in ev.scope if not ev.disturbed.get(s, True)]
     where = "the undisturbed scenario(s)" if undisturbed else "every scenario (none is undisturbed)"
     c = Claim("thm2", "Theorem 2, Figs. 3–4", "the tracking errors x_e, y_e, θ_e converge to zero",
               f"conv_time finite (e_pos ≤ {_fmt(ev.tol_pos)} m and |θ_e| ≤ {_fmt(ev.tol_theta)} rad held to the "
@@ -133,11 +136,11 @@ def theorem2(ev: Evidence) -> Claim:
     if not ctrls:
         c.number = _no_law(ev, "paper")
         return c
-    rows = ev.rows(ctrls, undisturbed or None)
+    rows = ev.rows(ctrls, undisturbed or ev.scope)
     f = failures(rows)
     ok = rows[rows["status"] == "ok"]
     conv = pd.to_numeric(ok["conv_time"], errors="coerce")
-    c.runs = _runs_text(rows)
+    c.runs = _runs_text(rows, ev)
     n_conv = int(np.isfinite(conv).sum())
     parts = [f"converged in {n_conv} of {len(rows)} runs"
              + (f" by t = {_fmt(conv[np.isfinite(conv)].max())} s" if n_conv else "")]
@@ -152,7 +155,8 @@ def theorem2(ev: Evidence) -> Claim:
 
 
 def _drawn(ev: Evidence, ctrls, scenarios=None) -> list[tuple[str, str, dict]]:
-    return [(s, c, f) for (s, c), f in ev.facts.items() if c in ctrls and (scenarios is None or s in scenarios)]
+    scenarios = ev.scope if scenarios is None else scenarios
+    return [(s, c, f) for (s, c), f in ev.facts.items() if c in ctrls and s in scenarios]
 
 
 def fig5(ev: Evidence) -> Claim:
@@ -168,23 +172,29 @@ def fig5(ev: Evidence) -> Claim:
     if not drawn:
         c.number = "no series of the paper's law was drawn (or readable)"
         return c
-    v = [f.get("v_err_post", math.nan) for _, _, f in drawn if f["status"] == "ok"]
-    w = [f.get("omega_err_post", math.nan) for _, _, f in drawn if f["status"] == "ok"]
+    ok = [f for _, _, f in drawn if f["status"] == "ok" and math.isfinite(f.get("v_err_post", math.nan))
+          and math.isfinite(f.get("omega_err_post", math.nan))]
+    v = max((f["v_err_post"] for f in ok), default=math.nan)
+    w = max((f["omega_err_post"] for f in ok), default=math.nan)
     bad = [(s, f["status"]) for s, _, f in drawn if f["status"] != "ok"]
     c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
     parts = []
-    if v:
-        parts.append(f"max |v_c − v| = {_fmt(np.nanmax(v))} m/s, max |ω_c − ω| = {_fmt(np.nanmax(w))} rad/s")
+    if ok:
+        parts.append(f"max |v_c − v| = {_fmt(v)} m/s, max |ω_c − ω| = {_fmt(w)} rad/s in {len(ok)} run(s) that kept "
+                     f"tracking")
     if bad:
-        parts.append(f"{len(bad)} of {len(drawn)} drawn runs " + ", ".join(sorted({b for _, b in bad})))
+        parts.append(f"{len(bad)} of {len(drawn)} drawn runs " + " or ".join(sorted({b for _, b in bad})))
+    if not ok and not bad:
+        c.number = f"no drawn run is longer than T_tr = {_fmt(ev.t_transient)} s"
+        return c
     c.number = "; ".join(parts)
-    good = v and not bad and np.nanmax(v) <= VEL_TOL and np.nanmax(w) <= VEL_TOL
+    good = bool(ok) and not bad and v <= VEL_TOL and w <= VEL_TOL
     c.verdict = REPRODUCED if good else NOT_REPRODUCED
     return c
 
 
 def fig6(ev: Evidence) -> Claim:
-    disturbed = [s for s in ev.sweep.scenarios if ev.disturbed.get(s, False)]
+    disturbed = [s for s in ev.scope if ev.disturbed.get(s, False)]
     c = Claim("fig6", "Fig. 6", "the torques of (23) under the disturbance settle (no growing chattering)",
               f"chattering envelope in the last second ≤ {_fmt(ENV_GROWTH)}× that in the first second after "
               f"{_fmt(ev.t_transient)} s (+{_fmt(ENV_FLOOR)} N·m) on the drawn runs with a disturbance",
@@ -241,7 +251,7 @@ def _xi_claim(ev: Evidence, c: Claim, law: str) -> Claim:
     if not used and not f["bad"]:
         c.number = _missing("xi_0_rate, xi_1_rate, xi_2_rate")
         return c
-    c.runs = _runs_text(rows)
+    c.runs = _runs_text(rows, ev)
     parts = []
     stable = True
     if used and len(g):
@@ -281,7 +291,7 @@ def remark2(ev: Evidence) -> Claim:
 
 
 def robustness(ev: Evidence) -> Claim:
-    disturbed = [s for s in ev.sweep.scenarios if ev.disturbed.get(s, False)]
+    disturbed = [s for s in ev.scope if ev.disturbed.get(s, False)]
     c = Claim("robust", "Abstract, section 6", "the controller is robust to external disturbances and parameter "
               "uncertainties", "in every scenario with a disturbance or uncertainty, every run keeps tracking "
               "and converges (as for Theorem 2)", NOT_TESTED, "")
@@ -293,7 +303,7 @@ def robustness(ev: Evidence) -> Claim:
         c.number = "no scenario of this sweep has a disturbance or uncertainty"
         return c
     rows = ev.rows(ctrls, disturbed)
-    c.runs = _runs_text(rows)
+    c.runs = _runs_text(rows, ev)
     bad = []
     for s, g in rows.groupby("scenario", sort=False):
         f = failures(g)

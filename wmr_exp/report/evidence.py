@@ -14,6 +14,9 @@ import pandas as pd
 from .load import Sweep, finite
 
 FAILED = ("diverged", "lost")   # statuses of a run that stopped tracking
+#: Disturbance kinds outside what the paper claims to handle: it leaves input saturation to future work
+#: (section 6), so the claims are checked without these scenarios (the findings still show them).
+OUT_OF_SCOPE = ("saturation",)
 
 
 @dataclass
@@ -21,6 +24,7 @@ class Evidence:
     sweep: Sweep
     laws: dict[str, list[str]]          # "paper": (15)+(23)+(22); "deadzone": (15)+(23)+(31)-(33); "frozen"
     disturbed: dict[str, bool]          # scenario -> has any disturbance, uncertainty, noise or limit
+    out_of_scope: dict[str, str]        # scenario -> the OUT_OF_SCOPE kinds it has (claims skip it)
     horizon: dict[str, float]           # scenario -> sim.duration (s)
     t_transient: float = 5.0
     tol_s: float = 0.01
@@ -39,11 +43,16 @@ class Evidence:
         df = self.df
         return col in df and df.loc[df["status"].isin(["ok", "lost"]), col].notna().any()
 
+    @property
+    def scope(self) -> list[str]:
+        """The scenarios the paper's claims speak about (no OUT_OF_SCOPE part)."""
+        return [s for s in self.sweep.scenarios if s not in self.out_of_scope]
+
     def rows(self, controllers, scenarios=None) -> pd.DataFrame:
+        """Runs of ``controllers`` (not failed) in ``scenarios``, by default every scenario in scope."""
         df = self.df
         sel = df["controller_label"].isin(controllers) & (df["status"] != "failed")
-        if scenarios is not None:
-            sel &= df["scenario"].isin(scenarios)
+        sel &= df["scenario"].isin(self.scope if scenarios is None else scenarios)
         return df[sel]
 
 
@@ -72,6 +81,11 @@ def laws(configs: dict[str, dict]) -> dict[str, list[str]]:
     return out
 
 
+def kinds(cfg: dict) -> list[str]:
+    d = cfg.get("disturbance") or {}
+    return [str(v.get("kind", k)) for k, v in d.items() if isinstance(v, dict)]
+
+
 def is_disturbed(cfg: dict) -> bool:
     """Any disturbance part, a parameter mismatch, measurement noise or a torque limit."""
     d = cfg.get("disturbance")
@@ -92,6 +106,8 @@ def build(sweep: Sweep, controller_cfgs: dict[str, dict], scenario_cfgs: dict[st
     return Evidence(
         sweep=sweep, laws=laws(controller_cfgs),
         disturbed={s: is_disturbed(cfg) for s, cfg in scenario_cfgs.items()},
+        out_of_scope={s: ", ".join(k for k in kinds(cfg) if k in OUT_OF_SCOPE) for s, cfg in scenario_cfgs.items()
+                      if any(k in OUT_OF_SCOPE for k in kinds(cfg))},
         horizon={s: num(cfg.get("sim") or {}, "duration", math.nan) for s, cfg in scenario_cfgs.items()},
         t_transient=num(met, "t_transient", 5.0), tol_s=num(sim, "tol_s", 0.01),
         tol_pos=num(sim, "tol_pos", 0.02), tol_theta=num(sim, "tol_theta", 0.02),

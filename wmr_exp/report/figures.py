@@ -98,6 +98,7 @@ class Fig:
     print_data: bytes | None = None  # a PNG for the PDF instead of the SVG (see scenario_figs)
     axes: list[dict] = field(default_factory=list)  # per axes: limits and the shown data's range (see finish)
     number: str = ""  # "Figure 3", set when the report places it
+    overlaps: list[str] = field(default_factory=list)  # texts whose boxes overlap (should be none)
 
     @property
     def uri(self) -> str:
@@ -140,8 +141,9 @@ def top_legend(fig: Figure, ax, ncols: int = 4, handles=None, labels=None) -> No
 PNG_DPI = 130
 
 
-def _png(fig: Figure) -> bytes:
-    """An opaque RGB PNG (no alpha channel, which WeasyPrint would split off and re-encode)."""
+def _png(fig: Figure, overlaps: list | None = None) -> bytes:
+    """An opaque RGB PNG (no alpha channel, which WeasyPrint would split off and re-encode);
+    the overlapping texts found on the way go to ``overlaps``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
 
@@ -150,6 +152,8 @@ def _png(fig: Figure) -> bytes:
     fig.set_dpi(PNG_DPI)
     try:
         canvas.draw()
+        if overlaps is not None:
+            overlaps.extend(text_overlaps(fig, canvas.get_renderer()))
         img = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy(), "RGB")
     finally:
         fig.set_dpi(dpi)
@@ -167,15 +171,20 @@ def finish(fig: Figure, key: str, title: str, caption: str, png: bool = False, p
     go to ``Fig.axes``.
     """
     meta = axes_meta(fig)
+    overlaps: list[str] = []
     with matplotlib.rc_context({**RC, "svg.fonttype": "path" if glyph_paths else RC["svg.fonttype"]}):
         if png:
-            out = Fig(key, title, caption, "image/png", _png(fig))
+            out = Fig(key, title, caption, "image/png", _png(fig, overlaps))
         else:
             buf = io.BytesIO()
             fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
             out = Fig(key, title, caption, "image/svg+xml", buf.getvalue(),
                       print_data=_png(fig) if print_png else None)
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+            overlaps = text_overlaps(fig, FigureCanvasAgg(fig).get_renderer())
     out.axes = meta
+    out.overlaps = overlaps
     return out
 
 
@@ -241,6 +250,7 @@ class _Extent:
         self.y = [math.inf, -math.inf]
         self.failed: list[tuple[np.ndarray, np.ndarray, object, str]] = []  # x, y, colour, label
         self.clipped: list[str] = []
+        self.names: list[str] = []   # the curves drawn (shown or failed), by name
 
     def add(self, x, y) -> None:
         for rng, v in ((self.x, x), (self.y, y)):
@@ -263,17 +273,23 @@ def extent(ax) -> _Extent:
     return ext
 
 
-def show(ax, x, y) -> None:
-    """Data the axes must show in full (a run that tracked to the end)."""
-    extent(ax).add(x, y)
+def show(ax, x, y, name: str | None = None) -> None:
+    """Data the axes must show in full (a run that tracked to the end); ``name``: whose curve it is."""
+    ext = extent(ax)
+    ext.add(x, y)
+    if name and name not in ext.names:
+        ext.names.append(name)
 
 
-def draw_failed(ax, x, y, color, name: str, **kw) -> None:
+def draw_failed(ax, x, y, color, name: str, who: str | None = None, **kw) -> None:
     """A run that diverged or was lost: drawn (the caller gives the samples up to the failure), not
     counted in the limits; :func:`fit` puts a cross on its last point inside them."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     ax.plot(x, y, color=color, **kw)
-    extent(ax).failed.append((x, y, color, name))
+    ext = extent(ax)
+    ext.failed.append((x, y, color, name))
+    if (who or name) not in ext.names:
+        ext.names.append(who or name)
 
 
 def padded(lo: float, hi: float, log: bool = False, margin: float = MARGIN) -> tuple[float, float]:
@@ -281,7 +297,7 @@ def padded(lo: float, hi: float, log: bool = False, margin: float = MARGIN) -> t
     if log:
         lo, hi = math.log10(lo), math.log10(hi)
     span = hi - lo
-    pad = margin * span if span > 0 else max(abs(hi), abs(lo), 1e-12 if not log else 0.05) * margin * 4
+    pad = margin * span if span > 0 else max(abs(hi), abs(lo), 1e-12 if not log else 0.05) * margin
     lo, hi = lo - pad, hi + pad
     return (10 ** lo, 10 ** hi) if log else (lo, hi)
 
@@ -329,5 +345,43 @@ def axes_meta(fig: Figure) -> list[dict]:
         out.append({"axes": i, "ylabel": ax.get_ylabel(), "xscale": ax.get_xscale(), "yscale": ax.get_yscale(),
                     "xlim": [float(v) for v in ax.get_xlim()], "ylim": [float(v) for v in ax.get_ylim()],
                     "xdata": list(ext.x), "ydata": list(ext.y), "failed": len(ext.failed),
-                    "clipped": list(ext.clipped)})
+                    "clipped": list(ext.clipped), "series": list(ext.names), "title": ax.get_title(loc="left")})
+    return out
+
+
+def _drawn_texts(fig: Figure):
+    """The texts matplotlib draws: tick labels only of ticks inside the view, every other visible text."""
+    from matplotlib.text import Text
+
+    ticks, skip = [], set()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            tol = 1e-9 * max(abs(lo), abs(hi), 1e-300)
+            for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                for lab in (tick.label1, tick.label2):
+                    skip.add(id(lab))
+                    if tick.get_visible() and lab.get_visible() and lo - tol <= tick.get_loc() <= hi + tol:
+                        ticks.append(lab)
+    others = [t for t in fig.findobj(Text) if id(t) not in skip and t.get_visible()]
+    return ticks + others
+
+
+def text_overlaps(fig: Figure, renderer) -> list[str]:
+    """Pairs of drawn texts of ``fig`` whose boxes overlap (tick labels, labels, titles, legends)."""
+    boxes = []
+    for t in _drawn_texts(fig):
+        if not t.get_text().strip() or t.get_alpha() == 0:
+            continue
+        try:
+            bb = t.get_window_extent(renderer)
+        except (RuntimeError, ValueError):  # pragma: no cover - a text without a position
+            continue
+        if bb.width > 0 and bb.height > 0 and np.isfinite([bb.x0, bb.y0, bb.x1, bb.y1]).all():
+            boxes.append((t.get_text(), bb.shrunk(0.9, 0.8)))   # a little slack: glyph boxes have margins
+    out = []
+    for i, (a, ba) in enumerate(boxes):
+        for b, bb in boxes[i + 1:]:
+            if ba.overlaps(bb):
+                out.append(f"{a!r} / {b!r}")
     return out

@@ -8,10 +8,19 @@ import math
 import numpy as np
 import pandas as pd
 
+from matplotlib.ticker import LogLocator, MaxNLocator, NullFormatter
+
 from . import figures as F
 from .evidence import FAILED
 
 MARKERS = ["o", "s", "D", "^", "v", "P", "X", "<", ">"]
+
+
+def _cell_values(st, c, m) -> list[float]:
+    cell = st.table.get(c, {}).get(m)
+    if cell is None or not cell.n:
+        return []
+    return [float(v) for v in (cell.mean, cell.lo, cell.hi) if np.isfinite(v)]
 
 
 def _markers(controllers):
@@ -28,21 +37,26 @@ def fig_dots(scen_stats, controllers: list[str], metrics: list[str], col: dict, 
     n = len(names)
     mk = _markers(controllers)
     width = F.WIDE_WIDTH
-    fig = F.new_figure(width, 1.2 + 0.5 * n, margins=(1.55, 0.15, 0.62, 0.45), wspace=0.1)
+    fig = F.new_figure(width, 1.2 + 0.5 * n, margins=(1.55, 0.25, 0.62, 0.45), wspace=0.16)
     axes = fig.subplots(1, len(metrics), sharey=True, squeeze=False)[0]
     k = len(controllers)
     offs = {c: (i - (k - 1) / 2) * min(0.8 / max(k, 1), 0.16) for i, c in enumerate(controllers)}
     for ax, m in zip(axes, metrics):
-        ax.set_xscale("log")
+        vals = [v for st in scen_stats for c in controllers for v in _cell_values(st, c, m)]
+        log = bool(vals) and min(vals) > 0 and max(vals) / min(vals) > 30
+        if log:
+            ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(numticks=4))
+            ax.xaxis.set_minor_formatter(NullFormatter())
         for row, st in enumerate(scen_stats):
             for c in controllers:
                 cell = st.table.get(c, {}).get(m)
                 if cell is None:
                     continue
                 y = row + offs[c]
-                if cell.n and np.isfinite(cell.mean) and cell.mean > 0:
+                if cell.n and np.isfinite(cell.mean) and (cell.mean > 0 or not log):
                     lo, hi = cell.lo, cell.hi
-                    if np.isfinite(lo) and np.isfinite(hi) and lo > 0:
+                    if np.isfinite(lo) and np.isfinite(hi) and (lo > 0 or not log):
                         ax.plot([lo, hi], [y, y], color=col[c], lw=1.2)
                         F.show(ax, [lo, hi], [y, y])
                     ax.plot([cell.mean], [y], mk[c], color=col[c], ms=4,
@@ -50,6 +64,8 @@ def fig_dots(scen_stats, controllers: list[str], metrics: list[str], col: dict, 
                     F.show(ax, [cell.mean], [y])
         F.show(ax, [], [-0.5, n - 0.5])
         F.fit(ax)
+        if not log:
+            ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.set_ylim(n - 0.5, -0.5)
         ax.set_title(f"{m} ({F.metric_units().get(m, '')})", fontsize=8)
         ax.grid(axis="y", visible=False)

@@ -78,10 +78,10 @@ def _curve(ax, run: Run, t: np.ndarray, y: np.ndarray, look: Look, **kw) -> None
     t, y = F.thin(t, y)
     style = look.kw(run.controller, **kw)
     if run.failed:
-        F.draw_failed(ax, t, y, style.pop("color"), run.tag(), **style)
+        F.draw_failed(ax, t, y, style.pop("color"), run.tag(), who=run.controller, **style)
     else:
         ax.plot(t, y, **style)
-        F.show(ax, t, y)
+        F.show(ax, t, y, run.controller)
 
 
 def coinciding(runs: list[Run], cols: list[str]) -> list[list[str]]:
@@ -217,19 +217,20 @@ def fig_torques(runs: list[Run], look: Look, key: str, shown: str):
             tb, lo, hi, mean = F.envelope(t, y)
             c = look.color[r.controller]
             if r.failed:
-                F.draw_failed(full, tb, mean, c, r.tag(), ls=look.dash[r.controller], lw=0.8)
+                F.draw_failed(full, tb, mean, c, r.tag(), who=r.controller, ls=look.dash[r.controller], lw=0.8)
             else:
                 full.fill_between(tb, lo, hi, color=c, alpha=0.22, lw=0)
                 full.plot(tb, mean, color=c, ls=look.dash[r.controller], lw=0.8)
-                F.show(full, tb, lo)
+                F.show(full, tb, lo, r.controller)
                 F.show(full, tb, hi)
             sel = (t >= a) & (t <= b)
             if sel.any():
                 if r.failed:
-                    F.draw_failed(zoom, t[sel], y[sel], c, r.tag(), lw=0.7, drawstyle="steps-post")
+                    F.draw_failed(zoom, t[sel], y[sel], c, r.tag(), who=r.controller, lw=0.7,
+                                  drawstyle="steps-post")
                 else:
                     zoom.plot(t[sel], y[sel], color=c, lw=0.7, drawstyle="steps-post")
-                    F.show(zoom, t[sel], y[sel])
+                    F.show(zoom, t[sel], y[sel], r.controller)
         full.axvspan(a, b, color="0.5", alpha=0.2, lw=0)
         full.set_ylabel(F.label(name))
         F.fit(full, xlim=(float(longest[0]), t_end))

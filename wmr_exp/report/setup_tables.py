@@ -144,14 +144,16 @@ def _part_params(node: str, part: dict, randomize: bool, drawn: dict[str, str]) 
         unit = UNITS.get(k, "")
         u = f" {unit}" if unit else ""
         if k in ranges and randomize:
-            texts.append(param_text(k, ranges[k]).replace(" = ", " ∈ ", 1) + f", drawn (preset {value_text(v)}{u} "
-                                                                             f"not used)")
+            texts.append(param_text(k, ranges[k]).replace(" = ", " ∈ ", 1) + f", drawn (preset {k} = "
+                                                                             f"{value_text(v)}{u} not used)")
             seen = drawn.get(f"{name}_{k}")
             short.insert(sum(1 for x in short if " = " not in x), f"{k} {seen}{u}" if seen else
                          f"{k} ∈ {value_text(ranges[k])}{u}")   # drawn ones first
         else:
-            texts.append(param_text(k, v) + (f" (range {value_text(ranges[k])} not used: randomize off)"
-                                             if k in ranges else ""))
+            texts.append(param_text(k, v))
+            if k in ranges:
+                texts.append(param_text(k, ranges[k]).replace(" = ", " ∈ ", 1) + " (its range when drawn; "
+                                                                               "scenario.randomize is off)")
             short.append(f"{k} = {value_text(v)}{u}")
     return texts, short
 
