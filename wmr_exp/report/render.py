@@ -19,7 +19,8 @@ import jinja2
 from . import figures as F
 from . import jobs as J
 from .claims import evaluate as evaluate_claims
-from .content import controller_configs, fmt, metric_headers, provenance, scenario_tables, slugify, summary
+from .content import (controller_configs, family_note, fmt, metric_headers, provenance, scenario_tables, slugify,
+                      summary)
 from ..core.status import FINISHED
 from .evidence import FAILED, Evidence, build as build_evidence
 from .findings import (axis_breaks, axis_finding, cell_text, failure_finding, numeric_axes, parting_finding,
@@ -31,7 +32,7 @@ from .load import SeriesError, Sweep, load_sweep, read_series
 from .notes import notes
 from .paper_figs import figure_notes, paper_figures, pick_run
 from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
-from .stats import ALPHA_CVAR, MIN_PAIRS, REFERENCE, SIGNIFICANCE, all_scenarios
+from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, REFERENCE, SIGNIFICANCE, TEST_METRICS, all_scenarios
 from . import overview_figs as O
 from .scenario_figs import Look
 
@@ -101,23 +102,16 @@ def section_slug(i: int, name: str) -> str:
     return f"s{i + 1}-{slugify(name)}"[:60]
 
 
-def _stats(sweep: Sweep):
-    """The statistics of every scenario and the report's family of tests (SPEC §6.2)."""
-    out = all_scenarios(sweep)
-    return out if isinstance(out, tuple) else (out, None)
-
-
 def paired_tests(scen_stats) -> list[dict]:
     """Every paired test of the report, flat (for the significance finding)."""
     out = []
     for st in scen_stats:
         for c, by_metric in st.tests.items():
             for m, t in by_metric.items():
-                p_holm = getattr(t, "p_holm", float("nan"))
-                if p_holm == p_holm:
+                if t.p_holm == t.p_holm:  # a test was run
                     out.append({"scenario": st.name, "controller": c, "reference": REFERENCE, "metric": m,
-                                "n": t.n, "diff": t.median_diff, "lo": getattr(t, "lo", float("nan")),
-                                "hi": getattr(t, "hi", float("nan")), "p": t.p, "p_holm": p_holm})
+                                "n": t.n, "diff": t.median_diff, "lo": t.lo, "hi": t.hi, "p": t.p,
+                                "p_holm": t.p_holm})
     return out
 
 
@@ -178,7 +172,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     workers = J.Workers(str(sweep.root), jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats, family = _stats(sweep)
+        scen_stats, family = all_scenarios(sweep)
         results = workers.results()
     finally:
         workers.close()
@@ -195,10 +189,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         findings.append(part)
     axes = _axis_section(ev, number, colors, dash)
     tests = paired_tests(scen_stats)
-    fam_size = getattr(family, "size", 0) if family is not None else 0
-    findings.append(significance_finding(tests, fam_size, SIGNIFICANCE,
-                                         "" if family is not None else "(this build has no multiple-test "
-                                         "correction: no test is reported as significant)"))
+    findings.append(significance_finding(tests, family.size, SIGNIFICANCE, family_note(family)))
 
     body_headline = len(sweep.scenarios) <= MAX_BODY_SCENARIOS
     headline = headline_tables(scen_stats, sweep.controllers)
@@ -236,8 +227,8 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
 
     sections = []
     for i, st in enumerate(scen_stats):
-        tables = scenario_tables(st, colors, family) if family is not None else scenario_tables(st, colors)
-        sec = {"name": st.name, "slug": section_slug(i, st.name), **tables, "figs": [], "fig_note": "",
+        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
+               "figs": [], "fig_note": "",
                "table_numbers": [number("Table") for _ in range(3)]}
         if i < len(results):
             res = results[i]
@@ -271,6 +262,9 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "more_scenarios": max(0, len(sections) - MAX_FIGURE_SCENARIOS),
         "max_fig_scenarios": MAX_FIGURE_SCENARIOS,
         "metrics": metric_headers(),
+        "test_metrics": metric_headers(TEST_METRICS),
+        "family_note": family_note(family),
+        "n_resamples": N_RESAMPLES,
         "paper": paper,
         "is_paper": sweep.name == PAPER_SWEEP,
         "extra_sections": extra,
