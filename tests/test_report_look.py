@@ -351,3 +351,28 @@ def test_paper_figures_say_how_they_compare_with_the_paper(paper):
     for cap in ("Fig. 3. Circular track tracking.", "Fig. 6. Adaptive control torque.", "Fig. 8. Adaptive gains."):
         assert cap in text
     assert "Verdict over the sweep (Fig. 8): not reproduced" in text
+
+
+# --------------------------------------------------------------------------- the section hook
+def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tmp_path, monkeypatch):
+    """A provider in SECTION_PROVIDERS (e.g. a tuning study) adds a section after the setup tables and
+    the sources of gains it set; with none, the page is as before."""
+    import shutil
+
+    from wmr_exp.report import render as R
+
+    templates = tmp_path / "templates"
+    shutil.copytree(R.template_dir(), templates)
+    (templates / "extra.html.j2").write_text('<section id="{{ section.id }}"><h2>{{ section.title }}</h2>'
+                                             '<p>{{ section.number }}: {{ section.text }}</p></section>\n')
+    monkeypatch.setenv(R.TEMPLATE_DIR_ENV, str(templates))
+
+    def provider(sweep, number):
+        return {"id": "tuning", "title": "Tuning protocol", "template": "extra.html.j2", "number": number("Table"),
+                "text": f"{len(sweep.df)} runs", "gain_sources": {("smc", "lam"): "tuned here (test)"}}
+
+    monkeypatch.setattr(R, "SECTION_PROVIDERS", [provider])
+    html = R.render(diverging, tmp_path / "out", pdf=False)["html"].read_text()
+    assert '<section id="tuning"><h2>Tuning protocol</h2><p>Table 4: 2 runs</p></section>' in html
+    assert html.index('id="controller-table"') < html.index('id="tuning"') < html.index('id="notes"')
+    assert "lam (λ) = 5 1/s <span class=\"muted\">(tuned here (test))</span>" in html

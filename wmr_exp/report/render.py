@@ -197,7 +197,10 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         t["number"] = number("Table")
         t["see"] = what_to_see(t)
     setup["number"] = number("Table")
-    controllers = {"number": number("Table"), "rows": controller_table(sweep, ctrl_cfgs)}
+    controllers = {"number": number("Table")}
+    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the setup tables
+    sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
+    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources)
 
     body_figs = []
     with F.style():
@@ -222,8 +225,6 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
     for f in paper["figs"]:
         f.number = number("Figure")
-
-    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]
 
     sections = []
     for i, st in enumerate(scen_stats):
