@@ -373,6 +373,8 @@ def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tm
 
     monkeypatch.setattr(R, "SECTION_PROVIDERS", [provider])
     html = R.render(diverging, tmp_path / "out", pdf=False)["html"].read_text()
-    assert '<section id="tuning"><h2>Tuning protocol</h2><p>Table 4: 2 runs</p></section>' in html
+    m = re.search(r'<section id="tuning"><h2>Tuning protocol</h2><p>Table (\d+): 2 runs</p></section>', html)
+    ctrl = re.search(r'id="controller-table">\s*<caption><b>Table (\d+)\.</b>', html)
+    assert m and ctrl and int(m.group(1)) == int(ctrl.group(1)) + 1   # numbered in page order
     assert html.index('id="controller-table"') < html.index('id="tuning"') < html.index('id="notes"')
     assert "lam (λ) = 5 1/s <span class=\"muted\">(tuned here (test))</span>" in html

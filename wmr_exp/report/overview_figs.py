@@ -14,6 +14,7 @@ from . import figures as F
 from .evidence import FAILED
 
 MARKERS = ["o", "s", "D", "^", "v", "P", "X", "<", ">"]
+MANY_MARKERS = 400
 
 
 def _cell_values(st, c, m) -> list[float]:
@@ -114,7 +115,8 @@ def fig_failures(df: pd.DataFrame, scenarios: list[str], controllers: list[str],
     present = [c for c in controllers if c in set(bad["controller_label"])]
     handles = [Line2D([], [], color=col[c], marker="x", ls="none", ms=5) for c in present]
     F.top_legend(fig, None, ncols=6, handles=handles, labels=present)
-    return F.finish(fig, key, "When runs fail", "")
+    # many markers make an SVG that WeasyPrint draws slowly (~1 s per 1,000): a PNG then
+    return F.finish(fig, key, "When runs fail", "", png=len(bad) > MANY_MARKERS)
 
 
 def fig_axis(ax_info, df: pd.DataFrame, controllers: list[str], col: dict, dash: dict, metric: str,
