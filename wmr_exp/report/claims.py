@@ -286,7 +286,7 @@ def fig8(ev: Evidence) -> Claim:
 
 def remark2(ev: Evidence) -> Claim:
     c = Claim("remark2", "Remark 2, (31)–(33)", "the dead-zone adaptation stops ξ̂ from rising all the time",
-              f"as for Fig. 8, for the dead-zone variant (ι in the controller table)", NOT_TESTED, "")
+              "as for Fig. 8, for the dead-zone variant (ι in the controller table)", NOT_TESTED, "")
     return _xi_claim(ev, c, "deadzone")
 
 

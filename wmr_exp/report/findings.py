@@ -76,7 +76,6 @@ def parting_finding(ev: Evidence) -> Finding | None:
     """Scenarios where some controllers fail (≥ BREAK_SHARE of runs) while others never do."""
     df = ev.df[ev.df["status"] != "failed"]
     patterns: dict[tuple, list[str]] = {}
-    detail: dict[tuple, dict] = {}
     for s, g in df.groupby("scenario", sort=False):
         share = g.groupby("controller_label")["status"].apply(lambda st: st.isin(FAILED).mean())
         fail = tuple(c for c in ev.sweep.controllers if share.get(c, 0) >= BREAK_SHARE)
