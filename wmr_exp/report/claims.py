@@ -174,14 +174,15 @@ def fig5(ev: Evidence) -> Claim:
         return c
     ok = [f for _, _, f in drawn if f["status"] == "ok" and math.isfinite(f.get("v_err_post", math.nan))
           and math.isfinite(f.get("omega_err_post", math.nan))]
-    v = max((f["v_err_post"] for f in ok), default=math.nan)
-    w = max((f["omega_err_post"] for f in ok), default=math.nan)
+    fv = max(ok, key=lambda f: f["v_err_post"], default={})
+    fw = max(ok, key=lambda f: f["omega_err_post"], default={})
+    v, w = fv.get("v_err_post", math.nan), fw.get("omega_err_post", math.nan)
     bad = [(s, f["status"]) for s, _, f in drawn if f["status"] != "ok"]
     c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
     parts = []
     if ok:
-        parts.append(f"max |v_c − v| = {_fmt(v)} m/s, max |ω_c − ω| = {_fmt(w)} rad/s in {len(ok)} run(s) that kept "
-                     f"tracking")
+        parts.append(f"max |v_c − v| = {_fmt(v)} m/s (at t = {_fmt(fv.get('v_err_t'))} s), max |ω_c − ω| = "
+                     f"{_fmt(w)} rad/s (at t = {_fmt(fw.get('omega_err_t'))} s) in {len(ok)} run(s) that kept tracking")
     if bad:
         parts.append(f"{len(bad)} of {len(drawn)} drawn runs " + " or ".join(sorted({b for _, b in bad})))
     if not ok and not bad:
@@ -272,9 +273,28 @@ def _xi_claim(ev: Evidence, c: Claim, law: str) -> Claim:
                          f"changed by > {XI_STABLE:.0%} over the second half; up to {_fmt(np.nanmax(np.abs(r)))})")
     if f["bad"]:
         parts.append(fail_text(f))
+        grew = _drawn_growth(ev, ctrls)
+        if grew:
+            parts.append(grew)
     c.number = "; ".join(parts)
     c.verdict = REPRODUCED if stable and not f["bad"] and used and len(g) else NOT_REPRODUCED
     return c
+
+
+def _drawn_growth(ev: Evidence, ctrls) -> str:
+    """How fast ξ̂ rose before the drawn runs that failed stopped (their xi_i_rate metrics are NaN)."""
+    drawn = [f for _, _, f in _drawn(ev, ctrls) if f["status"] != "ok"]
+    best = None
+    for i in ("0", "1", "2"):
+        r = np.array([f.get(f"xi_{i}_slope", math.nan) for f in drawn], dtype=float)
+        r = r[np.isfinite(r)]
+        if r.size and (best is None or np.median(r) > best[1]):
+            best = (i, float(np.median(r)), r.size)
+    if best is None or best[1] <= 0:
+        return ""
+    i, med, n = best
+    return (f"before failing, ξ̂{SUBSCRIPT[i]} rose at {_fmt(med)} {_unit(f'xi_{i}_rate')} over the second half of "
+            f"what was drawn (median of {n} drawn run(s))")
 
 
 def fig8(ev: Evidence) -> Claim:

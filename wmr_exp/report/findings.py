@@ -222,26 +222,41 @@ def axis_finding(ev: Evidence, ax: Axis) -> Finding:
 
 # --------------------------------------------------------------------------- significance
 def significance_finding(tests: list[dict], family: int, alpha: float, note: str = "") -> Finding:
-    """``tests``: every paired test of the report (dicts with scenario, controller, reference, metric,
-    n, diff, lo, hi, p, p_holm)."""
+    """``tests``: every paired test of the report (dicts with scenario, controller, reference, metric, n,
+    n_worst, diff, lo, hi, p, p_holm). A test whose median difference is infinite only says that one side
+    diverged on most seeds: those are summarised per scenario, the finite effects listed."""
     if not family:
         return Finding("significance", "Significant differences", note or "No paired test was run.")
-    sig = sorted((t for t in tests if t["p_holm"] < alpha), key=lambda t: (t["p_holm"], -abs(t["diff"])))
+    sig = [t for t in tests if t["p_holm"] < alpha]
+    finite = sorted((t for t in sig if math.isfinite(t["diff"])), key=lambda t: (t["p_holm"], -abs(t["diff"])))
+    infinite = [t for t in sig if not math.isfinite(t["diff"])]
+    head = (f"{len(sig)} of the {family} paired tests (Wilcoxon signed-rank against {tests[0]['reference']}, Holm over "
+            f"all {family}) are significant at {alpha:g}.")
     if not sig:
         best = min(tests, key=lambda t: t["p_holm"])
-        text = (f"None of the {family} paired tests is significant at {alpha:g} after Holm's correction; the "
+        head = (f"None of the {family} paired tests is significant at {alpha:g} after Holm's correction; the "
                 f"smallest corrected p is {_fmt(best['p_holm'], 2)} ({best['controller']} − {best['reference']} on "
                 f"{best['metric']}, {best['scenario']}, n = {best['n']}).")
-        return Finding("significance", "Significant differences", text + (" " + note if note else ""))
     items = []
-    for t in sig[:MAX_SIGNIFICANT]:
+    groups: dict[tuple[str, bool], list[dict]] = {}
+    for t in infinite:   # −∞: the reference diverged (+∞, the worst value) where the other did not
+        groups.setdefault((t["scenario"], t["diff"] < 0), []).append(t)
+    for (scen, ref_failed), ts in groups.items():
+        ctrls = list(dict.fromkeys(t["controller"] for t in ts))
+        who = ts[0]["reference"] if ref_failed else _list(ctrls)
+        items.append(f"{scen}: {len(ts)} test(s) of {_list(ctrls)} against {ts[0]['reference']} are significant "
+                     f"because {who} diverged on most seeds (median difference {'−' if ref_failed else '+'}∞; "
+                     f"p_Holm ≥ {_fmt(min(t['p_holm'] for t in ts), 2)}).")
+    for t in finite[:MAX_SIGNIFICANT]:
         u = _unit(t["metric"])
-        ci = f" [{_fmt(t['lo'])}, {_fmt(t['hi'])}]" if math.isfinite(t.get("lo", math.nan)) else ""
-        items.append(f"{t['scenario']}: {t['controller']} − {t['reference']} on {t['metric']} = "
-                     f"{_fmt(t['diff'])}{ci} {u} (median paired difference, 95 % CI; p_Holm = "
+        ci = (f" [{_fmt(t['lo'])}, {_fmt(t['hi'])}]" if math.isfinite(t.get("lo", math.nan))
+              and math.isfinite(t.get("hi", math.nan)) else "")
+        items.append(f"{t['scenario']}: {t['controller']} − {t['reference']} on {t['metric']} = {_fmt(t['diff'])}{ci} "
+                     f"{u} (median paired difference" + (", 95 % BCa CI" if ci else "") + f"; p_Holm = "
                      f"{_fmt(t['p_holm'], 2)}, n = {t['n']})")
-    more = len(sig) - len(items)
-    text = (f"{len(sig)} of the {family} paired tests (Wilcoxon signed-rank against {sig[0]['reference']}, Holm over "
-            f"all {family}) are significant at {alpha:g}" + (f"; the {len(items)} smallest p:" if more else ":"))
-    return Finding("significance", "Significant differences", text + (" " + note if note else ""),
-                   items + ([f"… and {more} more (the tables in the appendices list every test)."] if more else []))
+    more = len(finite) - min(len(finite), MAX_SIGNIFICANT)
+    if more:
+        items.append(f"… and {more} more with a finite effect (appendix A lists every test).")
+    if sig and not finite:
+        items.append("No significant difference with a finite effect: every one comes from a divergence.")
+    return Finding("significance", "Significant differences", head + (" " + note if note else ""), items)

@@ -110,8 +110,8 @@ def paired_tests(scen_stats) -> list[dict]:
             for m, t in by_metric.items():
                 if t.p_holm == t.p_holm:  # a test was run
                     out.append({"scenario": st.name, "controller": c, "reference": REFERENCE, "metric": m,
-                                "n": t.n, "diff": t.median_diff, "lo": t.lo, "hi": t.hi, "p": t.p,
-                                "p_holm": t.p_holm})
+                                "n": t.n, "n_worst": t.n_worst, "diff": t.median_diff, "lo": t.lo, "hi": t.hi,
+                                "p": t.p, "p_holm": t.p_holm})
     return out
 
 

@@ -315,10 +315,13 @@ def scenario_figures(scenario: str, runs: list[Run], look: Look, slug: str, show
 def run_facts(run: Run, t_transient: float) -> dict[str, float]:
     """Numbers the claims about Figs. 5 and 6 need from a drawn run's series (cheap, vectorised).
 
-    ``vel_err_post``: max over t >= T_tr of |v_c - v| and |omega_c - omega| (m/s, rad/s);
+    ``v_err_post``, ``omega_err_post``: max over t >= T_tr of |v_c - v| and |omega_c - omega| (m/s, rad/s),
+    and ``v_err_t``, ``omega_err_t`` when (s);
     ``tau_env_first``, ``tau_env_last``: the chattering envelope, half the peak-to-peak of the
     torque about its moving mean over CHATTER_SAMPLES samples (N m, the larger wheel), in the
-    first second after T_tr and in the last second drawn.
+    first second after T_tr and in the last second drawn; ``xi_i_slope``: the least-squares
+    slope of xi_i over the second half of what was drawn (until the divergence, for a run that
+    diverged; the metric ``xi_i_rate`` is NaN for it).
     """
     s = run.series
     t = s["t"].to_numpy()
@@ -326,10 +329,13 @@ def run_facts(run: Run, t_transient: float) -> dict[str, float]:
     out = {"t_end": float(t[-1]), "status": run.status}
     if not w.any():
         return out
-    ve = np.abs((s["v_c"] - s["v"]).to_numpy()[w])
-    we = np.abs((s["omega_c"] - s["omega"]).to_numpy()[w])
-    out["v_err_post"] = float(np.nanmax(ve)) if np.isfinite(ve).any() else math.nan
-    out["omega_err_post"] = float(np.nanmax(we)) if np.isfinite(we).any() else math.nan
+    for key, err in (("v", (s["v_c"] - s["v"]).to_numpy()[w]), ("omega", (s["omega_c"] - s["omega"]).to_numpy()[w])):
+        err = np.abs(err)
+        if np.isfinite(err).any():
+            i = int(np.nanargmax(err))
+            out[f"{key}_err_post"], out[f"{key}_err_t"] = float(err[i]), float(t[w][i])
+        else:
+            out[f"{key}_err_post"] = out[f"{key}_err_t"] = math.nan
     tw = t[w]
     first = tw <= tw[0] + 1.0
     last = tw >= tw[-1] - 1.0
@@ -346,4 +352,10 @@ def run_facts(run: Run, t_transient: float) -> dict[str, float]:
             if v.size:
                 env[i] = max(env[i], 0.5 * float(np.max(v) - np.min(v)))
     out["tau_env_first"], out["tau_env_last"] = env
+    half = t >= t[0] + 0.5 * (t[-1] - t[0])    # xi_i's least-squares slope over the second half drawn
+    for i in range(3):
+        x = s[f"xi_{i}"].to_numpy()[half]
+        ok = np.isfinite(x)
+        out[f"xi_{i}_slope"] = (float(np.polyfit(t[half][ok], x[ok], 1)[0]) if ok.sum() > 2 and np.ptp(x[ok]) > 0
+                                else 0.0 if ok.sum() > 2 else math.nan)
     return out
