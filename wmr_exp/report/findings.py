@@ -39,7 +39,10 @@ def _unit(col):
 
 
 def _list(names: list[str]) -> str:
-    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    """'a, b and c' ('a; b and c' when a name has a comma of its own)."""
+    names = list(names)
+    sep = "; " if any("," in n for n in names) else ", "
+    return names[0] if len(names) == 1 else sep.join(names[:-1]) + " and " + names[-1]
 
 
 # --------------------------------------------------------------------------- divergence and loss
@@ -54,9 +57,9 @@ def failure_finding(ev: Evidence) -> Finding:
             fine.append(c)
             continue
         scen = list(dict.fromkeys(f["diverged_scenarios"] + f["lost_scenarios"]))
+        shown = scen[:6] + ([f"{len(scen) - 6} more"] if len(scen) > 6 else [])
         where = (f"in every scenario ({len(scen)})" if len(scen) == rows["scenario"].nunique()
-                 else f"in {len(scen)} of {rows['scenario'].nunique()} scenarios: {_list(scen[:6])}"
-                 + (f" and {len(scen) - 6} more" if len(scen) > 6 else ""))
+                 else f"in {len(scen)} of {rows['scenario'].nunique()} scenarios: {_list(shown)}")
         text = f"{c}: {fail_text(f)}, {where}"
         med = f["diverged_t"]
         if med:
@@ -106,7 +109,7 @@ def parting_finding(ev: Evidence) -> Finding | None:
         elif "ss_err_pos" in held and len(held):
             keep = f" (s.s. error ≤ {_fmt(pd.to_numeric(held['ss_err_pos'], errors='coerce').max())} m)"
         names = [f"{s} [{ev.describe[s]}]" if ev.describe.get(s) else s for s in scen[:4]]
-        where = _list(names) + (f" and {len(scen) - 4} more" if len(scen) > 4 else "")
+        where = _list(names + ([f"{len(scen) - 4} more"] if len(scen) > 4 else []))
         items.append(f"Under {where}: {_list(ftexts)} {'fails' if len(fail) == 1 else 'fail'}, while "
                      f"{_list(list(hold))} {'keeps' if len(hold) == 1 else 'keep'} tracking{keep}.")
     return Finding("parting", "Where the controllers part", f"{len(order)} pattern(s) of failure:", items)

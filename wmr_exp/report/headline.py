@@ -37,7 +37,7 @@ def _cell(cell, counts: dict) -> dict:
     else:
         main = fmt(cell.mean, CI_DIGITS)
         if single:
-            ci = "det. (one run)"
+            ci = "det."
         elif finite(cell.lo) and finite(cell.hi):
             ci = f"[{fmt(cell.lo, CI_DIGITS)}, {fmt(cell.hi, CI_DIGITS)}]"
         else:

@@ -17,6 +17,11 @@ MARKERS = ["o", "s", "D", "^", "v", "P", "X", "<", ">"]
 MANY_MARKERS = 400
 
 
+def _label_margin(names: list[str]) -> float:
+    """Left margin (inches) that fits the longest row label at 7 pt."""
+    return min(3.2, 0.35 + 0.056 * max((len(n) for n in names), default=8))
+
+
 def _cell_values(st, c, m) -> list[float]:
     cell = st.table.get(c, {}).get(m)
     if cell is None or not cell.n:
@@ -38,7 +43,7 @@ def fig_dots(scen_stats, controllers: list[str], metrics: list[str], col: dict, 
     n = len(names)
     mk = _markers(controllers)
     width = F.WIDE_WIDTH
-    fig = F.new_figure(width, 1.2 + 0.5 * n, margins=(1.55, 0.25, 0.62, 0.45), wspace=0.16)
+    fig = F.new_figure(width, 1.2 + 0.5 * n, margins=(_label_margin(names), 0.3, 0.62, 0.45), wspace=0.3)
     axes = fig.subplots(1, len(metrics), sharey=True, squeeze=False)[0]
     k = len(controllers)
     offs = {c: (i - (k - 1) / 2) * min(0.8 / max(k, 1), 0.16) for i, c in enumerate(controllers)}
@@ -91,7 +96,7 @@ def fig_failures(df: pd.DataFrame, scenarios: list[str], controllers: list[str],
     rows = [s for s in scenarios if s in set(bad["scenario"])]
     n = len(rows)
     mk = {"diverged": "x", "lost": "o"}
-    fig = F.new_figure(F.WIDE_WIDTH, 1.2 + 0.34 * n, margins=(1.9, 0.2, 0.55, 0.5))
+    fig = F.new_figure(F.WIDE_WIDTH, 1.2 + 0.34 * n, margins=(_label_margin(rows), 0.2, 0.55, 0.5))
     ax = fig.add_subplot()
     k = len(controllers)
     offs = {c: (i - (k - 1) / 2) * min(0.8 / max(k, 1), 0.16) for i, c in enumerate(controllers)}
@@ -136,11 +141,15 @@ def fig_axis(ax_info, df: pd.DataFrame, controllers: list[str], col: dict, dash:
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     levels = np.array(ax_info.levels, dtype=float)
     logx = bool(np.all(levels > 0) and levels.max() / levels.min() >= 10)
+    pos = levels[levels > 0]
+    symlog = bool(not logx and levels.min() == 0 and pos.size >= 2 and pos.max() / pos.min() >= 10)
     drawn_any = False
     for ax, g in zip(axes, groups):
         sub = d[d["_group"] == g]
         if logx:
             ax.set_xscale("log")
+        elif symlog:   # a ladder that starts at 0 (the frame offset): linear to the first rung, log above
+            ax.set_xscale("symlog", linthresh=float(pos.min()), linscale=0.5)
         vals = pd.to_numeric(sub.loc[sub["status"] == "ok", metric], errors="coerce")
         if (vals > 0).any():
             ax.set_yscale("log")
@@ -160,7 +169,7 @@ def fig_axis(ax_info, df: pd.DataFrame, controllers: list[str], col: dict, dash:
             if brk.size:
                 breaks.append((brk, col[c]))
         F.show(ax, levels, [])
-        F.fit(ax)
+        F.fit(ax, xlim=(float(levels.min()), float(levels.max()) * 1.1) if symlog else None)
         y1 = ax.get_ylim()[1]
         for brk, color in breaks:
             ax.plot(brk, np.full(brk.shape, y1), "x", color=color, ms=6, mew=1.6, clip_on=False, zorder=6)

@@ -151,7 +151,6 @@ def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> li
         with F.style():
             fig = O.fig_axis(ax, ev.df, ev.sweep.controllers, colors, dash, AXIS_METRIC, f"axis-{slugify(key)}")
         if fig is not None:
-            fig.number = number("Figure")
             fig.caption = (f"{AXIS_METRIC} (median over the runs that kept tracking) against {ax.name}, one panel per "
                            f"combination of the other scenario keys; × on the top edge: the controller breaks there "
                            f"(at least half of its runs diverged or were lost). What to see: where each curve stops "
@@ -208,14 +207,12 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         fails = O.fig_failures(sweep.df, sweep.scenarios, sweep.controllers, colors,
                                max([h for h in ev.horizon.values() if h == h] or [1.0]))
     if dots is not None:
-        dots.number = number("Figure")
         dots.caption = ("Mean over seeds (open marker: a scenario whose seeds give one run) and 95 % CI of the "
-                        "post-transient metrics, per scenario; log scales; the number at the right edge: runs that "
-                        "diverged or were lost (not in the mean). What to see: the spread between controllers "
-                        "within each scenario row; rows are never pooled.")
+                        "post-transient metrics, per scenario (log scales where the values span more than 30×); the "
+                        "runs that diverged or were lost are not in the means (the headline tables count them). What "
+                        "to see: the spread between controllers within each scenario row; rows are never pooled.")
         body_figs.append(dots)
     if fails is not None:
-        fails.number = number("Figure")
         fails.caption = ("Each run that diverged (×) or was lost (○), at the time it stopped tracking, per scenario "
                          "and controller. What to see: which controllers fail, and how the failure times cluster.")
         body_figs.append(fails)
@@ -223,7 +220,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         if a["fig"] is not None:
             body_figs.append(a["fig"])
     paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
-    for f in paper["figs"]:
+    for f in body_figs + paper["figs"]:   # numbered in the order the page shows them
         f.number = number("Figure")
 
     sections = []
