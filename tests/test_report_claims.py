@@ -106,7 +106,7 @@ def test_saturation_is_outside_the_claims_but_in_the_findings():
                + runs("classic_smc", "saturation", 4) + runs("classic_smc", "none", 4))
     ev = evidence(df, ("paper", "classic_smc"))
     assert C.theorem1(ev).verdict == C.REPRODUCED       # the paper leaves input saturation to future work
-    assert "without saturation" in C.theorem1(ev).runs
+    assert "1 with torque saturation left out" in C.theorem1(ev).runs
     part = FD.parting_finding(ev)
     assert part is not None and len(part.items) == 1
     text = part.items[0]

@@ -39,6 +39,7 @@ ENV_FLOOR = 0.05     # N m
 XI_STABLE = 0.01
 XI_FLOOR = 1e-9      # an estimate below this counts as 0 (relative change undefined)
 SUBSCRIPT = {"0": "₀", "1": "₁", "2": "₂"}
+MAX_NAMED = 2        # scenarios named in a deciding number (the findings name them all)
 
 
 @dataclass
@@ -65,9 +66,9 @@ def _fmt(x, d=3):
 def _runs_text(rows: pd.DataFrame, ev: Evidence | None = None) -> str:
     ctrls = list(dict.fromkeys(rows["controller_label"]))
     n_s = rows["scenario"].nunique()
-    out = f"{', '.join(ctrls)}: {len(rows)} run(s) in {n_s} scenario(s)"
+    out = f"{', '.join(ctrls)}: {len(rows)} run(s), {n_s} scenario(s)"
     if ev is not None and ev.out_of_scope:
-        out += (f"; without {', '.join(ev.out_of_scope)}: the paper leaves input saturation to future work")
+        out += f"; {len(ev.out_of_scope)} with torque saturation left out"
     return out
 
 
@@ -337,8 +338,9 @@ def robustness(ev: Evidence) -> Claim:
     kept = len(disturbed) - len(bad)
     c.number = f"kept tracking in {kept} of {len(disturbed)} disturbed scenario(s)"
     if bad:
-        shown = bad[:3]
-        c.number += "; failed under " + "; ".join(shown) + (f"; and {len(bad) - 3} more" if len(bad) > 3 else "")
+        shown = bad[:MAX_NAMED]
+        c.number += "; failed under " + "; ".join(shown) + (f"; and {len(bad) - MAX_NAMED} more"
+                                                             if len(bad) > MAX_NAMED else "")
     c.verdict = NOT_REPRODUCED if bad else REPRODUCED
     return c
 

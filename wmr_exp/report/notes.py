@@ -15,6 +15,7 @@ from .content import fmt, frac
 from .evidence import Evidence, fail_text, failures
 from .load import finite
 
+MAX_ITEMS = 4   # scenarios listed by name in a note
 GREEK = {"eps1": "ε1", "eps2": "ε2", "eta1": "η1", "eta2": "η2"}
 #: What each disturbance kind applies (the formula the config's parameters enter).
 SIGNALS = {
@@ -164,7 +165,8 @@ def delta_m(ev: Evidence, scenario_cfgs: dict) -> str:
             "true plant against the controller's nominal m, I")
     if not items:
         return base + ", and it is 0 in every scenario of this sweep (nominal plant)."
-    return base + ": " + "; ".join(items) + "; 0 in the other scenarios."
+    more = f"; and {len(items) - MAX_ITEMS} more scenarios (appendix A)" if len(items) > MAX_ITEMS else ""
+    return base + ": " + "; ".join(items[:MAX_ITEMS]) + more + "; 0 in the other scenarios."
 
 
 def time_stepping(configs: dict[str, dict]) -> str | None:

@@ -15,6 +15,7 @@ from .evidence import FAILED
 
 MARKERS = ["o", "s", "D", "^", "v", "P", "X", "<", ">"]
 MANY_MARKERS = 400
+AXIS_PANELS = 12   # panels per figure along a numeric axis (more groups: more figures)
 
 
 def _label_margin(names: list[str]) -> float:
@@ -125,16 +126,16 @@ def fig_failures(df: pd.DataFrame, scenarios: list[str], controllers: list[str],
 
 
 def fig_axis(ax_info, df: pd.DataFrame, controllers: list[str], col: dict, dash: dict, metric: str,
-             key: str) -> F.Fig | None:
+             key: str, groups: list[str]) -> F.Fig | None:
     """``metric`` (median over the runs that kept tracking) against the level of a numeric axis,
-    one panel per group of the other scenario keys (at most 9); × on the top edge where a
-    controller breaks (at least BREAK_SHARE of its runs there diverged or were lost)."""
+    one panel per group of the other scenario keys in ``groups`` (at most AXIS_PANELS); × on the
+    top edge where a controller breaks (at least BREAK_SHARE of its runs there diverged or were lost)."""
     from .findings import BREAK_SHARE, group_labels
 
     d = df[df["status"] != "failed"].copy()
     d["_level"] = d[ax_info.key].astype(float)
     d["_group"] = group_labels(d, ax_info.other_keys)
-    groups = ax_info.groups[:9]
+    groups = groups[:AXIS_PANELS]
     ncol = min(3, len(groups))
     nrow = int(math.ceil(len(groups) / ncol))
     fig = F.new_figure(F.WIDE_WIDTH, 0.9 + 2.0 * nrow, margins=(0.75, 0.2, 0.6, 0.5), hspace=0.6, wspace=0.3)

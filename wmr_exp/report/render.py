@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import jinja2
+import markupsafe
 
 from . import figures as F
 from . import jobs as J
@@ -144,18 +145,25 @@ def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> li
     for key in numeric_axes(ev):
         ax = axis_breaks(ev, key)
         finding = axis_finding(ev, ax)
-        table = {"number": number("Table"), "axis": ax.name, "key": key, "groups": ax.groups,
+        table = {"number": number("Table"), "axis": ax.name, "key": key, "controllers": ev.sweep.controllers,
                  "levels": [fmt(v) for v in ax.levels],
-                 "rows": [{"controller": c, "cells": [cell_text(ax.cells.get((c, g))) for g in ax.groups]}
-                          for c in ev.sweep.controllers]}
+                 "rows": [{"group": g or key, "cells": [cell_text(ax.cells.get((c, g))) for c in ev.sweep.controllers]}
+                          for g in ax.groups]}
+        figs = []
         with F.style():
-            fig = O.fig_axis(ax, ev.df, ev.sweep.controllers, colors, dash, AXIS_METRIC, f"axis-{slugify(key)}")
-        if fig is not None:
+            for k in range(0, len(ax.groups), O.AXIS_PANELS):
+                part = ax.groups[k:k + O.AXIS_PANELS]
+                fig = O.fig_axis(ax, ev.df, ev.sweep.controllers, colors, dash, AXIS_METRIC,
+                                 f"axis-{slugify(key)}" + (f"-{k // O.AXIS_PANELS + 1}" if k else ""), part)
+                if fig is not None:
+                    figs.append(fig)
+        for fig in figs:
             fig.caption = (f"{AXIS_METRIC} (median over the runs that kept tracking) against {ax.name}, one panel per "
                            f"combination of the other scenario keys; × on the top edge: the controller breaks there "
                            f"(at least half of its runs diverged or were lost). What to see: where each curve stops "
-                           f"and how the error grows before it does.")
-        out.append({"finding": finding, "table": table, "fig": fig})
+                           f"and how the error grows before it does."
+                           + (f" Groups {k + 1}–{k + len(part)} of {len(ax.groups)}." if len(figs) > 1 else ""))
+        out.append({"finding": finding, "table": table, "figs": figs})
     return out
 
 
@@ -196,6 +204,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         t["number"] = number("Table")
         t["see"] = what_to_see(t)
     setup["number"] = number("Table")
+    setup["body_rows"] = body_headline   # many scenarios: their parameter rows go to appendix D
     controllers = {"number": number("Table")}
     extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the setup tables
     sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
@@ -217,8 +226,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
                          "and controller. What to see: which controllers fail, and how the failure times cluster.")
         body_figs.append(fails)
     for a in axes:
-        if a["fig"] is not None:
-            body_figs.append(a["fig"])
+        body_figs += a["figs"]
     paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
     for f in body_figs + paper["figs"]:   # numbered in the order the page shows them
         f.number = number("Figure")
@@ -242,6 +250,8 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
                 parts.append("No readable series for " + ", ".join(res.missing) + ": not in these figures.")
             sec["fig_note"] = " ".join(parts)
         sections.append(sec)
+    if not setup["body_rows"]:
+        setup["appendix_number"] = number("Table")
     ctx = {
         "title": f"wmr_exp report: {sweep.name}",
         "name": sweep.name,
@@ -279,6 +289,14 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     return ctx, all_figs
 
 
+def wbr(text) -> markupsafe.Markup:
+    """Escaped text with line-break opportunities after , = _ [ (long scenario names in narrow cells)."""
+    out = str(markupsafe.escape(str(text)))
+    for ch in (",", "=", "_", "["):
+        out = out.replace(ch, ch + "<wbr>")
+    return markupsafe.Markup(out)
+
+
 def template_dir() -> Path:
     env = os.environ.get(TEMPLATE_DIR_ENV)
     return Path(env) if env else Path(__file__).resolve().parents[2] / "report_templates"
@@ -293,6 +311,7 @@ def environment() -> jinja2.Environment:
                              trim_blocks=True, lstrip_blocks=True, undefined=jinja2.StrictUndefined,
                              keep_trailing_newline=True)
     env.filters["fmt"] = fmt
+    env.filters["wbr"] = wbr
     return env
 
 

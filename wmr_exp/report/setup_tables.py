@@ -193,8 +193,12 @@ def scenario_table(sweep: Sweep, configs: dict[str, dict]) -> dict:
             node, _, leaf = k.rpartition(".")
             other.setdefault(node, []).append(param_text(leaf, v))
         groups += [{"node": n, "params": p} for n, p in other.items()]
-        row = ScenarioRow(s, groups, drawn=[f"{k}: {v}" for k, v in drawn.items()],
-                          short=", ".join(short[:3]) + (", …" if len(short) > 3 else ""))
+        text = ", ".join(short[:3]) + (", …" if len(short) > 3 else "")
+        scale = (cfg.get("scenario") or {}).get("scale", 1.0)
+        if isinstance(scale, (int, float)) and scale != 1 and short:   # the stress ladder's rung
+            text += f"; magnitudes × {value_text(float(scale))}" + (", tau_max ÷ it" if any(
+                g["node"].endswith(".saturation") for g in groups) else "")
+        row = ScenarioRow(s, groups, drawn=[f"{k}: {v}" for k, v in drawn.items()], short=text)
         if g is not None and "dist_frac" in g:
             v = pd.to_numeric(g.loc[g["status"].isin(["ok", "lost"]), "dist_frac"], errors="coerce").dropna()
             v = v[v > 0]
