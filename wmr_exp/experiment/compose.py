@@ -24,7 +24,8 @@ if not OmegaConf.has_resolver("wmr_conf"):
 if not OmegaConf.has_resolver("wmr_non_run_keys"):
     # Hydra's override_dirname.exclude_keys (conf/config.yaml): the keys that do not change a run
     OmegaConf.register_new_resolver("wmr_non_run_keys", non_run_override_keys)
-GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario", "metrics", "sweep")
+GROUPS = ("controller", "controller/outer", "controller/inner", "trajectory", "disturbance", "plant", "sim", "scenario",
+          "metrics", "sweep")
 
 
 def group_options(group: str) -> list[str]:

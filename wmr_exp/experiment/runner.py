@@ -1,4 +1,10 @@
-"""Running one simulation from a config, and writing its folder (SPEC §7)."""
+"""Running one run and writing its folder (SPEC §7).
+
+:func:`run` is the Python entry point (compose, validate, simulate, optionally write);
+:func:`execute` validates and simulates a composed config; :func:`write_run` and
+:func:`write_failed` write a run folder atomically, ``metrics.json`` last, so that a folder
+with a ``metrics.json`` is complete. The CLI and the sweep launchers call these per job.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +18,7 @@ import pandas as pd
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from .compose import CONF_DIR, _PARSER, compose_config, compose_plain, to_plain  # noqa: F401 - re-exported
+from .compose import compose_plain
 from .config import RunConfig, validate
 from ..core.metrics import METRIC_NAMES
 from ..core.simulate import SimResult, simulate
@@ -59,7 +65,8 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     and metrics.json last: its presence marks the run complete."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cfg_yaml = yaml.safe_dump(cfg, sort_keys=False)
+    # libyaml's emitter where PyYAML has it: the same text as safe_dump, ~3x faster
+    cfg_yaml = yaml.dump(cfg, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), sort_keys=False)
     hydra_dir = out_dir / HYDRA_DIR
     if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)

@@ -18,7 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...core.status import FINISHED
-from ...names import CONFIG, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES  # noqa: F401 - re-exported
+from ...names import HYDRA_DIR, METRICS, TIMESERIES
 
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
