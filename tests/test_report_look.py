@@ -226,7 +226,9 @@ def test_no_two_words_of_a_page_overlap(default_small):
             ix = np.minimum(x1, later[:, 2]) - np.maximum(x0, later[:, 0])
             iy = np.minimum(y1, later[:, 3]) - np.maximum(y0, later[:, 1])
             area = np.minimum((x1 - x0) * (y1 - y0), (later[:, 2] - later[:, 0]) * (later[:, 3] - later[:, 1]))
-            hit = np.flatnonzero((ix > 0) & (iy > 0) & (ix * iy > 0.3 * np.maximum(area, 1e-9)))
+            # more than 5 % of the smaller box: a cell's text running into the next (measured: 14 %); accents
+            # that touch the line above (ξ̂) share an edge, 0 %
+            hit = np.flatnonzero((ix > 0) & (iy > 0) & (ix * iy > 0.05 * np.maximum(area, 1e-9)))
             bad += [(no, words[i][0], words[i + 1 + j][0]) for j in hit]
     assert not bad, bad[:20]
 
