@@ -441,6 +441,9 @@ def test_run_metrics_lost():
     res = m.run_metrics(s, DT)
     assert res["t_diverge"] == pytest.approx(3.0)
     assert m.run_metrics(s, DT, lost_pos=0.7)["t_diverge"] == math.inf
+    # a horizon no longer than the transient: no time to converge, so never lost
+    assert m.run_metrics(s, DT, t_transient=s["t"].size * DT)["t_diverge"] == math.inf
+    assert m.run_metrics(s, DT, t_transient=s["t"].size * DT - 1.0)["t_diverge"] == pytest.approx(3.0)
 
 
 def test_run_metrics_no_sliding_surface():

@@ -168,7 +168,8 @@ def run_metrics(
     hf_cutoff_hz : float, default 50.0
         Cut-off of ``chatter_rms`` and ``chattering_hf`` in Hz.
     lost_pos : float, default 0.5
-        ``e_pos`` in m beyond which, over the whole final 10 %, the robot is lost.
+        ``e_pos`` in m beyond which, over the whole final 10 %, the robot is lost; judged
+        only when the horizon is longer than ``t_transient``.
     onsets : sequence of float
         Onset times (s) of the disturbance parts; the earliest is used by
         ``onset_peak`` and ``recovery_time`` (``nan`` when empty).
@@ -210,7 +211,9 @@ def run_metrics(
         "s1_max_post": s_max_post(t, a["s_1"], t_transient),
         "s2_max_post": s_max_post(t, a["s_2"], t_transient),
         "s_band_frac": s_band_frac(t, a["s_1"], a["s_2"], t_transient, tol_s),
-        "t_diverge": lost_time(t, e_pos, n * dt, lost_pos, LOST_FRACTION),
+        # lost is judged only after the shared transient (like the post-transient metrics): a
+        # run no longer than T_tr has had no time to converge, so it is not declared lost
+        "t_diverge": lost_time(t, e_pos, n * dt, lost_pos, LOST_FRACTION) if n * dt > t_transient else math.inf,
         "iae_x": iae(a["x_e"], dt),
         "iae_y": iae(a["y_e"], dt),
         "iae_theta": iae(a["theta_e"], dt),
