@@ -43,6 +43,7 @@ import yaml
 
 from .experiment.identity import PACKAGE_DIR, code_hash, installed_loops_hash
 from .experiment.provenance import REPO
+from .names import METRICS, SUMMARY
 
 PIPELINES_DIR = REPO / "pipelines"
 CONF_DIR = REPO / "conf"
@@ -228,7 +229,7 @@ class Runner:
     def report_fingerprint(self, step: Step) -> str:
         if self._report_code is None:
             self._report_code = _hash_tree([PACKAGE_DIR / "report", REPO / "report_templates"], REPO)
-        summary = self.sweep_dir(step.sweep_id) / "metrics.parquet"
+        summary = self.sweep_dir(step.sweep_id) / SUMMARY
         digest = hashlib.sha256(summary.read_bytes()).hexdigest() if summary.is_file() else "missing"
         return _sha({"kind": "report", "summary": digest, "code": self._report_code})
 
@@ -248,7 +249,7 @@ class Runner:
             return False
         if step.kind == "sweep":
             d = self.sweep_dir(step.sweep_id)
-            return prev.get("complete", False) and all((d / r / "metrics.json").is_file() for r in prev.get("runs", []))
+            return prev.get("complete", False) and all((d / r / METRICS).is_file() for r in prev.get("runs", []))
         return True
 
     def record(self, step: Step, fp: str, products: list, **extra) -> None:
@@ -275,9 +276,9 @@ class Runner:
         from .experiment.sweep.plan import plan_jobs
 
         try:
-            df = pd.read_parquet(d / "metrics.parquet")
+            df = pd.read_parquet(d / SUMMARY)
         except Exception as exc:  # noqa: BLE001
-            raise StepFailed(f"no readable {d / 'metrics.parquet'} after the sweep: {exc}") from None
+            raise StepFailed(f"no readable {d / SUMMARY} after the sweep: {exc}") from None
         try:
             expected = len(plan_jobs(cmd[3:])[0])
         except Exception:  # noqa: BLE001 - the sweep ran, so its plan is valid; be safe anyway
@@ -285,13 +286,13 @@ class Runner:
         counts = df["status"].value_counts().to_dict()
         failed = int(counts.get("failed", 0))
         complete = failed == 0 and len(df) >= expected
-        self.record(step, fp, [d / "metrics.parquet"], runs=sorted(df["run_dir"].astype(str)), n_runs=len(df),
+        self.record(step, fp, [d / SUMMARY], runs=sorted(df["run_dir"].astype(str)), n_runs=len(df),
                     complete=complete, statuses={str(k): int(v) for k, v in counts.items()})
         detail = ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
         if failed:
-            raise StepFailed(f"{failed} of {len(df)} runs failed ({d / 'metrics.parquet'})")
+            raise StepFailed(f"{failed} of {len(df)} runs failed ({d / SUMMARY})")
         if len(df) < expected:
-            raise StepFailed(f"{len(df)} of {expected} runs finished ({d / 'metrics.parquet'})")
+            raise StepFailed(f"{len(df)} of {expected} runs finished ({d / SUMMARY})")
         return "ran", f"{d} ({len(df)} runs: {detail})"
 
     def run_report(self, step: Step) -> tuple[str, str]:

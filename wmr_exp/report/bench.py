@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.metrics import METRIC_NAMES
-from ..names import SUMMARY
+from ..names import MULTIRUN, SUMMARY
 
 
 def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
@@ -26,8 +26,8 @@ def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    if (src / "multirun.yaml").exists():
-        shutil.copy2(src / "multirun.yaml", out / "multirun.yaml")
+    if (src / MULTIRUN).exists():
+        shutil.copy2(src / MULTIRUN, out / MULTIRUN)
     base_seeds = sorted(int(s) for s in df["seed"].dropna().unique()) or [0]
     groups = math.ceil(n / len(df))
     rng = np.random.default_rng(0)

@@ -10,6 +10,7 @@ from fractions import Fraction
 import pandas as pd
 
 from ..core.metrics import METRIC_UNITS
+from ..names import PROVENANCE
 from .load import Sweep, finite, one_line, run_config, run_provenance
 from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
                     pairs_needed)
@@ -255,8 +256,8 @@ def provenance(sweep: Sweep) -> dict:
         p = run_provenance(sweep.root, rd)
         if p is None:
             unreadable += 1
-            if (sweep.root / rd / "provenance.json").exists():
-                sweep.problem(rd, f"{rd}/provenance.json", "unreadable (not a JSON object)")
+            if (sweep.root / rd / PROVENANCE).exists():
+                sweep.problem(rd, f"{rd}/{PROVENANCE}", "unreadable (not a JSON object)")
             continue
         for k, v in p.items():
             if k in ("run_id", "overrides", "seed"):

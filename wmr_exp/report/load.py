@@ -26,8 +26,9 @@ try:  # the C loader is ~10x faster; the pure-Python one gives the same result
 except AttributeError:  # pragma: no cover - depends on how PyYAML was built
     _YamlLoader = yaml.SafeLoader
 
+from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
-SERIES_FILE = "timeseries.parquet"
+from ..names import TIMESERIES as SERIES_FILE
 REQUIRED = ("run_dir", "status")
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
@@ -133,7 +134,7 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
 
 def _declared_order(root: Path) -> dict[str, list[str]]:
     """The values of each swept key in the order the sweep listed them (multirun.yaml)."""
-    path = root / "multirun.yaml"
+    path = root / MULTIRUN
     try:
         cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
     except (OSError, yaml.YAMLError):
@@ -250,7 +251,7 @@ def read_yaml(path: Path):
 
 def run_config(root: Path, run_dir: str) -> dict | None:
     """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``)."""
-    for rel in ("config.yaml", ".hydra/config.yaml"):
+    for rel in (CONFIG, f"{HYDRA_DIR}/config.yaml"):
         path = root / run_dir / rel
         if path.exists():
             try:
@@ -272,7 +273,7 @@ def sweep_name(root: Path, df: pd.DataFrame) -> str:
 
 
 def run_provenance(root: Path, run_dir: str) -> dict | None:
-    path = root / run_dir / "provenance.json"
+    path = root / run_dir / PROVENANCE
     try:
         data = json.loads(path.read_text())
         return data if isinstance(data, dict) else None
