@@ -1,11 +1,13 @@
 # @package _global_
-# The main job: every controller preset on the paper's circle, without a disturbance, under six
-# disturbance kinds and one combination, as evidence: every scenario stochastic (each seed
-# draws the disturbance's parameters from their ranges and q(0) around the paper's), 13 seeds
-# (the fewest with which Holm-corrected p < 0.05 is reachable over the report's ~140 tests:
-# 2^-12 x 144 = 0.035), 60 s (long enough for the plain adaptation's drift to show). The other
-# kinds (constant, payload, friction) are in +sweep=stress. No MCAP (timeseries.parquet has
-# every sample; re-run one run with output.mcap=true to view it in Foxglove).
+# The main job: every controller preset on the paper's circle, without a disturbance, under five
+# disturbance kinds and one combination (step + band-limited noise + mismatch), as evidence:
+# every scenario stochastic (each seed draws the disturbance's parameters from their ranges and
+# q(0) around the paper's), 13 seeds (the fewest with which Holm-corrected p < 0.05 is reachable
+# over the report's ~120 tests: 2^-12 x 128 = 0.031), 60 s (long enough for the plain
+# adaptation's drift to show). The other kinds alone (constant, random, payload, friction) are
+# in +sweep=stress. No MCAP (timeseries.parquet has every sample; re-run one run with
+# output.mcap=true to view it in Foxglove). 455 runs: Hydra's per-job cost, not the 60 s
+# simulations (~20 ms each), is what bounds their number within the 150 s budget.
 defaults:
   - override /scenario: drawn
   - override /hydra/launcher: joblib
@@ -23,5 +25,5 @@ hydra:
   sweeper:
     params:
       controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
-      disturbance: none,step,sinusoidal,random,param_mismatch,measurement_noise,saturation,[step,random,param_mismatch]
+      disturbance: none,step,sinusoidal,param_mismatch,measurement_noise,saturation,[step,random,param_mismatch]
       seed: range(13)
