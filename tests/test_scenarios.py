@@ -62,9 +62,8 @@ def test_randomize_draws_within_the_ranges_per_seed_and_reproducibly():
         lo, hi = ranges[part][param]
         assert lo <= v <= hi, key
         assert v != c.sim.drawn[key]  # another seed, another instance
-    # the drawn step acts from its drawn onset with its drawn size
-    t0, F = a.sim.drawn["step_t0"], a.sim.drawn["step_F"]
-    assert a.sim.info["t_onset"] == t0
+    # the drawn onset is the run's onset (test_drawn_values_reach_the_plant: and its size)
+    assert a.sim.info["t_onset"] == a.sim.drawn["step_t0"]
 
 
 def test_a_part_draws_from_its_own_stream():
