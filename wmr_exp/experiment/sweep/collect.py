@@ -17,9 +17,9 @@ import yaml
 from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
+from ...core.status import INFO_KEYS, STATUSES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
 from ..io.run_files import run_dirs
-from ...core.status import INFO_KEYS, STATUSES
 
 LEAD = ("run_dir", "run_id", "status", "error", "controller_name", "seed", "wall_time")
 
