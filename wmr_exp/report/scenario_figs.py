@@ -271,8 +271,8 @@ def fig_sliding(runs: list[Run], look: Look, key: str, shown: str):
             ax.set_ylabel(F.label(name))
             F.fit(ax)
             F.few_ticks(ax, 4, 4)
-            ax.set_title(surf if len(surf) < 48 else surf[:47] + "…", fontsize=7, pad=2, loc="left") if col == 0 \
-                else None
+            if col == 0:
+                ax.set_title(surf, fontsize=6.5, pad=2, loc="left")
         axes[row, 0].set_xlabel("t (s)")
         axes[row, 1].set_xlabel("t (s)")
     _legend(fig, drawn, look)

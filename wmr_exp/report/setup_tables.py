@@ -228,10 +228,10 @@ def _surface(inner: dict) -> str | None:
 
     kind = inner.get("kind")
     if kind == "asmc":
-        return ("surface (18): β1 = {}, β2 = {}, ε1 = {}, ε2 = {}".format(
+        return ("surface (18): β1={}, β2={}, ε1={}, ε2={}".format(
             *(frac(float(inner.get(k, math.nan))) for k in ("beta1", "beta2", "eps1", "eps2"))))
     if kind == "smc":
-        return f"linear surface s = μ_e + λ∫μ_e: λ = {frac(float(inner.get('lam', math.nan)))}"
+        return f"linear surface s = μ_e + λ∫μ_e, λ={frac(float(inner.get('lam', math.nan)))}"
     return None
 
 
