@@ -45,6 +45,7 @@ class Multirun:
         if self.hydra.get_mode(config_name="config", overrides=overrides) is None:
             overrides.append("hydra.mode=MULTIRUN")
         self.config = self.hydra.compose_config("config", overrides, run_mode=RunMode.MULTIRUN)
+        str(self.config.hydra.sweep.dir)  # resolved (and cached) before any job, as Hydra's sweepers do
         self.loader = self.hydra.config_loader
         self.spec = batching.make_spec(HydraContext(config_loader=self.loader, callbacks=None), wmr_cli._job,
                                        self.config, forked=True)
