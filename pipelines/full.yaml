@@ -1,7 +1,7 @@
 # Every sweep in conf/sweep/, their reports, and one archive (without MCAP files, for size).
 #   python -m wmr_exp.pipeline full
 name: full
-description: every sweep (paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial, heldout), their reports, one archive
+description: every sweep (paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial), their reports, one archive
 steps:
   - sweep: paper
   - sweep: ablation
@@ -12,6 +12,5 @@ steps:
   - sweep: trajectory
   - sweep: uncertainty
   - sweep: factorial
-  - sweep: heldout       # the presets on the tuning scenarios' held-out seeds (tuned ones: +tune=all, then controllers=tuned)
-  - report: [paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial, heldout]
-  - archive: {sweeps: [paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial, heldout], output: archives/full.zip, mcap: false}
+  - report: [paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial]
+  - archive: {sweeps: [paper, ablation, disturbance, stress, offset, timestep, trajectory, uncertainty, factorial], output: archives/full.zip, mcap: false}

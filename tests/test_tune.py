@@ -21,6 +21,7 @@ from wmr_exp.experiment.tune.objective import run_objective, trial_summary
 from wmr_exp.experiment.tune.protocol import SWEEPER, TRAIN_SEED_MIN, Objective, tune_config
 from wmr_exp.experiment.tune.space import check_inside, search_space
 from wmr_exp.experiment.tune.study import tune_names, validate_study
+from wmr_exp.experiment.tune.trial import train_overrides
 from wmr_exp.report.factorial import main_effects
 from wmr_exp.report.tuning import front
 
@@ -77,6 +78,7 @@ def test_a_tuned_value_may_not_leave_its_range():
 @pytest.mark.parametrize("extra, key", [
     (["seed=3"], "seed"),
     (["disturbance=step"], "disturbance"),
+    (["scenario=fixed"], "scenario"),
     (["controller.inner.k=1,2"], "controller.inner.k"),
     (["+hydra.sweeper.params.controller.inner.k=interval(0,1000)"], "hydra.sweeper.params"),
     (["tune.train.seeds=[5]"], "tune.train.seeds"),
@@ -104,9 +106,10 @@ def test_training_and_evaluation_seeds_are_disjoint():
     evaluation = _eval_seeds()
     assert train and evaluation and not (train & evaluation)
     assert min(train) >= TRAIN_SEED_MIN > max(evaluation)
-    # and every training run draws its plant per seed: none is a (deterministic) evaluation run
-    for _, overrides, _ in tune_config(compose_plain(TUNE)).train_runs:
-        assert any("param_mismatch" in o for o in overrides)
+    # and every training run is stochastic (a seed changes it): none is a copy of an evaluation run
+    for _, overrides, seed in tune_config(compose_plain(TUNE)).train_runs:
+        run, _ = validate(compose_plain(train_overrides(TUNE, overrides, seed)))
+        assert run.scenario.randomize and run.sim.duration == 60.0
 
 
 def test_a_tuned_preset_refuses_its_training_seeds():
@@ -204,7 +207,7 @@ def test_tune_all_writes_a_preset_per_controller_with_its_record(tuned):
             assert value == pytest.approx(gains[key]) and g["low"] <= value <= g["high"]
         # each trial is a folder of ordinary run folders, one per training scenario x seed
         runs = sorted((cwd / "outputs/tune" / name / "trial_0").glob("*,seed=1000/metrics.json"))
-        assert len(runs) == 4 and all((r.parent / "timeseries.parquet").is_file() for r in runs)
+        assert len(runs) == 7 and all((r.parent / "timeseries.parquet").is_file() for r in runs)
 
 
 def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
@@ -235,11 +238,13 @@ def test_a_study_resumes_from_its_run_folders(tuned):
     assert "objective" in r.stderr  # progress: one line per trial with its objective
 
 
-def test_heldout_sweep_runs_the_training_scenarios_and_the_search_path_is_the_tuned_folder():
+def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_folder():
     from wmr_exp.names import TUNED_DIR
 
-    _, hcfg = plan_jobs(["+sweep=heldout"])
-    heldout = set(axes({"disturbance": hcfg.hydra.sweeper.params.disturbance}, [])[0])
-    train = {o for _, ovs, _ in tune_config(compose_plain(TUNE)).train_runs for o in ovs}
-    assert heldout == train
+    _, hcfg = plan_jobs(["+sweep=disturbance"])
+    main = set(axes({"disturbance": hcfg.hydra.sweeper.params.disturbance}, [])[0])
+    runs = tune_config(compose_plain(TUNE)).train_runs
+    assert {o for _, ovs, _ in runs for o in ovs if o.startswith("disturbance=")} == main
+    assert all("scenario=drawn" in ovs for _, ovs, _ in runs)
+    assert compose_plain(["+sweep=disturbance"])["scenario"] == compose_plain(["scenario=drawn"])["scenario"]
     assert f"wmr-tuned://{TUNED_DIR}" in list(hcfg.hydra.searchpath)

@@ -15,14 +15,18 @@ tune:
   batch: 2            # trials asked and launched at once (the launcher runs them in parallel)
   fixed: []           # controller keys kept at the preset's value (structural choices)
   train:
-    # every training run draws its plant (m, I, r) per seed, so no training run is an
-    # evaluation run; seeds >= 1000, every evaluation sweep uses seeds below 1000
+    # the main job's scenarios (conf/sweep/disturbance.yaml: scenario=drawn, every part's
+    # parameters and q(0) drawn per seed, 60 s) on seeds >= 1000; every evaluation sweep uses
+    # seeds below 1000, so no training run is an evaluation run
     scenarios:
-      mismatch_random: ["disturbance=[param_mismatch,random]"]
-      mismatch_step: ["disturbance=[param_mismatch,step]"]
-      mismatch_sinusoidal: ["disturbance=[param_mismatch,sinusoidal]"]
-      mismatch_noise: ["disturbance=[param_mismatch,measurement_noise]"]
-    seeds: [1000, 1001, 1002]
+      none: ["scenario=drawn", "disturbance=none"]
+      step: ["scenario=drawn", "disturbance=step"]
+      sinusoidal: ["scenario=drawn", "disturbance=sinusoidal"]
+      param_mismatch: ["scenario=drawn", "disturbance=param_mismatch"]
+      measurement_noise: ["scenario=drawn", "disturbance=measurement_noise"]
+      saturation: ["scenario=drawn", "disturbance=saturation"]
+      step_random_mismatch: ["scenario=drawn", "disturbance=[step,random,param_mismatch]"]
+    seeds: [1000, 1001]
   objective:
     # J_run = sum of weight x metric (SPEC §6.1) for an ok run; penalty for a diverged, lost
     # or failed one; a trial's objective is the mean of J_run over its training runs
@@ -32,6 +36,8 @@ tune:
       chatter_rms: 0.01       # (m s) per (N m)
     penalty: 100.0
 
+sim:
+  duration: 60.0      # the main job's horizon: the plain adaptation's drift shows (SPEC §6.1 window [5 s, 60 s))
 sweep:
   name: tune_${controller.name}
   report: false       # the study's product is the tuned preset (outputs/tuned/); evaluate it with a sweep

@@ -16,7 +16,7 @@ from ..config import ConfigError, check_dataclass
 from ...core.fields import num
 
 TRAIN_SEED_MIN = 1000  # training seeds are >= this; evaluation seeds (conf/sweep, seed=...) below
-RESERVED = ("disturbance", "seed")  # set by the training set; not on a tune command line
+RESERVED = ("disturbance", "seed", "scenario")  # set by the training set; not on a tune command line
 SWEEPER = "hydra/sweeper=optuna"    # Hydra's Optuna sweeper (conf/tune/protocol.yaml says why an override)
 
 

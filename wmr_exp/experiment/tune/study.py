@@ -52,7 +52,7 @@ def validate_study(overrides: list[str]) -> int:
         if key.startswith(("hydra.sweeper.params", "hydra.sweeper.search_space", "hydra.sweeper.custom_search_space")):
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "the search space is declared by the loops' parameter dataclasses (search=...)")
-        if key in RESERVED or key.startswith("disturbance."):
+        if key in RESERVED or key.startswith(tuple(f"{k}." for k in RESERVED)):
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "set by the training set (tune.train.scenarios and seeds)")
     cfg = compose_plain(overrides)
