@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from .experiment.runner import execute, write_failed, write_run
 from .experiment.compose import CONF_DIR, compose_plain, to_plain
-from .experiment.config import ConfigError, validate
+from .experiment.config import ConfigError, compile_check, validate
 from .experiment.identity import run_id
 from .experiment.io.run_files import finished_record
 from .names import METRICS, SUMMARY, is_non_run_key
@@ -38,8 +38,10 @@ def _overrides(argv: list[str]) -> list[str]:
 
 
 def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
-    """Validate every job of this command; print the first error and return (2, None),
-    else (0, (jobs, composed hydra config))."""
+    """Validate every job of this command and compile (or load) the engine of each pair of
+    loops it uses, so the workers load it from the disk cache and a loop Numba cannot compile
+    stops here; print the first error and return (2, None), else (0, (jobs, composed hydra
+    config))."""
     overrides = _overrides(argv)
     try:
         all_jobs, hcfg = plan_jobs(overrides)
@@ -50,7 +52,8 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
             if job_values in seen:
                 continue
             seen.add(job_values)
-            validate(compose_plain(job_config_overrides(job)))
+            run_cfg, _ = validate(compose_plain(job_config_overrides(job)))
+            compile_check(run_cfg)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
