@@ -95,7 +95,8 @@ def compile_engine(run) -> None:
     ref = np.zeros((1, 8))
     largs = loop_args(ctrl)
     engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
-                      _engine_args(run, ref, sc, np.empty((len(COLUMNS), 0)), largs), largs)
+                      _engine_args(run, ref, sc, np.empty((len(COLUMNS), 0)), largs,
+                                   initial_state(plant.q0, plant.mu0, {}, (0.0, 0.0))), largs)
 
 
 def authority(tau_a: float, b: float, r: float) -> tuple[float, float]:
@@ -107,8 +108,8 @@ def authority(tau_a: float, b: float, r: float) -> tuple[float, float]:
 def dist_fraction(d_1, d_2, f_a: float, t_a: float) -> float:
     """Peak of the applied disturbance as a share of the authority, ``max_k max(|d_1|/F_A, |d_2|/T_A)``."""
     with np.errstate(invalid="ignore"):
-        peak = max(float(np.nanmax(np.abs(d_1), initial=0.0)) / f_a, float(np.nanmax(np.abs(d_2), initial=0.0)) / t_a)
-    return peak
+        return max(float(np.nanmax(np.abs(d_1), initial=0.0)) / f_a,
+                   float(np.nanmax(np.abs(d_2), initial=0.0)) / t_a)
 
 
 def simulate(run, traj) -> SimResult:
@@ -134,11 +135,10 @@ def simulate(run, traj) -> SimResult:
     f_a, t_a = authority(min(scen.tau_authority, sc.tau_max), plant.b, plant.r)
     info = {"stochastic": bool(sc.stochastic or ic),
             "t_onset": min(sc.onsets) if sc.onsets else math.nan,
-            "dist_frac": dist_fraction(series["d_1"], series["d_2"], f_a, t_a)}
+            "dist_frac": dist_fraction(series[COLUMNS[D_1]], series[COLUMNS[D_2]], f_a, t_a)}
     if status:
         return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info)
     metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s,
                           t_transient=mcfg.t_transient, onset_window=mcfg.onset_window,
                           hf_cutoff_hz=mcfg.hf_cutoff_hz, lost_pos=mcfg.lost_pos, onsets=sc.onsets)
-    status_name = LOST if math.isfinite(metrics["t_diverge"]) else OK
-    return SimResult(series, status_name, metrics, drawn, n, info)
+    return SimResult(series, LOST if math.isfinite(metrics["t_diverge"]) else OK, metrics, drawn, n, info)
