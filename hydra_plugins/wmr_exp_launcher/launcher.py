@@ -133,7 +133,7 @@ class WmrExpLauncher(_BatchLauncher):
         except BaseException:  # Ctrl-C, SIGTERM: the workers stop now, not after their batches
             pool.shutdown(wait=False, cancel_futures=True)
             for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.terminate()
+                proc.kill()  # SIGKILL: a worker may ignore SIGTERM; run files are written atomically
             raise
         pool.shutdown(wait=True, cancel_futures=True)
         done = [o for f in futures if f.done() and not f.cancelled() and f.exception() is None for o in f.result()]
