@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import fields
 
 import numpy as np
@@ -228,6 +229,10 @@ def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
                  "iae_pos_post", "inner.lam"):
         assert text in html, text
     assert (sweep / "report_figures" / "pareto-effort.svg").is_file()
+    # numbered like the rest of the report, and the controller table says where tuned gains come from
+    assert re.search(r"<caption><b>Table \d+\.</b> Each tuned preset against its default gains", html)
+    assert re.search(r"<b>Figure \d+\. Pareto fronts: tracking against control effort", html)
+    assert "tuned: best of 2 trials in [" in html
 
 
 def test_a_study_resumes_from_its_run_folders(tuned):

@@ -36,6 +36,7 @@ from .paper_figs import figure_notes, paper_figures, pick_run
 from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
 from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, REFERENCE, SIGNIFICANCE, TEST_METRICS, all_scenarios
 from .tuning import tuning_section
+from ..experiment.tune.preset import TUNED_SUFFIX
 from . import overview_figs as O
 from .scenario_figs import Look
 
@@ -169,6 +170,43 @@ def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> li
     return out
 
 
+def number_optional(tuning: dict | None, factorial: dict | None, number: Numbers) -> list:
+    """Table and figure numbers of the tuning and factorial sections, in their templates' order;
+    their figures."""
+    figs = []
+    if tuning:
+        tuning["numbers"] = {"held_out": number("Table"), "gains": [number("Table") for _ in tuning["studies"]]}
+        for f in tuning["figs"]:
+            f.number = number("Figure")
+        figs += tuning["figs"]
+    if factorial:
+        for t in factorial["tables"]:
+            t["number"] = number("Table")
+        for f in factorial["figs"]:
+            f.number = number("Figure")
+        figs += factorial["figs"]
+    return figs
+
+
+def tuned_sources(tuning: dict | None, configs: dict[str, dict]) -> dict:
+    """controller label -> {(loop, key): source} for the gains of tuned presets (their tuning record)."""
+    if not tuning:
+        return {}
+    out = {}
+    for study in tuning.get("records", []):
+        name = f"{study['controller']}{TUNED_SUFFIX}"
+        for label, cfg in configs.items():
+            if (cfg.get("controller") or {}).get("name") != name:
+                continue
+            done = study["budget"]["completed"]
+            for key, sp in study["space"].items():
+                parts = key.split(".")
+                if len(parts) == 3 and parts[0] == "controller":
+                    out.setdefault(label, {})[(parts[1], parts[2])] = (
+                        f"tuned: best of {done} trials in [{sp['low']:g}, {sp['high']:g}], tuning section")
+    return out
+
+
 def build_context(sweep: Sweep) -> tuple[dict, list]:
     number = Numbers()
     ctrl_cfgs = controller_configs(sweep)
@@ -210,7 +248,12 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     controllers = {"number": number("Table")}
     extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the setup tables
     sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
-    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources)
+    # the optional sections of tuning studies and factorial sweeps (each its own module and partial),
+    # shown after the setup tables and the providers' sections: numbered here, in that order
+    tuning = tuning_section(sweep.root, sweep.df, sweep.controllers)
+    factorial = factorial_section(sweep.df)
+    opt_figs = number_optional(tuning, factorial, number)
+    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
 
     body_figs = []
     with F.style():
@@ -287,10 +330,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "t_transient": ev.t_transient,
         "family": family,
     }
-    # optional sections of tuning studies and factorial sweeps, each its own module and partial
-    ctx["tuning"] = tuning_section(sweep.root, sweep.df, sweep.controllers)
-    ctx["factorial"] = factorial_section(sweep.df)
-    opt_figs = [f for part in (ctx["tuning"], ctx["factorial"]) if part for f in part["figs"]]
+    ctx["tuning"], ctx["factorial"] = tuning, factorial
     all_figs = body_figs + opt_figs + paper["figs"] + [f for s in sections for f in s["figs"]]
     return ctx, all_figs
 

@@ -240,10 +240,12 @@ def surfaces(configs: dict[str, dict]) -> dict[str, str | None]:
     return {c: _surface((cfg.get("controller") or {}).get("inner") or {}) for c, cfg in configs.items()}
 
 
-def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None) -> list[dict]:
+def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None,
+                     per_controller: dict | None = None) -> list[dict]:
     """Per controller and loop: every parameter with its value, unit and source.
 
-    ``sources`` may add or replace sources by (loop kind, key) (e.g. a tuning study's results).
+    ``sources`` may add or replace sources by (loop kind, key); ``per_controller`` by controller
+    label and (loop, key) (e.g. the gains a tuning study set for a tuned preset).
     """
     src = {**GAIN_SOURCES, **(sources or {})}
     swept = {k.split(".")[-1]: k for k in sweep.override_keys if k.startswith("controller.")
@@ -260,6 +262,7 @@ def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | Non
                 if k == "kind":
                     continue
                 where = src.get((kind, k), "config default")
+                where = (per_controller or {}).get(c, {}).get((loop, k), where)
                 if k in swept:
                     where = f"swept ({swept[k]})"
                 params.append({"text": param_text(k, v), "source": where})

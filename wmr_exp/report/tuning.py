@@ -170,4 +170,5 @@ def tuning_section(root: Path, df: pd.DataFrame, controllers: list[str]) -> dict
                      "best_trial": r["best"]["trial"], "gains": gains_table(r)} for r in records],
         "held_out": [held_out(df, r) for r in records],
         "figs": figs,
+        "records": [{k: r[k] for k in ("controller", "budget", "space")} for r in records],
     }
