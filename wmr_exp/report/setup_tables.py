@@ -52,7 +52,7 @@ GAIN_SOURCES = {
     ("velocity", "k_p"): "SPEC §4 default (the paper gives none)",
     ("smc", "lam"): "SPEC §4 default (the paper gives none)",
     ("smc", "k"): "SPEC §4 default (the paper gives none)",
-    ("smc", "phi"): "SPEC §4: no boundary layer unless configured",
+    ("smc", "phi"): "SPEC §4: 0, no boundary layer, unless a preset sets one",
 }
 LOOP_NAMES = {"paper": "(15)", "kanayama": "Kanayama [14]", "asmc": "ASMC (18)–(23)", "smc": "classic SMC",
               "velocity": "velocity loop", "ideal": "ideal (μ = μ_c)"}
@@ -261,7 +261,7 @@ def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | Non
             for k, v in node.items():
                 if k == "kind":
                     continue
-                where = src.get((kind, k), "config default")
+                where = src.get((kind, k), "the preset's config; no source recorded")
                 where = (per_controller or {}).get(c, {}).get((loop, k), where)
                 if k in swept:
                     where = f"swept ({swept[k]})"
