@@ -52,7 +52,7 @@ GAIN_SOURCES = {
     ("velocity", "k_p"): "SPEC §4 default (the paper gives none)",
     ("smc", "lam"): "SPEC §4 default (the paper gives none)",
     ("smc", "k"): "SPEC §4 default (the paper gives none)",
-    ("smc", "phi"): "SPEC §4: no boundary layer unless configured",
+    ("smc", "phi"): "SPEC §4: 0, no boundary layer, unless a preset sets one",
 }
 LOOP_NAMES = {"paper": "(15)", "kanayama": "Kanayama [14]", "asmc": "ASMC (18)–(23)", "smc": "classic SMC",
               "velocity": "velocity loop", "ideal": "ideal (μ = μ_c)"}
@@ -240,10 +240,12 @@ def surfaces(configs: dict[str, dict]) -> dict[str, str | None]:
     return {c: _surface((cfg.get("controller") or {}).get("inner") or {}) for c, cfg in configs.items()}
 
 
-def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None) -> list[dict]:
+def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None,
+                     per_controller: dict | None = None) -> list[dict]:
     """Per controller and loop: every parameter with its value, unit and source.
 
-    ``sources`` may add or replace sources by (loop kind, key) (e.g. a tuning study's results).
+    ``sources`` may add or replace sources by (loop kind, key); ``per_controller`` by controller
+    label and (loop, key) (e.g. the gains a tuning study set for a tuned preset).
     """
     src = {**GAIN_SOURCES, **(sources or {})}
     swept = {k.split(".")[-1]: k for k in sweep.override_keys if k.startswith("controller.")
@@ -259,7 +261,8 @@ def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | Non
             for k, v in node.items():
                 if k == "kind":
                     continue
-                where = src.get((kind, k), "config default")
+                where = src.get((kind, k), "the preset's config; no source recorded")
+                where = (per_controller or {}).get(c, {}).get((loop, k), where)
                 if k in swept:
                     where = f"swept ({swept[k]})"
                 params.append({"text": param_text(k, v), "source": where})
