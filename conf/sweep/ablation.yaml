@@ -5,7 +5,6 @@
 # 12 seeds: 2^-11 x 40 tests = 0.02 < 0.05 after Holm's correction (10 seeds could not).
 defaults:
   - override /scenario: drawn
-  - override /hydra/launcher: joblib
 sweep:
   name: ablation
   report: true

@@ -11,7 +11,6 @@
 # each), is what bounds their number.
 defaults:
   - override /scenario: drawn
-  - override /hydra/launcher: joblib
 sweep:
   name: disturbance
   report: true

@@ -3,7 +3,6 @@
 # that each loop's contribution is separated: the report shows the outer and inner main effects.
 # Loops at their default gains; a few disturbances, 3 seeds.
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: factorial
   report: true

@@ -3,7 +3,6 @@
 # start and q(0) shifted by the same vector). Translation-invariant controllers give the same
 # errors at every offset; the paper's d_hat uses ||q|| and does not. Circle and line, 20 s.
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: offset
   report: true
