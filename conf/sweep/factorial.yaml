@@ -2,7 +2,6 @@
 # Every outer loop x every inner loop (the ideal inner loop mu = mu_c as the lower bound), so
 # that each loop's contribution is separated: the report shows the outer and inner main effects.
 # Loops at their default gains; a few disturbances, 3 seeds.
-defaults:
 sweep:
   name: factorial
   report: true

@@ -2,7 +2,6 @@
 # The frame-offset axis (SPEC §5): the same task moved in the world frame (the reference's
 # start and q(0) shifted by the same vector). Translation-invariant controllers give the same
 # errors at every offset; the paper's d_hat uses ||q|| and does not. Circle and line, 20 s.
-defaults:
 sweep:
   name: offset
   report: true

@@ -3,7 +3,6 @@
 # every magnitude times s, the torque limit divided by s) from 1/4 to 64 times its fixed
 # default, until each controller breaks; the paper's 20 s on the circle, one fixed instance
 # per rung (deterministic: one seed).
-defaults:
 sweep:
   name: stress
   report: true

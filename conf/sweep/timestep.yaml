@@ -1,7 +1,6 @@
 # @package _global_
 # Sensitivity to the control period: dt = 2, 1, 0.5, 0.2 ms on the paper's setup over 60 s
 # (when plain adaptation diverges, and how much the sign terms chatter, against dt).
-defaults:
 sweep:
   name: timestep
   report: true
