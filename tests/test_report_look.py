@@ -380,3 +380,24 @@ def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tm
     assert m and ctrl and int(m.group(1)) == int(ctrl.group(1)) + 1   # numbered in page order
     assert html.index('id="controller-table"') < html.index('id="tuning"') < html.index('id="notes"')
     assert "lam (λ) = 5 1/s <span class=\"muted\">(tuned here (test))</span>" in html
+
+
+def test_overlap_detector_finds_texts_on_top_of_each_other():
+    """What the figures' data-overlaps come from: texts drawn over each other are found, apart ones not,
+    and ticks outside the view (matplotlib makes but does not draw them) are not counted."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from wmr_exp.report import figures as F
+
+    with F.style():
+        fig = F.new_figure(4, 3, margins=(0.6, 0.2, 0.3, 0.5))
+        ax = fig.add_subplot()
+        ax.set_xlim(0, 1)
+        ax.set_xticks([0, 0.5, 1, 3])                      # 3 is outside the view: not drawn
+        ax.text(0.2, 0.5, "2.01e+03", transform=ax.transAxes)
+        ax.text(0.21, 0.5, "1.88e+03", transform=ax.transAxes)  # the heatmap labels issue 11 quotes
+        ax.text(0.2, 0.1, "apart", transform=ax.transAxes)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        found = F.text_overlaps(fig, canvas.get_renderer())
+    assert found == ["'2.01e+03' / '1.88e+03'"]

@@ -182,7 +182,9 @@ def finish(fig: Figure, key: str, title: str, caption: str, png: bool = False, p
                       print_data=_png(fig) if print_png else None)
             from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-            overlaps = text_overlaps(fig, FigureCanvasAgg(fig).get_renderer())
+            canvas = FigureCanvasAgg(fig)   # a full draw first: the SVG save laid the legend out at 72 dpi
+            canvas.draw()
+            overlaps = text_overlaps(fig, canvas.get_renderer())
     out.axes = meta
     out.overlaps = overlaps
     return out
