@@ -3,7 +3,6 @@
 # start and q(0) shifted by the same vector). Translation-invariant controllers give the same
 # errors at every offset; the paper's d_hat uses ||q|| and does not. Circle and line, 20 s.
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: offset
   report: true
@@ -15,6 +14,6 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       trajectory: circle,line
       scenario.offset_x: 0,1,3,10,30,100

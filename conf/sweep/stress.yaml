@@ -4,7 +4,6 @@
 # default, until each controller breaks; the paper's 20 s on the circle, one fixed instance
 # per rung (deterministic: one seed).
 defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: stress
   report: true
@@ -16,6 +15,6 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       disturbance: constant,sinusoidal,step,random,param_mismatch,payload,friction,measurement_noise,saturation,[step,random,param_mismatch],[sinusoidal,friction,measurement_noise]
       scenario.scale: 0.25,0.5,1,2,4,8,16,32,64

@@ -1,7 +1,5 @@
 # @package _global_
 # Every controller preset on every trajectory (the CSV one uses the shipped waypoints).
-defaults:
-  - override /hydra/launcher: joblib
 sweep:
   name: trajectory
   report: true
@@ -11,5 +9,5 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc
+      controller: ${sweep.controllers}   # controllers=tuned: the presets and their tuned versions
       trajectory: circle,figure_eight,line,sinusoid,csv_example

@@ -9,13 +9,23 @@ from dataclasses import field
 MAGNITUDES = ("linear", "inverse", "deviation", "bound")
 MIN_FACTOR, MAX_BOUND = 0.05, 0.95
 
+SCALES = ("log", "linear")  # of a search range (``search=``)
 
-def num(default, *, gt=None, ge=None, le=None, lt=None, unit="", optional=False, integer=False, magnitude=None):
+
+def num(default, *, gt=None, ge=None, le=None, lt=None, unit="", optional=False, integer=False, magnitude=None,
+        search=None):
     """A numeric field: default, bounds (gt, ge, le, lt), unit, whether None or only ints are allowed,
-    and how ``scenario.scale`` acts on it (``magnitude``: one of :data:`MAGNITUDES`, or None)."""
+    and how ``scenario.scale`` acts on it (``magnitude``: one of :data:`MAGNITUDES`, or None).
+
+    ``search=(low, high, scale)`` (scale ``"log"`` or ``"linear"``) marks a tunable gain and
+    its search range (``wmr_exp.experiment.tune``); a tuned value never leaves it."""
     assert magnitude in (None, *MAGNITUDES), magnitude
-    return field(default=default, metadata=dict(gt=gt, ge=ge, le=le, lt=lt, unit=unit,
-                                                optional=optional, integer=integer, magnitude=magnitude))
+    if search is not None:
+        low, high, scale = search
+        if not (low < high and scale in SCALES and (scale == "linear" or low > 0)):
+            raise ValueError(f"search={search!r}: need low < high, scale in {SCALES}, low > 0 for log")
+    return field(default=default, metadata=dict(gt=gt, ge=ge, le=le, lt=lt, unit=unit, optional=optional,
+                                                integer=integer, magnitude=magnitude, search=search))
 
 
 def choice(default, options):

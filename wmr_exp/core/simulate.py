@@ -73,10 +73,12 @@ def loop_args(ctrl) -> tuple:
             param_values(ctrl.inner), i.initial_state(ctrl.inner))
 
 
-def _engine_args(run, ref, sc: Scenario, out: np.ndarray, largs: tuple, state0: np.ndarray) -> tuple:
+def _engine_args(run, ref, sc: Scenario, out: np.ndarray, largs: tuple, state0=None) -> tuple:
     sim, plant = run.sim, run.plant
     op, oz, ip, iz = largs
     noise = sc.noise if sc.noise is not None else np.zeros((1, 5))
+    if state0 is None:
+        state0 = np.array([*plant.q0, *plant.mu0], dtype=float)
     if run.controller.inner_loop.kinematic:
         return (sc.n, sim.dt, ref, noise, sc.noise is not None, op, oz, state0, sim.divergence_limit, out)
     return (sc.n, sim.dt, ref, sc.d_ext, sc.m_true, sc.i_true, sc.b_true, sc.r_true,

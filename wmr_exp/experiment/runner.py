@@ -24,10 +24,13 @@ from ..core.metrics import METRIC_NAMES
 from ..core.engine_build import LoopCompileError
 from ..core.simulate import SimResult, simulate
 from .identity import external_loop_provenance, run_code_hash, run_id
+from ..core.status import FAILED
 from ..names import CONFIG, ERROR, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
 from .io.run_files import (atomic_write_bytes, json_bytes,
                            write_json, write_timeseries)
 from .provenance import provenance
+
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 @dataclass
@@ -65,13 +68,12 @@ def metrics_record(run_cfg: RunConfig, sim: SimResult, wall_time: float, error: 
 
 
 def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
-              overrides: list[str], wall_time: float, rid: str | None = None) -> None:
+              overrides: list[str], wall_time: float, rid: str | None = None) -> dict:
     """Write a run's folder: .hydra/ (if absent), timeseries.parquet, run.mcap, provenance.json,
-    and metrics.json last: its presence marks the run complete."""
+    and metrics.json last: its presence marks the run complete. Returns metrics.json's record."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    # libyaml's emitter where PyYAML has it: the same text as safe_dump, ~3x faster
-    cfg_yaml = yaml.dump(cfg, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), sort_keys=False)
+    cfg_yaml = yaml.dump(cfg, Dumper=_YAML_DUMPER, sort_keys=False)  # safe_dump's output, C emitter
     hydra_dir = out_dir / HYDRA_DIR
     if not (hydra_dir / "config.yaml").exists():  # outside Hydra (wmr_exp.run): the same layout
         hydra_dir.mkdir(exist_ok=True)
@@ -90,7 +92,9 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
                        log_rate_hz=run_cfg.output.log_rate_hz)
         atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())
     write_json(out_dir / PROVENANCE, prov)
-    write_json(out_dir / METRICS, {**metrics_record(run_cfg, sim, wall_time), "run_id": rid})
+    rec = {**metrics_record(run_cfg, sim, wall_time), "run_id": rid}
+    write_json(out_dir / METRICS, rec)
+    return rec
 
 
 @functools.lru_cache(maxsize=1)
@@ -102,20 +106,29 @@ def _layout_bytes() -> bytes:
 
 def failed_record(cfg: dict, error: str, wall_time: float) -> dict:
     """The metrics record of a run that raised: NaN metrics, ``failed`` and the message."""
-    ctrl = cfg.get("controller", {}) if isinstance(cfg, dict) else {}
+    cfg = cfg if isinstance(cfg, dict) else {}
+    ctrl = cfg.get("controller") if isinstance(cfg.get("controller"), dict) else {}
+    seed = cfg.get("seed", 0)
     rec = {name: math.nan for name in METRIC_NAMES}
-    rec.update(status="failed", error=error, controller_name=ctrl.get("name", ""),
-               seed=cfg.get("seed", 0) if isinstance(cfg, dict) else 0, wall_time=wall_time)
+    rec.update(status=FAILED, error=error, controller_name=str(ctrl.get("name", "")),
+               seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else 0, wall_time=wall_time)
     return rec
 
 
 def write_failed(out_dir: Path, cfg: dict, overrides: list[str], error: str, trace: str,
-                 wall_time: float, rid: str = "") -> None:
-    """Record a run that raised: its metrics.json says ``failed`` and keeps the message."""
+                 wall_time: float, rid: str = "") -> dict:
+    """Record a run that raised: its metrics.json says ``failed`` and keeps the message
+    (``error.txt`` the traceback); returns the record. Raises OSError when even that cannot
+    be written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / ERROR).write_text(trace)
-    write_json(out_dir / METRICS, {**failed_record(cfg, error, wall_time), "run_id": rid})
+    try:
+        atomic_write_bytes(out_dir / ERROR, trace.encode())
+    except OSError:
+        pass  # the traceback is a convenience; metrics.json is the record
+    rec = {**failed_record(cfg, error, wall_time), "run_id": rid}
+    write_json(out_dir / METRICS, rec)
+    return rec
 
 
 def run(overrides=(), output_dir: str | None = None) -> RunResult:

@@ -10,6 +10,7 @@ from fractions import Fraction
 import pandas as pd
 
 from ..core.metrics import METRIC_UNITS
+from ..names import PROVENANCE
 from .load import Sweep, finite, one_line, run_config, run_provenance
 from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
                     pairs_needed)
@@ -139,56 +140,6 @@ def controller_configs(sweep: Sweep) -> dict[str, dict]:
     return out
 
 
-def notes(sweep: Sweep, configs: dict[str, dict]) -> list[str]:
-    """Where the simulated setup departs from the paper's assumptions (SPEC §1–§3)."""
-    out = []
-    names = {"eps1": "ε1", "eps2": "ε2", "eta1": "η1", "eta2": "η2"}
-
-    def inner(cfg):
-        return (cfg.get("controller") or {}).get("inner") or {}
-
-    outside: dict[str, list[str]] = {}
-    for c, cfg in configs.items():
-        if inner(cfg).get("kind") != "asmc":
-            continue
-        bad = [f"{names[k]} = {frac(float(inner(cfg)[k]))}" for k in names
-               if k in inner(cfg) and finite(inner(cfg)[k]) and not 0 < float(inner(cfg)[k]) < 1]
-        if bad:
-            outside.setdefault(", ".join(bad), []).append(c)
-    for params, ctrls in outside.items():
-        out.append(f"Parameters outside the proof's ranges: {params} ({', '.join(ctrls)}). The proof of "
-                   "Theorem 1 assumes 0 < ε_i < 1 and 0 < η_i < 1, but the paper simulates ε1 = 4/3, η1 = 1.5 and "
-                   "η2 = 1.1; they are kept as the paper simulates them (SPEC §1), so the paper's argument does not "
-                   "guarantee finite-time reaching for these runs.")
-    if any(inner(cfg).get("kind") == "asmc" for cfg in configs.values()):
-        durations = sorted({float((cfg.get("sim") or {}).get("duration", math.nan)) for cfg in configs.values()})
-        out.append("‖q‖ in the adaptive bound d̂ = ξ̂0 + ξ̂1‖q‖ + ξ̂2‖q'‖² is the norm of the posture with the "
-                   "unwrapped heading θ, as the paper writes it (SPEC §1), so on the circle it grows with every "
-                   "turn. With plain adaptation (22) and a sampled sign term ‖s‖ never reaches exactly 0 and ξ̂ "
-                   "keeps growing: the paper preset diverges after about 33 s on the circle; the dead-zone variant "
-                   "(31)–(33) does not. Horizon here: " + ", ".join(f"{fmt(d)} s" for d in durations) + ".")
-    out.append("The outer loop (15) uses half angles, so it is 4π-periodic in θ_e: with the wrapped θ_e, μ_c "
-               "jumps when |θ_e| passes π, and the exact μ_c' does not see that jump (SPEC §2).")
-    plant = {(fmt((cfg.get("plant") or {}).get("r", math.nan)), str((cfg.get("plant") or {}).get("mu0", "?")))
-             for cfg in configs.values()}
-    xi0 = {str(inner(cfg).get("xi_init")) for cfg in configs.values() if inner(cfg).get("xi_init") is not None}
-    if plant:
-        out.append("Left open by the paper and fixed here: wheel radius r = "
-                   + " / ".join(sorted({p[0] for p in plant})) + " m, initial velocities μ(0) = "
-                   + " / ".join(sorted({p[1] for p in plant}))
-                   + (f", initial estimates ξ̂(0) = {' / '.join(sorted(xi0))}" if xi0 else "") + " (SPEC §1).")
-    sims = {(str((cfg.get("sim") or {}).get("mu_c_dot", "?")), fmt((cfg.get("sim") or {}).get("dt", math.nan)))
-            for cfg in configs.values()}
-    if sims:
-        how = sorted({"exact (chain rule through (7))" if s[0] == "exact" else "a backward difference"
-                      for s in sims})
-        out.append("Time stepping: the controller is sampled every " + " / ".join(sorted({f"{s[1]} s" for s in sims}))
-                   + ", its torque held, and the plant integrated by RK4 over each period (the paper used Simulink "
-                   "and does not state its solver); μ_c' is " + " / ".join(how) + " (SPEC §2–§3). The μ'' of (10)–(12) "
-                   "is read as μ' (a typo in the paper).")
-    return out
-
-
 # --------------------------------------------------------------------------- per scenario
 def _cell(cell) -> dict:
     if cell.n == 0:
@@ -305,8 +256,8 @@ def provenance(sweep: Sweep) -> dict:
         p = run_provenance(sweep.root, rd)
         if p is None:
             unreadable += 1
-            if (sweep.root / rd / "provenance.json").exists():
-                sweep.problem(rd, f"{rd}/provenance.json", "unreadable (not a JSON object)")
+            if (sweep.root / rd / PROVENANCE).exists():
+                sweep.problem(rd, f"{rd}/{PROVENANCE}", "unreadable (not a JSON object)")
             continue
         for k, v in p.items():
             if k in ("run_id", "overrides", "seed"):

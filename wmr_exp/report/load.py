@@ -26,8 +26,9 @@ try:  # the C loader is ~10x faster; the pure-Python one gives the same result
 except AttributeError:  # pragma: no cover - depends on how PyYAML was built
     _YamlLoader = yaml.SafeLoader
 
+from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
-SERIES_FILE = "timeseries.parquet"
+from ..names import TIMESERIES as SERIES_FILE
 REQUIRED = ("run_dir", "status")
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
@@ -71,6 +72,10 @@ class Sweep:
 def one_line(text: str, limit: int = 300) -> str:
     text = " ".join(str(text).split())
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _is_nan(value) -> bool:
+    return isinstance(value, float) and math.isnan(value)
 
 
 def _natural_key(value: str):
@@ -129,7 +134,7 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
 
 def _declared_order(root: Path) -> dict[str, list[str]]:
     """The values of each swept key in the order the sweep listed them (multirun.yaml)."""
-    path = root / "multirun.yaml"
+    path = root / MULTIRUN
     try:
         cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
     except (OSError, yaml.YAMLError):
@@ -169,9 +174,17 @@ def load_sweep(root: Path) -> Sweep:
     df = df.copy()
     df["run_dir"] = _as_str(df["run_dir"])
     df["status"] = _as_str(df["status"])
+    problems = []
     for c in metric_names():
         if c in df:
-            df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+            numbers = pd.to_numeric(df[c], errors="coerce").astype("float64")
+            wrong = numbers.isna() & df[c].notna() & ~df[c].map(_is_nan)
+            if wrong.any():  # reported, not silently missing
+                first = wrong.idxmax()
+                problems.append({"run_dir": str(df.at[first, "run_dir"]), "file": METRICS_FILE, "reason": one_line(
+                    f"column {c} holds {int(wrong.sum())} value(s) that are not numbers (e.g. "
+                    f"{one_line(repr(df.at[first, c]), 40)} in {df.at[first, 'run_dir']}): shown as missing")})
+            df[c] = numbers
         else:
             df[c] = np.nan
     if "seed" in df:
@@ -229,7 +242,7 @@ def load_sweep(root: Path) -> Sweep:
     name = sweep_name(root, df)
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     return Sweep(root=root, name=name, df=df, override_keys=keys, scenario_keys=scenario_keys, fixed=fixed,
-                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared)
+                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared, problems=problems)
 
 
 def read_yaml(path: Path):
@@ -238,7 +251,7 @@ def read_yaml(path: Path):
 
 def run_config(root: Path, run_dir: str) -> dict | None:
     """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``)."""
-    for rel in ("config.yaml", ".hydra/config.yaml"):
+    for rel in (CONFIG, f"{HYDRA_DIR}/config.yaml"):
         path = root / run_dir / rel
         if path.exists():
             try:
@@ -260,7 +273,7 @@ def sweep_name(root: Path, df: pd.DataFrame) -> str:
 
 
 def run_provenance(root: Path, run_dir: str) -> dict | None:
-    path = root / run_dir / "provenance.json"
+    path = root / run_dir / PROVENANCE
     try:
         data = json.loads(path.read_text())
         return data if isinstance(data, dict) else None

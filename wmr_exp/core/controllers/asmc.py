@@ -19,16 +19,16 @@ class AsmcInner:
     simulated values, which lie outside the ranges 0 < eps_i, eta_i < 1 its proof assumes
     (SPEC §1); they are accepted. ``iota`` is the dead zone on ||s|| of (31)-(33)."""
 
-    beta1: float = num(5.0, gt=0.0)
-    beta2: float = num(1.0, gt=0.0)
-    sigma1: float = num(2.0, gt=0.0)
-    sigma2: float = num(1.0, gt=0.0)
-    eps1: float = num(4.0 / 3.0, gt=0.0)
-    eps2: float = num(0.5, gt=0.0)
-    eta1: float = num(1.5, gt=0.0)
-    eta2: float = num(1.1, gt=0.0)
+    beta1: float = num(5.0, gt=0.0, search=(0.1, 50.0, "log"))
+    beta2: float = num(1.0, gt=0.0, search=(0.1, 50.0, "log"))
+    sigma1: float = num(2.0, gt=0.0, search=(0.01, 50.0, "log"))
+    sigma2: float = num(1.0, gt=0.0, search=(0.01, 50.0, "log"))
+    eps1: float = num(4.0 / 3.0, gt=0.0, search=(0.1, 2.0, "linear"))
+    eps2: float = num(0.5, gt=0.0, search=(0.1, 2.0, "linear"))
+    eta1: float = num(1.5, gt=0.0, search=(0.1, 2.0, "linear"))
+    eta2: float = num(1.1, gt=0.0, search=(0.1, 2.0, "linear"))
     adaptation: str = choice("plain", ADAPTATION)
-    iota: float = num(0.01, gt=0.0)
+    iota: float = num(0.01, gt=0.0, search=(0.001, 0.5, "log"))
     xi_init: list = vector([0.0, 0.0, 0.0], 3, ge=0.0)
 
 

@@ -26,9 +26,9 @@ from .loop import inner_loop
 class SmcInner:
     """Classic SMC: lambda (1/s), K (m/s^2 and rad/s^2), boundary-layer width phi (0 = sign)."""
 
-    lam: float = num(5.0, gt=0.0, unit="1/s")
-    k: float = num(2.0, ge=0.0, unit="m/s^2")
-    phi: float = num(0.0, ge=0.0, unit="m/s, rad/s")
+    lam: float = num(5.0, gt=0.0, unit="1/s", search=(0.1, 50.0, "log"))
+    k: float = num(2.0, ge=0.0, unit="m/s^2", search=(0.01, 50.0, "log"))
+    phi: float = num(0.0, ge=0.0, unit="m/s, rad/s", search=(0.001, 1.0, "log"))
 
 
 @scalar

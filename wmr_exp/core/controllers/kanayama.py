@@ -12,9 +12,9 @@ from .loop import outer_loop
 class KanayamaOuter:
     """Gains K_x (1/s), K_y (1/m^2), K_theta (1/m); critically damped about the circle (SPEC §4)."""
 
-    k_x: float = num(1.0, gt=0.0, unit="1/s")
-    k_y: float = num(1.0, gt=0.0, unit="1/m^2")
-    k_theta: float = num(2.0, gt=0.0, unit="1/m")
+    k_x: float = num(1.0, gt=0.0, unit="1/s", search=(0.05, 20.0, "log"))
+    k_y: float = num(1.0, gt=0.0, unit="1/m^2", search=(0.05, 20.0, "log"))
+    k_theta: float = num(2.0, gt=0.0, unit="1/m", search=(0.05, 20.0, "log"))
 
 
 @scalar

@@ -12,8 +12,8 @@ from .loop import outer_loop
 class PaperOuter:
     """Kinematic loop (15): gains k1 (1/s), k2 (rad/s); the paper's k1 = k2 = 1 (section 5)."""
 
-    k1: float = num(1.0, gt=0.0, unit="1/s")
-    k2: float = num(1.0, gt=0.0, unit="rad/s")
+    k1: float = num(1.0, gt=0.0, unit="1/s", search=(0.05, 20.0, "log"))
+    k2: float = num(1.0, gt=0.0, unit="rad/s", search=(0.05, 20.0, "log"))
 
 
 @scalar

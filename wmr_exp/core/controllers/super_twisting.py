@@ -40,9 +40,9 @@ from .loop import inner_loop
 class SuperTwistingInner:
     """Super-twisting gains k1, k2 on the surface s = mu_e + lambda int mu_e dt (both channels)."""
 
-    lam: float = num(5.0, gt=0.0, unit="1/s")
-    k1: float = num(3.0, gt=0.0, unit="(m/s)^0.5/s")
-    k2: float = num(4.4, gt=0.0, unit="m/s^3")
+    lam: float = num(5.0, gt=0.0, unit="1/s", search=(0.1, 50.0, "log"))
+    k1: float = num(3.0, gt=0.0, unit="(m/s)^0.5/s", search=(0.05, 50.0, "log"))
+    k2: float = num(4.4, gt=0.0, unit="m/s^3", search=(0.05, 200.0, "log"))
 
 
 @inner_loop("super_twisting", SuperTwistingInner, state=("int_v", "int_omega", "v_1", "v_2"),

@@ -13,7 +13,7 @@ from .loop import inner_loop
 class VelocityInner:
     """Plain velocity loop gain K_p (1/s)."""
 
-    k_p: float = num(10.0, gt=0.0, unit="1/s")
+    k_p: float = num(10.0, gt=0.0, unit="1/s", search=(0.5, 200.0, "log"))
 
 
 @scalar
