@@ -293,9 +293,14 @@ def resolve_values(data: dict) -> dict:
     """Resolve the ``${...}`` interpolations override values brought in, as the job will (a value
     that Hydra alone can resolve, ``${hydra:...}``, is left to the job); InterpolationError names
     the key of one that cannot be resolved."""
+    from .overrides import resolve_references
+
     found = [(k, v) for k, v in _strings(data) if "${" in v]
     if not found or any("hydra:" in v for _, v in found):
         return data
+    fast = resolve_references(data)
+    if fast is not None:
+        return fast
     try:
         return OmegaConf.to_container(OmegaConf.create(data), resolve=True)
     except OmegaConfBaseException as exc:

@@ -11,7 +11,7 @@ return None and the caller asks Hydra: a dict value (Hydra merges it), a path th
 or a non-mapping, a key holding an interpolation, an interpolation that calls a resolver other
 than ``wmr_conf`` or reads the ``hydra`` node. A mistake Hydra would reject raises
 :class:`~wmr_exp.experiment.config.ConfigError` with one line naming the key and what is
-allowed. tests/test_compose_shortcut.py checks the result against Hydra's own composition for
+allowed. tests/test_launcher.py checks the result against Hydra's own composition for
 every job of every shipped sweep file and for each way out.
 """
 
@@ -138,4 +138,52 @@ def resolve(task: dict) -> dict | None:
     for s in texts:
         if _HYDRA_REF.search(s) or any(name not in PURE_RESOLVERS for name in _RESOLVER_CALL.findall(s)):
             return None
-    return OmegaConf.to_container(OmegaConf.create(task), resolve=True)
+    fast = resolve_references(task)
+    return fast if fast is not None else OmegaConf.to_container(OmegaConf.create(task), resolve=True)
+
+
+_REFERENCE = re.compile(r"\$\{([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*)\}")
+_SCALARS = (str, int, float, bool, type(None))
+
+
+def resolve_references(task: dict) -> dict | None:
+    """``task`` with each string that is exactly one absolute reference (``${a.b}``) replaced
+    by the scalar it names, as OmegaConf resolves it, without building a DictConfig (~4 ms a
+    job for conf/); None for any other interpolation (text around it, a resolver, a relative
+    or escaped one, a reference to a container or to a missing value), which OmegaConf resolves."""
+
+    def lookup(path: str, depth: int):
+        node: Any = task
+        for part in path.split("."):
+            if not isinstance(node, dict) or part not in node:
+                return _FAIL
+            node = node[part]
+        if isinstance(node, str) and _INTERP in node:
+            m = _REFERENCE.fullmatch(node)
+            return lookup(m.group(1), depth + 1) if m and depth < 8 else _FAIL
+        return node if isinstance(node, _SCALARS) and node != "???" else _FAIL
+
+    def walk(node: Any):
+        if isinstance(node, dict):
+            return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        if isinstance(node, str) and _INTERP in node:
+            m = _REFERENCE.fullmatch(node)
+            value = lookup(m.group(1), 0) if m else _FAIL
+            if value is _FAIL:
+                raise _Unresolved
+            return value
+        return node
+
+    try:
+        return walk(task)
+    except _Unresolved:
+        return None
+
+
+_FAIL = object()
+
+
+class _Unresolved(Exception):
+    pass

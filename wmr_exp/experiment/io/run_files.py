@@ -107,11 +107,12 @@ def write_json(path: Path, obj) -> None:
 
 
 def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
-    """Full-rate series as parquet (zstd, byte-stream-split); ``t`` always float64."""
+    """Full-rate series as parquet (LZ4, byte-stream-split: read by pandas, polars and DuckDB);
+    ``t`` always float64."""
     table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
                       for k, v in series.items()})
     with atomic_target(Path(path)) as tmp:
-        pq.write_table(table, tmp, compression="zstd", compression_level=3, use_byte_stream_split=True,
+        pq.write_table(table, tmp, compression="lz4", use_byte_stream_split=True,
                        use_dictionary=False)
 
 
