@@ -4,8 +4,8 @@
 
 A ``multiprocessing.Pool`` maps ``wmr_exp.run(overrides, output_dir=...)`` over the sweep
 file's jobs (the cartesian product of ``conf/sweep/NAME.yaml``'s ``hydra.sweeper.params``,
-each job with ``+sweep=NAME`` too, so that whatever else the file sets is set here as well,
-and the extra overrides), one folder a run named like Hydra's (the params' ``key=value``
+resolved and split by Hydra's override parser, each job with ``+sweep=NAME`` too, so that
+whatever else the file sets is set here as well, and the extra overrides), one folder a run named like Hydra's (the params' ``key=value``
 pairs, sorted, joined by commas). The runs are the sweep's own (same run ids). ``make bench``
 times it against the same sweep through ``python -m wmr_exp`` in the same process run.
 """
@@ -17,24 +17,25 @@ import itertools
 import multiprocessing
 from pathlib import Path
 
-import yaml
-
 import wmr_exp
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def sweep_jobs(name: str, extra: list[str]) -> list[list[str]]:
-    """One override list a job: the sweep file's params (comma lists, or range(a,b)) x extra."""
-    params = yaml.safe_load((ROOT / "conf" / "sweep" / f"{name}.yaml").read_text())["hydra"]["sweeper"]["params"]
+    """One override list a job: the sweep file's params (Hydra sweep syntax) x extra."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    from wmr_exp.experiment.compose import compose_config
+
+    # the file's params with their interpolations (e.g. ${sweep.controllers}) resolved, once
+    hcfg = compose_config([f"+sweep={name}"], return_hydra_config=True)
+    params = OmegaConf.to_container(hcfg.hydra.sweeper.params, resolve=True)
     axes = []
-    for key, spec in params.items():
-        spec = str(spec)
-        if spec.startswith("range(") and spec.endswith(")"):
-            values = [str(v) for v in range(*(int(a) for a in spec[6:-1].split(",")))]
-        else:
-            values = [v.strip() for v in spec.split(",")]
-        axes.append([f"{key}={v}" for v in values])
+    for ov in OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()]):
+        values = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.get_value_element_as_str()]
+        axes.append([f"{ov.get_key_element()}={v}" for v in values])
     return [[*job, f"+sweep={name}", *extra] for job in itertools.product(*axes)]
 
 

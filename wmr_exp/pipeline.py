@@ -29,7 +29,6 @@ Products go under ``--outputs`` (default: the repository's ``outputs/``): ``swee
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import shlex
@@ -41,6 +40,7 @@ from pathlib import Path
 
 import yaml
 
+from .hashing import digest, digest_files, digest_text, tree_files
 from .experiment.identity import PACKAGE_DIR, code_hash, installed_loops_hash
 from .experiment.provenance import REPO
 from .names import METRICS, SUMMARY
@@ -157,20 +157,11 @@ def load(path: Path) -> Pipeline:
 # ---------------------------------------------------------------- fingerprints
 
 def _hash_tree(paths, base: Path) -> str:
-    h = hashlib.sha256()
-    for root in paths:
-        root = Path(root)
-        files = sorted(p for p in root.rglob("*") if p.is_file()) if root.is_dir() else [root] if root.is_file() else []
-        for p in files:
-            if "__pycache__" in p.parts or p.suffix == ".pyc":
-                continue
-            h.update(str(p.relative_to(base)).encode() + b"\0")
-            h.update(p.read_bytes())
-    return h.hexdigest()
+    return digest_files(tree_files(paths, base))
 
 
 def _sha(obj) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+    return digest_text(json.dumps(obj, sort_keys=True, default=str))
 
 
 def _stat(path: Path) -> list | None:
@@ -230,8 +221,8 @@ class Runner:
         if self._report_code is None:
             self._report_code = _hash_tree([PACKAGE_DIR / "report", REPO / "report_templates"], REPO)
         summary = self.sweep_dir(step.sweep_id) / SUMMARY
-        digest = hashlib.sha256(summary.read_bytes()).hexdigest() if summary.is_file() else "missing"
-        return _sha({"kind": "report", "summary": digest, "code": self._report_code})
+        summary_hash = digest([(SUMMARY, summary.read_bytes())]) if summary.is_file() else "missing"
+        return _sha({"kind": "report", "summary": summary_hash, "code": self._report_code})
 
     def archive_fingerprint(self, step: Step) -> str:
         from .archive import fingerprint

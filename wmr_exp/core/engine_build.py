@@ -15,7 +15,6 @@ reason in one line (:func:`call`).
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib.util
 import os
 import re
@@ -23,6 +22,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ..hashing import digest_text
 from .controllers.loop import InnerIn, OuterIn
 from .controllers.registry import is_builtin, loop_source_hash
 from .jit import CORE_DIR, OPTIONS, core_source_hash
@@ -69,7 +69,7 @@ def engine_source(outer, inner) -> str:
     """The text of the engine for ``outer`` and ``inner`` (see the module docstring)."""
     kind = "kinematic" if inner.kinematic else "torque"
     template = TEMPLATES[kind][0]
-    deps = hashlib.sha256((_core_hash() + loop_source_hash(outer) + loop_source_hash(inner)).encode()).hexdigest()
+    deps = digest_text(_core_hash(), loop_source_hash(outer), loop_source_hash(inner))
     bind = ["from wmr_exp.core.controllers.registry import find as _find",
             f"_outer = _find({_find_args(outer)})",
             "outer_step, OuterP, OuterZ = _outer.step, _outer.param_tuple, _outer.state_tuple"]
@@ -108,8 +108,7 @@ def engine_for(outer, inner):
     is the ideal loop."""
     text = engine_source(outer, inner)
     kind = "kinematic" if inner.kinematic else "torque"
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    stem = f"{kind}_{_slug(outer.name)}_{_slug(inner.name)}_{digest}"
+    stem = f"{kind}_{_slug(outer.name)}_{_slug(inner.name)}_{digest_text(text)[:16]}"
     path = engine_dir() / f"{stem}.py"
     _write_once(path, text)
     name = f"wmr_exp_engine_{stem}"

@@ -11,27 +11,20 @@ therefore generated files (:mod:`wmr_exp.core.engines`) whose name and text carr
 of every source they compile: the core's (:func:`core_source_hash`) and the selected loops'.
 """
 
-import hashlib
 from pathlib import Path
 
 from numba import config, njit
 from numba.core.registry import CPUDispatcher
 
+from ..hashing import digest_files
+
 OPTIONS = {"error_model": "numpy"}
 CORE_DIR = Path(__file__).resolve().parent
 
 
-def source_hash(files) -> str:
-    """sha256 over (name, bytes) of each ``(name, path)`` in ``files``, in the given order."""
-    h = hashlib.sha256()
-    for name, path in files:
-        h.update(name.encode() + b"\0" + Path(path).read_bytes() + b"\0")
-    return h.hexdigest()
-
-
 def core_source_hash() -> str:
     """sha256 over the relative paths and bytes of every ``*.py`` file of the core."""
-    return source_hash((p.relative_to(CORE_DIR).as_posix(), p) for p in sorted(CORE_DIR.rglob("*.py")))
+    return digest_files((p.relative_to(CORE_DIR).as_posix(), p) for p in sorted(CORE_DIR.rglob("*.py")))
 
 
 class ScalarDispatcher(CPUDispatcher):

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # wmr_exp/
+from ..hashing import digest, digest_text
 from ..names import NON_RUN_NODES
 
 
@@ -30,11 +30,7 @@ def hash_sources(sources: dict[str, bytes]) -> str:
         else:
             order += sorted((r for r in sources if r.startswith(part + "/") and r.endswith(".py")),
                             key=lambda r: r.split("/"))
-    h = hashlib.sha256()
-    for rel in order:
-        h.update(rel.encode())
-        h.update(sources[rel])
-    return h.hexdigest()
+    return digest((rel, sources[rel]) for rel in order)
 
 
 @functools.lru_cache(maxsize=1)
@@ -73,8 +69,7 @@ def run_code_hash(cfg: dict, base: str | None = None) -> str:
     loops = external_loops(cfg)
     if not loops:
         return base
-    text = base + "".join(f"\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return digest_text(base, *(f"{lp.module}\0{loop_source_hash(lp)}" for lp in loops))
 
 
 def installed_loops_hash() -> str:
@@ -83,8 +78,7 @@ def installed_loops_hash() -> str:
     from ..core.controllers.registry import all_loops, is_builtin, loop_source_hash
 
     loops = [lp for lp in all_loops() if not is_builtin(lp)]
-    text = "".join(f"\0{lp.part}\0{lp.name}\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)
-    return hashlib.sha256(text.encode()).hexdigest() if loops else ""
+    return digest_text(*(f"{lp.part}\0{lp.name}\0{lp.module}\0{loop_source_hash(lp)}" for lp in loops)) if loops else ""
 
 
 def external_loop_provenance(cfg: dict) -> dict[str, str]:
@@ -100,5 +94,4 @@ def run_id(cfg: dict, code: str | None = None) -> str:
     a code hash, :func:`run_code_hash` of this checkout by default (an archive checks a run
     under its own)."""
     body = {k: v for k, v in cfg.items() if k not in NON_RUN_NODES}
-    text = json.dumps(body, sort_keys=True, default=str) + (run_code_hash(cfg) if code is None else code)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return digest_text(json.dumps(body, sort_keys=True, default=str), run_code_hash(cfg) if code is None else code)[:16]

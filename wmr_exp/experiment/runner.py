@@ -87,7 +87,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     if run_cfg.output.mcap:
         from .io.mcap_writer import write_run_mcap
 
-        write_run_mcap(out_dir / MCAP, pd.DataFrame(sim.series, copy=False),
+        write_run_mcap(out_dir / MCAP, sim.series,
                        config_yaml=cfg_yaml, provenance=prov,
                        log_rate_hz=run_cfg.output.log_rate_hz)
         atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())

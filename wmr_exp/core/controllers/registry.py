@@ -17,7 +17,7 @@ import pkgutil
 import sys
 from pathlib import Path
 
-from ..jit import source_hash
+from ...hashing import digest_files
 
 ENTRY_POINT_GROUP = "wmr_exp.controllers"
 BUILTIN_PREFIX = __name__.rpartition(".")[0] + "."
@@ -137,4 +137,4 @@ def loop_sources(loop) -> dict[str, Path]:
 def loop_source_hash(loop) -> str:
     """sha256 of :func:`loop_sources` ("" for a built-in loop: the core's hash covers it)."""
     files = loop_sources(loop)
-    return source_hash(sorted(files.items())) if files else ""
+    return digest_files(sorted(files.items())) if files else ""

@@ -235,11 +235,14 @@ def _quat_z(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _column(ts: Any, name: str, idx: np.ndarray, required: bool) -> np.ndarray | None:
-    if name not in ts.columns:
+    if name not in ts:
         if required:
             raise ValueError(f"write_run_mcap: column {name!r} missing from the time series")
         return None
-    return np.asarray(ts[name].to_numpy(dtype=np.float64, na_value=np.nan))[idx]
+    col = ts[name]
+    if hasattr(col, "to_numpy"):  # a pandas column (pd.NA -> NaN)
+        return np.asarray(col.to_numpy(dtype=np.float64, na_value=np.nan))[idx]
+    return np.asarray(col, dtype=np.float64)[idx]
 
 
 def _thin(indices: Sequence[int], cap: int) -> list[int]:
@@ -276,7 +279,8 @@ def write_run_mcap(
     log_rate_hz: float | None = 50.0,
     frame_id: str = "world",
 ) -> None:
-    """Write the run time series ``ts`` (a pandas DataFrame) as an MCAP file at ``path``.
+    """Write the run time series ``ts`` (a pandas DataFrame, or a mapping of column name to
+    1-D array) as an MCAP file at ``path``.
 
     ``ts`` needs the columns t, x, y, theta, x_ref, y_ref, theta_ref (SI units, t finite,
     >= 0 and non-decreasing); the other columns named in the module docstring are optional.
@@ -318,7 +322,7 @@ def write_run_mcap(
 
 
 def _checked_times(ts: Any) -> np.ndarray:
-    t_all = np.asarray(_column(ts, "t", np.arange(len(ts)), required=True))
+    t_all = np.asarray(_column(ts, "t", slice(None), required=True))
     if t_all.size and (not np.all(np.isfinite(t_all)) or t_all[0] < 0):
         raise ValueError("write_run_mcap: column 't' must be finite and >= 0")
     if t_all.size > 1 and np.any(np.diff(t_all) < 0):

@@ -4,7 +4,6 @@ folder as Hydra does (``override_dirname``)."""
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import re
@@ -13,6 +12,7 @@ from pathlib import Path
 
 from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
+from ...hashing import digest_text
 from ...names import is_non_run_key
 from ..compose import _PARSER, compose_config, compose_plain, parse_overrides
 from ..config import validate
@@ -93,8 +93,7 @@ def adhoc_sweep_name(task_overrides) -> str:
     The same command (in any order of its overrides) resumes the same folder."""
     runs = sorted(o for o in as_lines(task_overrides) if not is_non_run_key(o.partition("=")[0]))
     readable = re.sub(r"[^A-Za-z0-9._,=+\-\[\]]+", "~", "_".join(runs)).strip("._~")[:ADHOC_NAME_CHARS]
-    digest = hashlib.sha256(json.dumps(runs).encode()).hexdigest()[:8]
-    return f"{readable or 'default'}-{digest}"
+    return f"{readable or 'default'}-{digest_text(json.dumps(runs))[:8]}"
 
 
 def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
