@@ -214,25 +214,26 @@ def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[
 
 def per_run_section(tmp: Path, t_sim: float, t_write: float, c_sim: float) -> None:
     """Per-run cost inside a multirun: the marginal wall time of one more job on one worker
-    (33 vs 1 jobs of a 20 s run), against the simulation alone; the same in CPU time (which
-    other load on the machine disturbs less)."""
-    launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process"),
-                 ("basic", ["hydra/launcher=basic"], "Hydra's basic launcher (Hydra composes every job)")]
+    (N vs 1 jobs of a 20 s run), against the simulation alone; the same in CPU time (which
+    other load on the machine disturbs less). N is larger for Dask, whose cluster start-up
+    varies by a second from one sweep to the next."""
+    launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process", 33),
+                 ("basic", ["hydra/launcher=basic"], "Hydra's basic launcher (Hydra composes every job)", 33)]
     if importlib.util.find_spec("distributed") is not None:
         launchers.append(("dask", ["hydra/launcher=dask", "hydra.launcher.n_workers=1"],
-                          "Dask launcher, a LocalCluster of 1 worker process"))
-    for name, extra, label in launchers:
+                          "Dask launcher, a LocalCluster of 1 worker process", 129))
+    for name, extra, label, big in launchers:
         walls, cpus = {}, {}
-        for n in (1, 33):
+        for n in (1, big):
             runs = []
             for k in range(2):
                 runs.append((sweep(["-m", *SIM_OVERRIDES, f"seed=range({n})", *extra], tmp / f"per-{name}-{n}-{k}"),
                              LAST_CPU["sweep"]))
             walls[n], cpus[n] = min(r[0] for r in runs), min(r[1] for r in runs)
-        t_job = (walls[33] - walls[1]) / 32
-        c_job = (cpus[33] - cpus[1]) / 32
+        t_job = (walls[big] - walls[1]) / (big - 1)
+        c_job = (cpus[big] - cpus[1]) / (big - 1)
         target = " (target <= 2)" if name == "wmr_exp" else ""
-        print(f"per run  {label}: {t_job * 1e3:.1f} ms a job = simulation {t_sim * 1e3:.1f} ms + "
+        print(f"per run  {label} ({big} vs 1 jobs): {t_job * 1e3:.1f} ms a job = simulation {t_sim * 1e3:.1f} ms + "
               f"{(t_job - t_sim) * 1e3:.1f} ms outside it (of which writing the run folder {t_write * 1e3:.1f} ms)")
         print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.2f}{target}; in CPU time "
               f"{c_job * 1e3:.1f} ms a job, simulation {c_sim * 1e3:.1f} ms: {(c_job - c_sim) / c_sim:.2f}")

@@ -149,3 +149,20 @@ def test_tied_ranks_use_the_exact_permutation_distribution():
     assert S.signed_rank_p(d, ranks) == pytest.approx(sps.wilcoxon(d).pvalue, rel=1e-12)
     d2 = np.array([2.0] * 12 + [-1.0])  # all tied but one
     assert S.signed_rank_p(d2, sps.rankdata(np.abs(d2))) == pytest.approx(sps.wilcoxon(d2).pvalue, rel=1e-12)
+
+
+def test_many_tied_pairs_use_the_normal_approximation_close_to_the_permutation_distribution():
+    # beyond EXACT_MAX pairs the tie-corrected normal approximation; it agrees with the
+    # permutation distribution of W+ to well under the 0.05 threshold's scale
+    rng = np.random.default_rng(3)
+    d = np.round(rng.normal(0.3, 1.0, S.EXACT_MAX + 30), 1)
+    d = d[d != 0]
+    d[:6] = 1e9  # tied worst values (diverged seeds)
+    ranks = sps.rankdata(np.abs(d))
+    assert np.unique(ranks).size < ranks.size
+    p = S.signed_rank_p(d, ranks)
+    assert p == pytest.approx(sps.wilcoxon(d, method="approx").pvalue, rel=1e-12)
+    perm = sps.permutation_test((np.sign(d),), lambda s, axis: S._w_plus(s, axis, ranks=ranks),
+                                permutation_type="samples", vectorized=True, n_resamples=2 ** 15,
+                                alternative="two-sided", rng=np.random.default_rng(0)).pvalue
+    assert 0.001 < p < 0.5 and abs(p - perm) < 0.01

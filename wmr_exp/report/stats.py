@@ -217,6 +217,9 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     return out
 
 
+EXACT_MAX = 50  # pairs: beyond, the normal approximation (as scipy.stats.wilcoxon's 'auto')
+
+
 def _w_plus(signs, axis=-1, *, ranks):
     return np.sum(ranks * (signs > 0), axis=axis)
 
@@ -224,16 +227,19 @@ def _w_plus(signs, axis=-1, *, ranks):
 def signed_rank_p(d: np.ndarray, ranks: np.ndarray) -> float:
     """Two-sided p of the signed-rank test of the nonzero differences ``d`` (their ``ranks``).
 
-    Without ties: ``scipy.stats.wilcoxon`` (exact for n <= 50). With ties (e.g. several diverged
-    seeds, all the worst) scipy runs its exact permutation test one sign pattern at a time; the
-    same test is done here by ``scipy.stats.permutation_test`` with the statistic ``W+`` vectorized
-    (the ranks of ``|d|`` do not change when signs flip): exact enumeration of the 2^n sign
-    patterns up to n = 16, 2^16 seeded random ones beyond.
+    Without ties, or beyond EXACT_MAX pairs: ``scipy.stats.wilcoxon`` (exact for n <= 50, else
+    its normal approximation, with the tie correction). With ties (e.g. several diverged seeds,
+    all the worst) and n <= EXACT_MAX, scipy runs its exact permutation test one sign pattern
+    at a time; the same test is done here by ``scipy.stats.permutation_test`` with the
+    statistic ``W+`` vectorized (the ranks of ``|d|`` do not change when signs flip): exact
+    enumeration of the 2^n sign patterns up to n = 16, 2^16 seeded random ones beyond.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if np.unique(ranks).size == ranks.size:
             return float(stats.wilcoxon(d).pvalue)
+        if ranks.size > EXACT_MAX:
+            return float(stats.wilcoxon(d, method="approx").pvalue)
         res = stats.permutation_test((np.sign(d),), lambda s, axis: _w_plus(s, axis, ranks=ranks),
                                      permutation_type="samples", vectorized=True, n_resamples=2 ** 16,
                                      alternative="two-sided", rng=np.random.default_rng(BOOT_SEED))
