@@ -197,8 +197,11 @@ LAST_CPU = {}  # CPU seconds of the last sweep() and plain() command, workers in
 
 def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[float, float]:
     """Wall time of ``python -m wmr_exp ARGS`` (and the launching process's peak RSS in MB)."""
-    code = ("import resource, sys; from wmr_exp.cli import main; rc = main(sys.argv[1:]); "
-            "print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")
+    # VmHWM, the peak RSS of this process's own memory (ru_maxrss would also count the bench's
+    # memory at the fork before exec)
+    code = ("import sys; from wmr_exp.cli import main; rc = main(sys.argv[1:]); "
+            "hwm = [ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM:')]; "
+            "print('MAXRSS', hwm[0] if hwm else 0, file=sys.stderr); sys.exit(rc)")
     c0, t0 = children_cpu(), time.perf_counter()
     proc = subprocess.run([PY, "-c", code, *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
                           cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
