@@ -1,5 +1,6 @@
 # @package _global_
-# The paper's section-5 setup exactly, without and with a disturbance (Figs. 3-8).
+# The paper's section-5 setup exactly, without and with a disturbance (Figs. 3-8), for the
+# paper's controller (15)+(23) with its adaptation (22) and with the dead-zone one of Remark 2.
 sweep:
   name: paper
   report: true
@@ -9,5 +10,5 @@ hydra:
     dir: outputs/sweeps/${sweep.name}
   sweeper:
     params:
-      controller: paper
+      controller: paper,paper_deadzone
       disturbance: none,sinusoidal
