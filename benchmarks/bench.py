@@ -219,8 +219,8 @@ def per_run_section(tmp: Path, t_sim: float, t_write: float, c_sim: float) -> No
     """Per-run cost inside a multirun: the marginal wall time of one more job on one worker
     (N vs 1 jobs of a 20 s run), against the simulation alone; the same in CPU time (which
     other load on the machine disturbs less). N is larger for Dask, whose cluster start-up
-    varies by a second from one sweep to the next."""
-    launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process", 33),
+    varies by a second from one sweep to the next; 129 jobs for the wmr_exp launcher too."""
+    launchers = [("wmr_exp", ["hydra/launcher=wmr_exp", "hydra.launcher.n_jobs=1"], "wmr_exp launcher, in process", 129),
                  ("basic", ["hydra/launcher=basic"], "Hydra's basic launcher (Hydra composes every job)", 33)]
     if importlib.util.find_spec("distributed") is not None:
         launchers.append(("dask", ["hydra/launcher=dask", "hydra.launcher.n_workers=1"],

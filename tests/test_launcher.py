@@ -116,6 +116,24 @@ def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, ow
         assert mine.files == want["files"], job
 
 
+def test_the_config_groups_are_what_hydras_list_groups_gives(multirun):
+    """all_groups asks the loader's repository directly; the same groups as Hydra's own
+    list_groups, recursively (conf/'s, Hydra's and the plugins')."""
+    from wmr_exp.experiment.compose import all_groups
+
+    m = multirun(["controller=paper"])
+    found, todo = set(), [""]
+    while todo:
+        parent = todo.pop()
+        for name in m.loader.list_groups(parent):
+            path = f"{parent}/{name}" if parent else name
+            if path not in found:
+                found.add(path)
+                todo.append(path)
+    assert all_groups(m.loader) == frozenset(found) == m.spec.groups
+    assert {"controller/inner", "controller/outer", "sweep", "hydra/launcher", "hydra/sweeper"} <= found
+
+
 def test_config_steps_are_the_overrides_hydra_composes_with(multirun):
     m = multirun(["controller=paper"])
     parsed = OverridesParser.create().parse_overrides(

@@ -340,3 +340,25 @@ def test_real_run_mcap_validates_against_its_schemas(small_sweep):
     assert np.all(np.diff(pose_t) > 0)
     assert np.allclose(np.diff(pose_t)[:-1], 1e8)  # 10 Hz default log rate, simulated clock
     assert meta["provenance"]["run_id"] == read_json(rd / "metrics.json")["run_id"]
+
+
+def test_validation_jobs_cover_every_line_with_the_fewest_group_choices():
+    """Beyond 64 jobs, a grid is validated on its diagonal: every value of every axis once,
+    max(len(axis)) jobs and so few group combinations; any other list by first use."""
+    import itertools
+
+    from wmr_exp.experiment.sweep.plan import validation_jobs
+
+    ctrl, dist, seeds = ([f"controller={c}" for c in "abcdefg"], [f"disturbance={d}" for d in "pqrstuv"],
+                         [f"seed={s}" for s in range(14)])
+    grid = [list(j) for j in itertools.product(ctrl, dist, seeds)]
+    picked = validation_jobs(grid)
+    assert len(picked) == 14 and all(job in grid for job in picked)
+    assert {line for job in picked for line in job} == set(ctrl + dist + seeds)
+    assert len({(job[0], job[1]) for job in picked}) == 7      # first use would compose 13
+    small = grid[:64]
+    assert validation_jobs(small) == small                     # all of them up to 64
+    odd = grid[:300] + [["controller=z", "disturbance=p", "seed=0"]]  # not a product: first use
+    picked = validation_jobs(odd)
+    assert {line for job in picked for line in job} == {line for job in odd for line in job}
+    assert all(job in odd for job in picked)

@@ -116,6 +116,7 @@ class Base:
     output_subdir: Optional[str]
     logging: Optional[dict]         # hydra.job_logging to fill in per job, None: Hydra's configure_log
     why_not_fast: str = ""
+    yaml_blocks: Dict[str, bytes] = field(default_factory=dict)  # hydra.yaml's lines of the keys no job sets
 
 
 def _stdlib_logging(conf: Any) -> bool:
@@ -188,6 +189,26 @@ def to_yaml(container: Any) -> bytes:
                      Dumper=_dumper()).encode("utf-8")
 
 
+JOB_KEYS = ("overrides", "job", "runtime")  # the parts of the hydra node that differ between jobs
+_HYDRA_HEAD = b"hydra:\n"
+
+
+def hydra_yaml(base: "Base", hydra: dict) -> bytes:
+    """``to_yaml({"hydra": hydra})``, made of one block a key: a block mapping's lines for a key
+    do not depend on its neighbours, so the keys no job sets are dumped once a batch."""
+    if not hydra:
+        return to_yaml({"hydra": hydra})
+    out = [_HYDRA_HEAD]
+    for key, value in hydra.items():
+        block = None if key in JOB_KEYS else base.yaml_blocks.get(key)
+        if block is None:
+            block = to_yaml({"hydra": {key: value}})[len(_HYDRA_HEAD):]
+            if key not in JOB_KEYS:
+                base.yaml_blocks[key] = block
+        out.append(block)
+    return b"".join(out)
+
+
 # --------------------------------------------------------------------------- one job, the plain way
 @dataclass
 class Prepared:
@@ -256,7 +277,7 @@ def prepare(spec: Spec, base: Base, idx: int, parsed: list) -> Optional[Prepared
     hydra["job"]["id"] = f"{base.job_name}_{idx}"
     hydra["job"]["num"] = idx
     hydra["runtime"]["output_dir"] = abs_out
-    files = {"config.yaml": to_yaml(raw), "hydra.yaml": to_yaml({"hydra": hydra}), "overrides.yaml": to_yaml(lines)}
+    files = {"config.yaml": to_yaml(raw), "hydra.yaml": hydra_yaml(base, hydra), "overrides.yaml": to_yaml(lines)}
     log = _fill(base.logging, {"${hydra.runtime.output_dir}": abs_out, "${hydra.job.name}": base.job_name})
     subdir = None if base.output_subdir is None else str(base.output_subdir)
     return Prepared(cfg, out_dir, lines, files, log or None, subdir)

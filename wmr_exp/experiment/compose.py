@@ -192,11 +192,18 @@ def group_names() -> frozenset[str]:
 
 
 def all_groups(loader) -> frozenset[str]:
-    """Every config group of a Hydra ``ConfigLoader`` (its public ``list_groups``), recursively."""
+    """Every config group of a Hydra ``ConfigLoader``, recursively: what its ``list_groups``
+    gives, asked of its config repository directly (``list_groups`` deep-copies the repository
+    on every call: ~25 ms a group, ~0.6 s for conf/ at every start)."""
+    from hydra.core.object_type import ObjectType
+
+    repo = getattr(loader, "repository", None)
+    list_groups = ((lambda parent: repo.get_group_options(parent, ObjectType.GROUP))
+                   if callable(getattr(repo, "get_group_options", None)) else loader.list_groups)
     found, todo = set(), [""]
     while todo:
         parent = todo.pop()
-        for name in loader.list_groups(parent):
+        for name in list_groups(parent):
             path = f"{parent}/{name}" if parent else name
             if path not in found:
                 found.add(path)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 from collections import OrderedDict
 from pathlib import Path
@@ -97,12 +98,17 @@ def adhoc_sweep_name(task_overrides) -> str:
 
 
 def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
-    """The jobs to validate up front: all of them up to ``limit``; beyond, each job that
-    is the first to use one of its override lines (for a grid: every value of every axis
-    once, the other axes mostly at their first value). A job that still fails its
-    validation is recorded as a failed run with the same message."""
+    """The jobs to validate up front: all of them up to ``limit``; beyond, a set of jobs in
+    which every override line appears: for a grid (the cartesian product of its axes, as
+    :func:`expand` makes it) its diagonal, ``max(len(axis))`` jobs whose i-th takes value
+    ``i mod len`` of every axis, so each group choice is composed as few times as possible;
+    for any other list, each job that is the first to use one of its lines. A job that still
+    fails its validation is recorded as a failed run with the same message."""
     if len(jobs) <= limit:
         return [list(job) for job in jobs]
+    diagonal = _grid_diagonal(jobs)
+    if diagonal is not None:
+        return diagonal
     seen: set[str] = set()
     out = []
     for job in jobs:
@@ -110,6 +116,20 @@ def validation_jobs(jobs: list[list[str]], limit: int = 64) -> list[list[str]]:
             seen.update(job)
             out.append(list(job))
     return out
+
+
+def _grid_diagonal(jobs: list[list[str]]) -> list[list[str]] | None:
+    """The diagonal of ``jobs`` when they are exactly ``itertools.product`` of per-position
+    axes (None otherwise)."""
+    width = len(jobs[0])
+    if any(len(job) != width for job in jobs):
+        return None
+    axes = [list(dict.fromkeys(job[p] for job in jobs)) for p in range(width)]
+    if math.prod(len(a) for a in axes) != len(jobs):
+        return None
+    if any(list(job) != list(want) for job, want in zip(jobs, itertools.product(*axes))):
+        return None
+    return [[a[i % len(a)] for a in axes] for i in range(max(len(a) for a in axes))]
 
 
 def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None,
