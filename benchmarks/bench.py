@@ -111,7 +111,10 @@ def kernel_speed(cfg: dict, repeat: int = 7) -> tuple[float, float]:
 def engine_section() -> float:
     from wmr_exp.experiment.compose import compose_plain
 
-    us_kernel, us_sim = kernel_speed(compose_plain([]))
+    # two rounds, best of both: the first timing after the cold compiles above read up to
+    # 0.42 us/step where the same engine measures 0.24 alone
+    rounds = [kernel_speed(compose_plain([])) for _ in range(2)]
+    us_kernel, us_sim = min(r[0] for r in rounds), min(r[1] for r in rounds)
     print(f"engine   paper preset, 20 s at 1 kHz: kernel {us_kernel:.3f} us/step "
           f"(target <= 0.8; 0.25-0.29 before the engine was generated per pair of loops); simulate() incl. "
           f"reference and metrics {us_sim:.3f} us/step")
