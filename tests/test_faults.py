@@ -401,3 +401,24 @@ def test_adhoc_sweeps_resume_in_a_folder_named_after_their_overrides(tmp_path):
     assert again.returncode == 0, again.stderr
     assert "all 2 runs finished earlier" in again.stderr and "2 reused" in again.stdout
     assert list((tmp_path / "outputs" / "multirun").iterdir()) == folders
+
+
+def test_a_single_run_whose_folder_is_a_file_is_one_line(tmp_path):
+    """hydra.run.dir naming an existing file: one line naming the key, exit 1, the file untouched
+    (Hydra itself would raise FileExistsError with a traceback)."""
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder\n")
+    res = cli("sim.duration=1", f"hydra.run.dir={blocker}")
+    assert res.returncode == 1
+    assert "hydra.run.dir" in res.stderr and "is not a folder" in res.stderr and "Traceback" not in res.stderr
+    assert blocker.read_text() == "not a folder\n"
+
+
+def test_a_command_exits_with_its_code_and_its_output_complete(tmp_path):
+    """python -m wmr_exp ends without the interpreter's teardown when no child is left: the exit
+    code, the one-line outcome and the run folder are all there."""
+    res = cli("sim.duration=1", f"hydra.run.dir={tmp_path / 'run'}")
+    assert res.returncode == 0 and res.stdout.strip().startswith("wmr_exp: ok in")
+    assert read_json(tmp_path / "run" / "metrics.json")["status"] == "ok"
+    res = cli("sim.duration=-1")
+    assert res.returncode == 2 and "sim.duration" in res.stderr

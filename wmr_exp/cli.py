@@ -256,6 +256,11 @@ def main(argv: list[str] | None = None) -> int:
                 if why:  # nothing can be written at all: one line, nothing started
                     print(f"wmr_exp: cannot write in {target} ({why}): nothing was run", file=sys.stderr)
                     return 1
+                run_dir = None if multirun or target is None else Path(str(hcfg.hydra.run.dir))
+                if run_dir is not None and run_dir.exists() and not run_dir.is_dir():
+                    print(f"wmr_exp: hydra.run.dir = {run_dir}: exists and is not a folder; move it away or "
+                          "choose another hydra.run.dir: nothing was run", file=sys.stderr)
+                    return 1
                 if multirun:
                     code = reuse_finished_sweep(jobs, hcfg)
                     if code is not None:
