@@ -4,22 +4,24 @@ import glob
 import logging
 import os
 import sys
+from pathlib import Path
 
 from .cli import main
 
 
-def _has_children() -> bool:
-    """Whether a process this one started is still alive (Linux; True where it cannot tell)."""
+def _no_child_left() -> bool:
+    """Whether no process this one started is alive (Linux's /proc; False where it cannot tell)."""
+    files = glob.glob(f"/proc/{os.getpid()}/task/*/children")
     try:
-        return any(open(f).read().split() for f in glob.glob(f"/proc/{os.getpid()}/task/*/children"))
+        return bool(files) and not any(Path(f).read_text().split() for f in files)
     except OSError:
-        return True
+        return False
 
 
 code = main()
 # Everything a command writes has been written and renamed into place by now. With no child
 # process left, skip the interpreter's teardown of the numerical stack (~0.3 s at every exit).
-if isinstance(code, int) and not _has_children() and glob.glob(f"/proc/{os.getpid()}/task/*/children"):
+if isinstance(code, int) and _no_child_left():
     logging.shutdown()
     sys.stdout.flush()
     sys.stderr.flush()

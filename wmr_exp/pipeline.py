@@ -40,7 +40,7 @@ from pathlib import Path
 
 import yaml
 
-from .hashing import digest, digest_files, digest_text, tree_files
+from .hashing import digest_files, digest_text, tree_files
 from .experiment.identity import PACKAGE_DIR, code_hash, installed_loops_hash
 from .experiment.provenance import REPO
 from .names import METRICS, SUMMARY
@@ -221,7 +221,7 @@ class Runner:
         if self._report_code is None:
             self._report_code = _hash_tree([PACKAGE_DIR / "report", REPO / "report_templates"], REPO)
         summary = self.sweep_dir(step.sweep_id) / SUMMARY
-        summary_hash = digest([(SUMMARY, summary.read_bytes())]) if summary.is_file() else "missing"
+        summary_hash = digest_files([(SUMMARY, summary)]) if summary.is_file() else "missing"
         return _sha({"kind": "report", "summary": summary_hash, "code": self._report_code})
 
     def archive_fingerprint(self, step: Step) -> str:
