@@ -362,3 +362,27 @@ def test_validation_jobs_cover_every_line_with_the_fewest_group_choices():
     picked = validation_jobs(odd)
     assert {line for job in picked for line in job} == {line for job in odd for line in job}
     assert all(job in odd for job in picked)
+
+
+def test_the_last_round_of_batches_is_cut_finer_and_keeps_every_job():
+    """49 batches of 14 on 2 workers would end 25 against 24 (one worker idle for a whole batch
+    at the end); the last 2 are cut into quarter-batch pieces, the jobs and their order kept."""
+    from wmr_exp.experiment.sweep.plan import group_batches, split_tail
+
+    jobs = [(i, [f"controller={i // 14}", f"seed={i % 14}"]) for i in range(49 * 14)]
+    batches = group_batches(jobs, lambda ov: (ov[0],), 64)
+    assert len(batches) == 49 and all(len(b) == 14 for _, b in batches)
+    cut = split_tail(batches, 2)
+    assert [j for _, b in cut for j in b] == jobs                      # every job once, in order
+    assert all(step == (b[0][1][0],) and all(j[1][0] == step[0] for j in b) for step, b in cut)
+    assert cut[:47] == batches[:47] and [len(b) for _, b in cut[47:]] == [4, 4, 4, 2] * 2
+    # the finish: batches taken as workers come free (equal cost a job): the two end within
+    # one piece of each other, not a whole batch
+    def finish(plan):
+        free = [0, 0]
+        for _, b in plan:
+            w = free.index(min(free))
+            free[w] += len(b)
+        return abs(free[0] - free[1])
+    assert finish(batches) == 14 and finish(cut) <= 4
+    assert split_tail(batches, 1) == batches and split_tail(batches[:1], 2) == batches[:1]

@@ -24,7 +24,6 @@ config, the three ``.hydra`` files and the folder against Hydra's for every job 
 shipped sweep file.
 """
 
-import functools
 import logging
 import logging.config
 import os
@@ -37,10 +36,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
-import yaml
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from ._yaml import Blocks, to_yaml
+
 SUBDIR_OF_DIRNAME = "${hydra.job.override_dirname}"
+JOB_PATHS = (("hydra", "overrides", "task"), ("hydra", "job", "override_dirname"), ("hydra", "job", "id"),
+             ("hydra", "job", "num"), ("hydra", "runtime", "output_dir"))  # the hydra node's keys a job sets
 _REF = re.compile(r"\$\{\s*([A-Za-z_][\w.]*)\s*\}")
 _LOG_REFS = {"${hydra.runtime.output_dir}", "${hydra.job.name}"}
 
@@ -116,7 +118,8 @@ class Base:
     output_subdir: Optional[str]
     logging: Optional[dict]         # hydra.job_logging to fill in per job, None: Hydra's configure_log
     why_not_fast: str = ""
-    yaml_blocks: Dict[str, bytes] = field(default_factory=dict)  # hydra.yaml's lines of the keys no job sets
+    config_yaml: Blocks = field(default_factory=Blocks)  # .hydra/config.yaml, the keys no job sets dumped once
+    hydra_yaml: Blocks = field(default_factory=Blocks)   # .hydra/hydra.yaml, likewise
 
 
 def _stdlib_logging(conf: Any) -> bool:
@@ -167,46 +170,6 @@ def compose_base(spec: Spec, step: Sequence[str]) -> Base:
                 exclude_keys=tuple(od.exclude_keys), item_sep=str(od.item_sep), kv_sep=str(od.kv_sep),
                 job_name=str(h.job.name), output_subdir=h.output_subdir,
                 logging=log, why_not_fast=why)
-
-
-# --------------------------------------------------------------------------- YAML as OmegaConf writes it
-@functools.lru_cache(maxsize=1)
-def _dumper():
-    from omegaconf._utils import OmegaConfDumper
-
-    base = getattr(yaml, "CDumper", yaml.Dumper)
-
-    class Dumper(base):  # OmegaConf's representer of strings with the C emitter
-        pass
-
-    Dumper.add_representer(str, OmegaConfDumper.str_representer)
-    return Dumper
-
-
-def to_yaml(container: Any) -> bytes:
-    """``OmegaConf.to_yaml`` of a plain container (same representer, C emitter)."""
-    return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=False,
-                     Dumper=_dumper()).encode("utf-8")
-
-
-JOB_KEYS = ("overrides", "job", "runtime")  # the parts of the hydra node that differ between jobs
-_HYDRA_HEAD = b"hydra:\n"
-
-
-def hydra_yaml(base: "Base", hydra: dict) -> bytes:
-    """``to_yaml({"hydra": hydra})``, made of one block a key: a block mapping's lines for a key
-    do not depend on its neighbours, so the keys no job sets are dumped once a batch."""
-    if not hydra:
-        return to_yaml({"hydra": hydra})
-    out = [_HYDRA_HEAD]
-    for key, value in hydra.items():
-        block = None if key in JOB_KEYS else base.yaml_blocks.get(key)
-        if block is None:
-            block = to_yaml({"hydra": {key: value}})[len(_HYDRA_HEAD):]
-            if key not in JOB_KEYS:
-                base.yaml_blocks[key] = block
-        out.append(block)
-    return b"".join(out)
 
 
 # --------------------------------------------------------------------------- one job, the plain way
@@ -270,14 +233,16 @@ def prepare(spec: Spec, base: Base, idx: int, parsed: list) -> Optional[Prepared
     cfg = resolve(raw) if raw is not None else None
     if cfg is None:
         return None
-    hydra = copy_tree(base.hydra)
+    hydra = copy_tree(base.hydra)  # what it sets here is JOB_PATHS
     abs_out = os.path.abspath(out_dir)
     hydra["overrides"]["task"] = lines
     hydra["job"]["override_dirname"] = dirname
     hydra["job"]["id"] = f"{base.job_name}_{idx}"
     hydra["job"]["num"] = idx
     hydra["runtime"]["output_dir"] = abs_out
-    files = {"config.yaml": to_yaml(raw), "hydra.yaml": hydra_yaml(base, hydra), "overrides.yaml": to_yaml(lines)}
+    files = {"config.yaml": base.config_yaml.dump(raw, [(o.key_or_group.split(".")[0],) for o in values]),
+             "hydra.yaml": base.hydra_yaml.dump({"hydra": hydra}, JOB_PATHS),
+             "overrides.yaml": to_yaml(lines)}
     log = _fill(base.logging, {"${hydra.runtime.output_dir}": abs_out, "${hydra.job.name}": base.job_name})
     subdir = None if base.output_subdir is None else str(base.output_subdir)
     return Prepared(cfg, out_dir, lines, files, log or None, subdir)
@@ -476,11 +441,12 @@ def job_returns(outcomes: Sequence[Outcome]) -> list:
 def plan_batches(spec: Spec, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
                  batch_size: Any, workers: int) -> List[Tuple[Tuple[str, ...], list]]:
     """Jobs grouped by their config-step overrides, in batches of ``batch_size`` (``auto``:
-    about four batches a worker, at most 64 jobs a batch)."""
+    about four batches a worker, at most 64 jobs a batch, the last round cut finer:
+    :func:`wmr_exp.experiment.sweep.plan.split_tail`)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     from wmr_exp.experiment.overrides import is_config_step
-    from wmr_exp.experiment.sweep.plan import Parsed, group_batches
+    from wmr_exp.experiment.sweep.plan import Parsed, group_batches, split_tail
 
     jobs = [(initial_job_idx + i, list(ov)) for i, ov in enumerate(job_overrides)]
     if batch_size in (None, "auto"):
@@ -492,4 +458,5 @@ def plan_batches(spec: Spec, job_overrides: Sequence[Sequence[str]], initial_job
     def step_of(ov):
         return tuple(o.input_line for o in parse(ov) if is_config_step(o, spec.groups))
 
-    return group_batches(jobs, step_of, size)
+    batches = group_batches(jobs, step_of, size)
+    return split_tail(batches, workers) if batch_size in (None, "auto") else batches
