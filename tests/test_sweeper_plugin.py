@@ -1,6 +1,10 @@
 """The wmr_exp sweeper: the basic sweeper's grid on Hydra's public Sweeper interface, checked
 by wmr_exp instead of a second Hydra composition of every job."""
 
+import json
+import os
+import sys
+
 import pandas as pd
 import pytest
 from hydra._internal.config_loader_impl import ConfigLoaderImpl
@@ -43,22 +47,49 @@ def test_the_grid_is_the_basic_sweepers(params, args):
     assert [job for b in batches for job in b] == want and all(len(b) <= 4 for b in batches)
 
 
+class Calls:
+    """Override lists recorded in a file: by this process and by the processes it forks."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def append(self, overrides) -> None:
+        with open(self.path, "a") as fh:
+            fh.write(json.dumps({"pid": os.getpid(), "overrides": list(overrides)}) + "\n")
+
+    def records(self) -> list:
+        return [json.loads(ln) for ln in self.path.read_text().splitlines()] if self.path.exists() else []
+
+    def _all(self) -> list:
+        return [r["overrides"] for r in self.records()]
+
+    def __iter__(self):
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
+
+    def __repr__(self) -> str:
+        return repr(self._all())
+
+
 @pytest.fixture
-def compositions(monkeypatch):
-    """Count Hydra's compositions of jobs in this process: its launchers' (load_sweep_config)
-    and wmr_exp's (compose_config), the cache of compose_step emptied first."""
+def compositions(monkeypatch, tmp_path):
+    """Count Hydra's compositions of jobs in this process and the ones it forks (compose_steps'
+    helper, the launcher's workers): its launchers' (load_sweep_config) and wmr_exp's
+    (compose_config), the cache of compose_step emptied first."""
     from wmr_exp.experiment import compose
 
-    calls = []
+    calls = Calls(tmp_path / "compositions.jsonl")
     original = ConfigLoaderImpl.load_sweep_config
     original_compose = compose._compose
 
     def counting(self, master_config, sweep_overrides):
-        calls.append(list(sweep_overrides))
+        calls.append(sweep_overrides)
         return original(self, master_config, sweep_overrides)
 
     def counting_compose(overrides, return_hydra_config=False):
-        calls.append(list(overrides))
+        calls.append(overrides)
         return original_compose(overrides, return_hydra_config)
 
     monkeypatch.setattr(ConfigLoaderImpl, "load_sweep_config", counting)
@@ -96,3 +127,25 @@ def test_the_check_names_the_mistake():
     with pytest.raises(ConfigError, match="plant.m = -1"):
         sw.validate_batch_is_legal([["plant.m=1"], ["plant.m=-1"]])
     sw.validate_batch_is_legal([["seed=0"], ["seed=1"]])  # good jobs pass
+
+
+def test_the_compositions_of_the_helper_process_are_hydras(compositions):
+    from omegaconf import OmegaConf
+
+    from wmr_exp.experiment import compose
+
+    steps = [("controller=paper", "disturbance=step"), ("controller=no_adapt",), ("controller=classic_smc",),
+             ("controller=nope",)]
+    compose.compose_steps(steps)
+    assert all(s in compose._STEPS for s in steps[:3])
+    assert ("controller=nope",) not in compose._STEPS  # left out: asked for, it raises its ConfigError
+    made = {tuple(r["overrides"]): r["pid"] for r in compositions.records()}
+    assert sorted(made) == sorted(steps)  # each composed once
+    if sys.platform == "linux" and (os.cpu_count() or 1) > 1:  # the second half by a forked helper
+        assert {made[s] for s in steps[:2]} == {os.getpid()} and {made[s] for s in steps[2:]} != {os.getpid()}
+    with pytest.raises(ConfigError, match="controller"):
+        compose.compose_step(("controller=nope",))
+    sent_back = {s: OmegaConf.to_yaml(compose._STEPS[s]) for s in steps[:3]}
+    compose.compose_step.cache_clear()
+    for s in steps[:3]:  # what came back from the helper is what this process composes
+        assert OmegaConf.to_yaml(compose.compose_step(s)) == sent_back[s], s

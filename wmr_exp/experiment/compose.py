@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import re
+from collections import OrderedDict
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
@@ -229,13 +230,88 @@ def is_untyped(cfg) -> bool:
     return isinstance(cfg, AnyNode)
 
 
-@functools.lru_cache(maxsize=256)
+_STEPS: OrderedDict[tuple, DictConfig] = OrderedDict()  # compose_step's cache, the newest last
+STEPS_CACHED = 256
+
+
 def compose_step(config_step: tuple) -> DictConfig:
     """conf/ composed by Hydra with config-step overrides (group choices, hydra.*), hydra node
-    included. Cached: a multirun needs each combination of group choices once, whether for
-    the up-front check or for its jobs (the wmr_exp launcher's workers fork after the check).
-    Treat the result as read-only."""
-    return compose_config(list(config_step), return_hydra_config=True)
+    included. Cached (the last STEPS_CACHED): a multirun needs each combination of group
+    choices once, whether for the up-front check or for its jobs (the wmr_exp launcher's
+    workers fork after the check). Treat the result as read-only."""
+    cfg = _STEPS.get(config_step)
+    if cfg is None:
+        cfg = _remember(config_step, compose_config(list(config_step), return_hydra_config=True))
+    return cfg
+
+
+def _remember(config_step: tuple, cfg: DictConfig) -> DictConfig:
+    _STEPS[config_step] = cfg
+    while len(_STEPS) > STEPS_CACHED:
+        _STEPS.popitem(last=False)
+    return cfg
+
+
+def _clear_steps() -> None:
+    _STEPS.clear()
+    _task_base.cache_clear()
+
+
+compose_step.cache_clear = _clear_steps
+
+
+def compose_steps(steps) -> None:
+    """Put ``steps`` into :func:`compose_step`'s cache. Where processes fork and two or more
+    are missing, the second half is composed at the same time in a forked helper process (a
+    Hydra composition is ~0.1 s of pure Python) and its results are sent back. A step that
+    cannot be composed is left out: :func:`compose_step` raises its error when it is asked."""
+    todo = [s for s in dict.fromkeys(tuple(s) for s in steps) if s not in _STEPS]
+    half = (len(todo) + 1) // 2
+    theirs = todo[half:][:STEPS_CACHED // 2]
+    pool = _helper() if theirs else None
+    future = None
+    if pool is not None:
+        try:
+            future = pool.submit(_compose_all, theirs)
+        except Exception:  # noqa: BLE001 - e.g. no fork possible now: compose here
+            pool.shutdown(wait=False)
+    for step in todo[:half] if future is not None else todo:
+        try:
+            compose_step(step)
+        except ConfigError:
+            pass
+    if future is None:
+        return
+    try:
+        for step, cfg in future.result():
+            _remember(step, cfg)
+    except Exception:  # noqa: BLE001 - the helper died or its results did not come back: compose here
+        pass
+    finally:
+        pool.shutdown(wait=True)
+
+
+def _helper():
+    """A pool of one process forked from this one, or None where that is not safe or useful."""
+    import multiprocessing
+    import os
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    if (sys.platform != "linux" or (os.cpu_count() or 1) < 2 or multiprocessing.current_process().daemon
+            or "fork" not in multiprocessing.get_all_start_methods()):
+        return None
+    return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
+
+
+def _compose_all(steps: list) -> list:
+    out = []
+    for step in steps:
+        try:
+            out.append((step, compose_config(list(step), return_hydra_config=True)))
+        except Exception:  # noqa: BLE001 - the launching process composes it again and reports it
+            continue
+    return out
 
 
 def config_search_path() -> list[tuple]:
@@ -252,6 +328,14 @@ def _task_base(config_step: tuple) -> dict | None:
     cfg = compose_step(config_step)
     task = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])
     return OmegaConf.to_container(task, resolve=False) if is_untyped(task) else None
+
+
+def step_of(parsed) -> tuple:
+    """The config-step lines of parsed overrides (what :func:`compose_step` composes)."""
+    from .overrides import is_config_step
+
+    groups = group_names()
+    return tuple(o.input_line for o in parsed if is_config_step(o, groups))
 
 
 def compose_plain(overrides=(), parse=None) -> dict:
@@ -274,8 +358,7 @@ def compose_plain(overrides=(), parse=None) -> dict:
             raise ConfigError(o.key_or_group, o.input_line.split("=", 1)[-1],
                               "a sweep; run() takes one value per key (sweep with -m)")
     groups = group_names()
-    step = tuple(o.input_line for o in parsed if is_config_step(o, groups))
-    base = _task_base(step)
+    base = _task_base(step_of(parsed))
     data = None
     if base is not None:
         data = apply_values(copy_tree(base), [o for o in parsed if not is_config_step(o, groups)])

@@ -11,11 +11,12 @@ import re
 from collections import OrderedDict
 from pathlib import Path
 
+from hydra.errors import HydraException
 from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
 from ...hashing import digest_text
 from ...names import is_non_run_key
-from ..compose import _PARSER, compose_config, compose_plain, parse_overrides
+from ..compose import _PARSER, compose_config, compose_plain, compose_steps, parse_overrides, step_of
 from ..config import validate
 
 ADHOC_NAME_CHARS = 80  # readable part of a default sweep folder's name
@@ -147,19 +148,25 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
     from ..config import compile_check
 
     parse = parse or Parsed()
-    seen = set()
+    todo, seen = [], set()
     for job in jobs:
         values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
         if values not in seen:
             seen.add(values)
-            try:
-                run_cfg, _ = validate(compose_plain([*hydra_overrides, *job_config_overrides(job)], parse))
-            except InterpolationError:
-                if not tolerate_interpolation:
-                    raise
-                continue
-            if compile_loops:
-                compile_check(run_cfg)
+            todo.append([*hydra_overrides, *job_config_overrides(job)])
+    try:
+        compose_steps([step_of(parse(job)) for job in todo])  # two processes at once where they fork
+    except HydraException:
+        pass  # a line Hydra cannot parse: compose_plain names it
+    for overrides in todo:
+        try:
+            run_cfg, _ = validate(compose_plain(overrides, parse))
+        except InterpolationError:
+            if not tolerate_interpolation:
+                raise
+            continue
+        if compile_loops:
+            compile_check(run_cfg)
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
@@ -193,6 +200,20 @@ def group_batches(jobs: list[tuple[int, list[str]]], step_of, size: int) -> list
         combos.setdefault(step_of(ov), []).append((idx, ov))
     return [(step, members[i:i + size]) for step, members in combos.items()
             for i in range(0, len(members), size)]
+
+
+def split_tail(batches: list[tuple[tuple, list]], workers: int) -> list[tuple[tuple, list]]:
+    """The same batches, the last ``workers`` of them cut into pieces of about a quarter of a
+    batch each: workers taking batches as they come free then end within about one piece of
+    each other, not one whole batch (e.g. 49 equal batches on 2 workers: 25 against 24). A
+    piece run by a worker that has not composed its combination yet costs one composition."""
+    if workers < 2 or len(batches) < workers:
+        return list(batches)
+    head, tail = list(batches[:-workers]), batches[-workers:]
+    for step, jobs in tail:
+        piece = max(1, -(-len(jobs) // (2 * workers)))
+        head += [(step, jobs[i:i + piece]) for i in range(0, len(jobs), piece)]
+    return head
 
 
 NAME_MAX = 255  # bytes of one file name (Linux, macOS, Windows)
