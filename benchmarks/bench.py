@@ -200,13 +200,14 @@ LAST_CPU = {}  # CPU seconds of the last sweep() and plain() command, workers in
 
 def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[float, float]:
     """Wall time of ``python -m wmr_exp ARGS`` (and the launching process's peak RSS in MB)."""
-    # VmHWM, the peak RSS of this process's own memory (ru_maxrss would also count the bench's
-    # memory at the fork before exec)
+    # rss: the same main() through a -c that prints VmHWM, the peak RSS of this process's own
+    # memory, at the end (ru_maxrss would also count the bench's memory at the fork before exec)
     code = ("import sys; from wmr_exp.cli import main; rc = main(sys.argv[1:]); "
             "hwm = [ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM:')]; "
             "print('MAXRSS', hwm[0] if hwm else 0, file=sys.stderr); sys.exit(rc)")
+    command = [PY, "-c", code] if rss else [PY, "-m", "wmr_exp"]
     c0, t0 = children_cpu(), time.perf_counter()
-    proc = subprocess.run([PY, "-c", code, *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
+    proc = subprocess.run([*command, *args, f"hydra.sweep.dir={sweep_dir}", "sweep.report=false"],
                           cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
     LAST_CPU["sweep"] = children_cpu() - c0
@@ -257,26 +258,34 @@ def plain(sweep_dir: Path) -> float:
     return time.perf_counter() - t0
 
 
-def sweep_section(tmp: Path) -> Path:
+def sweep_section(tmp: Path, pairs: int = 3) -> Path:
     """The default sweep end to end against benchmarks/plain_pool.py (multiprocessing.Pool(2)
-    mapping wmr_exp.run over the same jobs), alternated, best of 2 each."""
+    mapping wmr_exp.run over the same jobs): ``pairs`` pairs, run back to back, which of the
+    two goes first alternating. This VM's speed drifts by 10-20 % within minutes (CPU times
+    drift with it), so the figure is the median of the pairs' ratios; the ratio of the best
+    times is printed too."""
     walls, plains, cpu, cpu_plain = [], [], [], []
-    for k in range(2):
-        walls.append(sweep(["+sweep=disturbance"], tmp / f"disturbance-{k}"))
-        cpu.append(LAST_CPU["sweep"])
-        plains.append(plain(tmp / f"plain-{k}"))
-        cpu_plain.append(LAST_CPU["plain"])
+    for k in range(pairs):
+        for which in (("sweep", "plain") if k % 2 == 0 else ("plain", "sweep")):
+            if which == "sweep":
+                walls.append(sweep(["+sweep=disturbance"], tmp / f"disturbance-{k}"))
+                cpu.append(LAST_CPU["sweep"])
+            else:
+                plains.append(plain(tmp / f"plain-{k}"))
+                cpu_plain.append(LAST_CPU["plain"])
     d = tmp / "disturbance-0"
     runs = len(list(d.rglob("metrics.json")))
     ids = [{json.loads(p.read_text())["run_id"] for p in (tmp / k).rglob("metrics.json")} for k in ("disturbance-0", "plain-0")]
     assert ids[0] == ids[1] and len(ids[0]) == runs, "the plain script must run the sweep's runs"
     t_reuse = sweep(["+sweep=disturbance"], d)
     size = dir_bytes(d) / runs / 1e6
-    t, t_plain = min(walls), min(plains)
-    print(f"sweep    default sweep (+sweep=disturbance, {runs} runs, wmr_exp launcher on {os.cpu_count()} cores): "
-          f"{t:.1f} s end to end; plain Pool({os.cpu_count()}) script (benchmarks/plain_pool.py) {t_plain:.1f} s")
-    print(f"ratio    sweep / plain script = {t / t_plain:.2f} (target <= 1.0); in CPU time "
-          f"{min(cpu):.1f} s / {min(cpu_plain):.1f} s = {min(cpu) / min(cpu_plain):.2f}")
+    ratios = [w / p for w, p in zip(walls, plains)]
+    print(f"sweep    default sweep (+sweep=disturbance, {runs} runs, python -m wmr_exp, wmr_exp launcher on "
+          f"{os.cpu_count()} cores): {', '.join(f'{w:.1f}' for w in walls)} s end to end; plain Pool("
+          f"{os.cpu_count()}) script (benchmarks/plain_pool.py) {', '.join(f'{p:.1f}' for p in plains)} s")
+    print(f"ratio    sweep / plain script = {np.median(ratios):.2f} (target <= 1.0; median of {pairs} back-to-back "
+          f"pairs: {', '.join(f'{r:.2f}' for r in ratios)}; best times {min(walls) / min(plains):.2f}); in CPU "
+          f"time {np.median([c / q for c, q in zip(cpu, cpu_plain)]):.2f}")
     print(f"         re-run reusing every run {t_reuse:.1f} s; {size:.2f} MB per run (target <= 1)")
     return d
 
