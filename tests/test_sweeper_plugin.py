@@ -137,12 +137,14 @@ def test_the_compositions_of_the_helper_process_are_hydras(compositions):
     steps = [("controller=paper", "disturbance=step"), ("controller=no_adapt",), ("controller=classic_smc",),
              ("controller=nope",)]
     compose.compose_steps(steps)
-    assert all(s in compose._STEPS for s in steps[:3])
+    assert all(s in compose._STEPS for s in steps[:2])  # the first half here, the rest on its way
+    compose.compose_step(steps[2])  # asked for: what the helper made comes back, not composed again
+    assert not compose._PENDING and all(s in compose._STEPS for s in steps[:3])
     assert ("controller=nope",) not in compose._STEPS  # left out: asked for, it raises its ConfigError
     made = {tuple(r["overrides"]): r["pid"] for r in compositions.records()}
-    assert sorted(made) == sorted(steps)  # each composed once
+    assert sorted(made) == sorted(steps) and len(compositions) == len(steps)  # each composed once
     if sys.platform == "linux" and (os.cpu_count() or 1) > 1:  # the second half by a forked helper
-        assert {made[s] for s in steps[:2]} == {os.getpid()} and {made[s] for s in steps[2:]} != {os.getpid()}
+        assert {made[s] for s in steps[:2]} == {os.getpid()} and os.getpid() not in {made[s] for s in steps[2:]}
     with pytest.raises(ConfigError, match="controller"):
         compose.compose_step(("controller=nope",))
     sent_back = {s: OmegaConf.to_yaml(compose._STEPS[s]) for s in steps[:3]}

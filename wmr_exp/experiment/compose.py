@@ -231,6 +231,7 @@ def is_untyped(cfg) -> bool:
 
 
 _STEPS: OrderedDict[tuple, DictConfig] = OrderedDict()  # compose_step's cache, the newest last
+_PENDING: dict = {}  # step -> (pool, future) of the compose_steps helper composing it
 STEPS_CACHED = 256
 
 
@@ -240,6 +241,9 @@ def compose_step(config_step: tuple) -> DictConfig:
     choices once, whether for the up-front check or for its jobs (the wmr_exp launcher's
     workers fork after the check). Treat the result as read-only."""
     cfg = _STEPS.get(config_step)
+    if cfg is None and config_step in _PENDING:
+        collect_steps()
+        cfg = _STEPS.get(config_step)
     if cfg is None:
         cfg = _remember(config_step, compose_config(list(config_step), return_hydra_config=True))
     return cfg
@@ -253,6 +257,7 @@ def _remember(config_step: tuple, cfg: DictConfig) -> DictConfig:
 
 
 def _clear_steps() -> None:
+    collect_steps()
     _STEPS.clear()
     _task_base.cache_clear()
 
@@ -262,33 +267,39 @@ compose_step.cache_clear = _clear_steps
 
 def compose_steps(steps) -> None:
     """Put ``steps`` into :func:`compose_step`'s cache. Where processes fork and two or more
-    are missing, the second half is composed at the same time in a forked helper process (a
-    Hydra composition is ~0.1 s of pure Python) and its results are sent back. A step that
-    cannot be composed is left out: :func:`compose_step` raises its error when it is asked."""
-    todo = [s for s in dict.fromkeys(tuple(s) for s in steps) if s not in _STEPS]
-    half = (len(todo) + 1) // 2
+    are missing, the first half is composed here and the rest at the same time in a forked
+    helper process (a Hydra composition is ~0.1 s of pure Python), whose results come back
+    when one of them is first asked for or at :func:`collect_steps`. A step that cannot be
+    composed is left out: :func:`compose_step` raises its error when it is asked."""
+    todo = [s for s in dict.fromkeys(tuple(s) for s in steps) if s not in _STEPS and s not in _PENDING]
+    half = len(todo) // 2  # the smaller half here: this process goes on to check and load engines
     theirs = todo[half:][:STEPS_CACHED // 2]
-    pool = _helper() if theirs else None
-    future = None
+    pool = _helper() if len(todo) > 1 else None
     if pool is not None:
         try:
             future = pool.submit(_compose_all, theirs)
+            _PENDING.update((step, (pool, future)) for step in theirs)
         except Exception:  # noqa: BLE001 - e.g. no fork possible now: compose here
             pool.shutdown(wait=False)
-    for step in todo[:half] if future is not None else todo:
+            pool = None
+    for step in todo[:half] if pool is not None else todo:
         try:
             compose_step(step)
         except ConfigError:
             pass
-    if future is None:
-        return
-    try:
-        for step, cfg in future.result():
-            _remember(step, cfg)
-    except Exception:  # noqa: BLE001 - the helper died or its results did not come back: compose here
-        pass
-    finally:
-        pool.shutdown(wait=True)
+
+
+def collect_steps() -> None:
+    """Wait for the helper processes of :func:`compose_steps` and keep what they composed."""
+    for pool, future in {id(v[1]): v for v in _PENDING.values()}.values():
+        try:
+            for step, cfg in future.result():
+                _remember(step, cfg)
+        except Exception:  # noqa: BLE001 - the helper died or its results did not come back: compose here
+            pass
+        finally:
+            pool.shutdown(wait=True)
+    _PENDING.clear()
 
 
 def _helper():

@@ -16,7 +16,8 @@ from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
 from ...hashing import digest_text
 from ...names import is_non_run_key
-from ..compose import _PARSER, compose_config, compose_plain, compose_steps, parse_overrides, step_of
+from ..compose import (_PARSER, collect_steps, compose_config, compose_plain, compose_steps, parse_overrides,
+                       step_of)
 from ..config import validate
 
 ADHOC_NAME_CHARS = 80  # readable part of a default sweep folder's name
@@ -158,15 +159,18 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
         compose_steps([step_of(parse(job)) for job in todo])  # two processes at once where they fork
     except HydraException:
         pass  # a line Hydra cannot parse: compose_plain names it
-    for overrides in todo:
-        try:
-            run_cfg, _ = validate(compose_plain(overrides, parse))
-        except InterpolationError:
-            if not tolerate_interpolation:
-                raise
-            continue
-        if compile_loops:
-            compile_check(run_cfg)
+    try:
+        for overrides in todo:
+            try:
+                run_cfg, _ = validate(compose_plain(overrides, parse))
+            except InterpolationError:
+                if not tolerate_interpolation:
+                    raise
+                continue
+            if compile_loops:
+                compile_check(run_cfg)
+    finally:
+        collect_steps()  # the helper's compositions, for the workers that fork from here
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
