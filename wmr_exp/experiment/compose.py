@@ -394,16 +394,13 @@ def resolve_values(data: dict) -> dict:
     """Resolve the ``${...}`` interpolations override values brought in, as the job will (a value
     that Hydra alone can resolve, ``${hydra:...}``, is left to the job); InterpolationError names
     the key of one that cannot be resolved."""
-    from .overrides import resolve_references
+    from .overrides import resolved
 
     found = [(k, v) for k, v in _strings(data) if "${" in v]
     if not found or any("hydra:" in v for _, v in found):
         return data
-    fast = resolve_references(data)
-    if fast is not None:
-        return fast
     try:
-        return OmegaConf.to_container(OmegaConf.create(data), resolve=True)
+        return resolved(data)
     except OmegaConfBaseException as exc:
         key = str(getattr(exc, "full_key", "") or found[0][0])
         value = dict(found).get(key, found[0][1])

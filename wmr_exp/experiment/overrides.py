@@ -138,6 +138,12 @@ def resolve(task: dict) -> dict | None:
     for s in texts:
         if _HYDRA_REF.search(s) or any(name not in PURE_RESOLVERS for name in _RESOLVER_CALL.findall(s)):
             return None
+    return resolved(task)
+
+
+def resolved(task: dict) -> dict:
+    """``OmegaConf.to_container(OmegaConf.create(task), resolve=True)``: by
+    :func:`resolve_references` where that applies, else by OmegaConf (whose errors it raises)."""
     fast = resolve_references(task)
     return fast if fast is not None else OmegaConf.to_container(OmegaConf.create(task), resolve=True)
 
