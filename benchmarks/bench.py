@@ -258,7 +258,7 @@ def plain(sweep_dir: Path) -> float:
     return time.perf_counter() - t0
 
 
-def sweep_section(tmp: Path, pairs: int = 3) -> Path:
+def sweep_section(tmp: Path, pairs: int = 5) -> Path:
     """The default sweep end to end against benchmarks/plain_pool.py (multiprocessing.Pool(2)
     mapping wmr_exp.run over the same jobs): ``pairs`` pairs, run back to back, which of the
     two goes first alternating. This VM's speed drifts by 10-20 % within minutes (CPU times

@@ -1,5 +1,6 @@
 """Entry point: ``python -m wmr_exp``."""
 
+import gc
 import glob
 import logging
 import os
@@ -7,6 +8,11 @@ import sys
 from pathlib import Path
 
 from .cli import main
+
+# The imported stack (~150,000 tracked objects) lives as long as the process: keep it out of
+# the collector's full passes (one in the up-front check of the default sweep: 0.10-0.15 s,
+# with this 0.01-0.02 s).
+gc.freeze()
 
 
 def _no_child_left() -> bool:
