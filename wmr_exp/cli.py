@@ -20,11 +20,10 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from .experiment.compose import CONF_DIR, collect_steps, compose_plain, compose_steps, step_of
+from .experiment.compose import CONF_DIR, compose_plain, steps_ahead
 from .experiment.config import ConfigError, excerpt
 from .experiment.identity import run_id
 from .experiment.job import hydra_files, one_line, outcome_line, plain_config, record_outcome, run_job, sweep_job
@@ -84,15 +83,13 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     if len(done) < len(jobs):
         return None
     parse = Parsed()
+    configs = [job_config_overrides(job) for job in jobs]
     try:
-        configs = [job_config_overrides(job) for job in jobs]
-        compose_steps([step_of(parse(c)) for c in configs])  # two processes at once where they fork
-        if any(run_id(compose_plain(c, parse)) not in done for c in configs):
-            return None
-    except (ConfigError, HydraException):  # e.g. an interpolation only a job resolves: let the jobs decide
+        with steps_ahead(configs, parse):  # two processes at once where they fork
+            if any(run_id(compose_plain(c, parse)) not in done for c in configs):
+                return None
+    except ConfigError:  # e.g. an interpolation only a job resolves: let the jobs decide
         return None
-    finally:
-        collect_steps()
     name, report = sweep_settings(hcfg, sweep_dir)
     print(f"[{name}] all {len(jobs)} runs finished earlier with the same config and code: reused "
           f"(cache.force=true redoes them)", file=sys.stderr)

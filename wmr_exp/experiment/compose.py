@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import re
 from collections import OrderedDict
@@ -287,6 +288,22 @@ def compose_steps(steps) -> None:
             compose_step(step)
         except ConfigError:
             pass
+
+
+@contextlib.contextmanager
+def steps_ahead(override_lists, parse=None):
+    """For the block: the combinations of group choices of ``override_lists`` composed ahead by
+    :func:`compose_steps` (a line Hydra cannot parse is left to whoever composes it), and the
+    helper's compositions kept at its end (:func:`collect_steps`), for the workers that fork
+    after it."""
+    try:
+        compose_steps([step_of((parse or parse_overrides)(list(o))) for o in override_lists])
+    except (ConfigError, HydraException):
+        pass
+    try:
+        yield
+    finally:
+        collect_steps()
 
 
 def collect_steps() -> None:

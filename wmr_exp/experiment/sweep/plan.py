@@ -11,13 +11,11 @@ import re
 from collections import OrderedDict
 from pathlib import Path
 
-from hydra.errors import HydraException
 from omegaconf import ListConfig, OmegaConf, open_dict, read_write
 
 from ...hashing import digest_text
 from ...names import is_non_run_key
-from ..compose import (_PARSER, collect_steps, compose_config, compose_plain, compose_steps, parse_overrides,
-                       step_of)
+from ..compose import _PARSER, compose_config, compose_plain, parse_overrides, steps_ahead
 from ..config import validate
 
 ADHOC_NAME_CHARS = 80  # readable part of a default sweep folder's name
@@ -155,11 +153,7 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
         if values not in seen:
             seen.add(values)
             todo.append([*hydra_overrides, *job_config_overrides(job)])
-    try:
-        compose_steps([step_of(parse(job)) for job in todo])  # two processes at once where they fork
-    except HydraException:
-        pass  # a line Hydra cannot parse: compose_plain names it
-    try:
+    with steps_ahead(todo, parse):  # two processes at once where they fork
         for overrides in todo:
             try:
                 run_cfg, _ = validate(compose_plain(overrides, parse))
@@ -169,8 +163,6 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
                 continue
             if compile_loops:
                 compile_check(run_cfg)
-    finally:
-        collect_steps()  # the helper's compositions, for the workers that fork from here
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
