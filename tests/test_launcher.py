@@ -26,6 +26,7 @@ from omegaconf import OmegaConf, open_dict
 from hydra_plugins.wmr_exp_launcher import _batching as batching
 from sweep_util import cli, metrics_files
 from wmr_exp import cli as wmr_cli
+from wmr_exp.experiment import compose
 from wmr_exp.experiment.compose import CONF_DIR
 from wmr_exp.experiment.overrides import is_config_step
 from wmr_exp.experiment.sweep.plan import Parsed, expand, sweep_params
@@ -104,6 +105,14 @@ def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, ow
     assert jobs == hydra_grid and len(jobs) > 1
     parse = Parsed()
     bases = {}
+    if own_conf:  # as after the up-front check: siblings of a combination are derived from it
+        hydra_lines = tuple(OmegaConf.to_container(m.config.hydra.overrides.hydra))
+        keys = [hydra_lines + tuple(o.input_line for o in parse(job) if is_config_step(o, m.spec.groups))
+                for job in jobs]
+        compose.compose_step.cache_clear()
+        compose.compose_steps(keys)
+        compose.collect_steps()
+        assert any(k in compose._DERIVED for k in keys) == (name not in ("ablation", "timestep", "uncertainty")), name
     for idx, job in enumerate(jobs):
         parsed = parse(job)
         step = tuple(o.input_line for o in parsed if is_config_step(o, m.spec.groups))

@@ -64,7 +64,7 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
         if multirun:
             check_job_folders(all_jobs, hcfg)
         check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
-                   tolerate_interpolation=multirun, compile_loops=True)
+                   tolerate_interpolation=multirun, compile_loops=True, ahead=all_jobs if multirun else ())
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None

@@ -232,7 +232,10 @@ def is_untyped(cfg) -> bool:
 
 
 _STEPS: OrderedDict[tuple, DictConfig] = OrderedDict()  # compose_step's cache, the newest last
-_PENDING: dict = {}  # step -> (pool, future) of the compose_steps helper composing it
+_PENDING: dict = {}  # step -> the future of the compose_steps helper composing it
+_HELPERS: list = []  # (pool, future) of each compose_steps helper task not collected yet
+_DERIVED: dict = {}  # step -> the anchor step compose_steps derives it from (derive.py)
+_ANCHORS: dict = {}  # anchor step -> its derive.Anchor (leaf groups), or None before analysis
 STEPS_CACHED = 256
 
 
@@ -240,14 +243,35 @@ def compose_step(config_step: tuple) -> DictConfig:
     """conf/ composed by Hydra with config-step overrides (group choices, hydra.*), hydra node
     included. Cached (the last STEPS_CACHED): a multirun needs each combination of group
     choices once, whether for the up-front check or for its jobs (the wmr_exp launcher's
-    workers fork after the check). Treat the result as read-only."""
+    workers fork after the check). A combination :func:`compose_steps` registered as a sibling
+    of another is derived from that one's composition (:mod:`.derive`, ~7 ms), else composed
+    by Hydra (~0.1 s). Treat the result as read-only."""
     cfg = _STEPS.get(config_step)
     if cfg is None and config_step in _PENDING:
-        collect_steps()
+        collect_steps(_PENDING[config_step])
         cfg = _STEPS.get(config_step)
+    if cfg is None and config_step in _DERIVED:
+        cfg = _derived(config_step)
+        if cfg is not None:
+            _remember(config_step, cfg)
     if cfg is None:
         cfg = _remember(config_step, compose_config(list(config_step), return_hydra_config=True))
     return cfg
+
+
+def _derived(config_step: tuple) -> DictConfig | None:
+    from .derive import analyse, derive
+
+    anchor_step = _DERIVED[config_step]
+    try:
+        anchor_cfg = compose_step(anchor_step)
+        if _ANCHORS.get(anchor_step) is None and _HELPERS:
+            collect_steps()  # a helper may be analysing it
+        if _ANCHORS.get(anchor_step) is None:
+            _ANCHORS[anchor_step] = analyse(anchor_step, group_names())
+        return derive(anchor_step, anchor_cfg, _ANCHORS[anchor_step], config_step)
+    except Exception:  # noqa: BLE001 - Hydra composes it and reports what is wrong
+        return None
 
 
 def _remember(config_step: tuple, cfg: DictConfig) -> DictConfig:
@@ -260,30 +284,75 @@ def _remember(config_step: tuple, cfg: DictConfig) -> DictConfig:
 def _clear_steps() -> None:
     collect_steps()
     _STEPS.clear()
+    _DERIVED.clear()
+    _ANCHORS.clear()
     _task_base.cache_clear()
 
 
 compose_step.cache_clear = _clear_steps
 
 
+def _siblings(steps: list) -> tuple[list, dict]:
+    """(anchors, {sibling: anchor}): steps that differ only in the options of leaf-looking
+    groups (:func:`.derive.candidates`) go with the first of them that chooses one option of
+    each (an anchor registered earlier included); every other step is its own anchor."""
+    from .derive import candidates
+
+    groups = group_names()
+    sig_of = {}
+    for step in [*_ANCHORS, *steps]:
+        try:
+            cands = candidates(step, groups)
+        except Exception:  # noqa: BLE001 - a line Hydra cannot parse: Hydra reports it
+            cands = {}
+        sig_of[step] = (_signature(step, cands), all("=[" not in step[i] for i in cands)) if cands else None
+    by_sig = {}
+    for step, sig in sig_of.items():  # the anchors: the first single choice of each family
+        if sig is not None and sig[1]:
+            by_sig.setdefault(sig[0], step)
+    anchors, derived = [], {}
+    for step in steps:
+        sig = sig_of[step]
+        anchor = by_sig.get(sig[0]) if sig is not None else None
+        if anchor is None or anchor == step:
+            anchors.append(step)
+        else:
+            derived[step] = anchor
+    return anchors, derived
+
+
+def _signature(step: tuple, cands: dict) -> tuple:
+    return tuple(f"{cands[i]}=*" if i in cands else line for i, line in enumerate(step))
+
+
 def compose_steps(steps) -> None:
-    """Put ``steps`` into :func:`compose_step`'s cache. Where processes fork and two or more
-    are missing, the first half is composed here and the rest at the same time in a forked
-    helper process (a Hydra composition is ~0.1 s of pure Python), whose results come back
-    when one of them is first asked for or at :func:`collect_steps`. A step that cannot be
-    composed is left out: :func:`compose_step` raises its error when it is asked."""
-    todo = [s for s in dict.fromkeys(tuple(s) for s in steps) if s not in _STEPS and s not in _PENDING]
-    half = len(todo) // 2  # the smaller half here: this process goes on to check and load engines
-    theirs = todo[half:][:STEPS_CACHED // 2]
-    pool = _helper() if len(todo) > 1 else None
+    """Put ``steps`` into :func:`compose_step`'s reach. Steps that differ only in leaf-group
+    choices are registered to be derived from one of them (their anchor) when first asked for;
+    the anchors are composed by Hydra (~0.1 s of pure Python each) and analysed
+    (:func:`.derive.analyse`). Where processes fork, a forked helper process does part of
+    this at the same time: the anchors past the first half (the first half and one, when it
+    analyses too) and every analysis, whose results come back when one of them is first asked
+    for or at :func:`collect_steps`. A step that cannot be composed is left out:
+    :func:`compose_step` raises its error when it is asked."""
+    todo = [s for s in dict.fromkeys(tuple(s) for s in steps)
+            if s not in _STEPS and s not in _PENDING and s not in _DERIVED]
+    anchors, derived = _siblings(todo)
+    _DERIVED.update(derived)
+    analyse = [a for a in dict.fromkeys(derived.values()) if _ANCHORS.get(a) is None]
+    for anchor in analyse:
+        _ANCHORS[anchor] = None  # analysed when first needed
+    mine = len(anchors) // 2 + (1 if analyse else 0)  # this process goes on to check and load engines
+    theirs = anchors[mine:][:STEPS_CACHED // 2]
+    pool = _helper() if theirs or analyse else None
     if pool is not None:
         try:
-            future = pool.submit(_compose_all, theirs)
-            _PENDING.update((step, (pool, future)) for step in theirs)
+            composing = pool.submit(_compose_all, theirs)  # first: this process may wait for them
+            _HELPERS.extend([(pool, composing), (pool, pool.submit(_analyse_all, analyse))])
+            _PENDING.update((step, composing) for step in theirs)
         except Exception:  # noqa: BLE001 - e.g. no fork possible now: compose here
             pool.shutdown(wait=False)
             pool = None
-    for step in todo[:half] if pool is not None else todo:
+    for step in anchors[:mine] if pool is not None else anchors:
         try:
             compose_step(step)
         except ConfigError:
@@ -306,17 +375,23 @@ def steps_ahead(override_lists, parse=None):
         collect_steps()
 
 
-def collect_steps() -> None:
-    """Wait for the helper processes of :func:`compose_steps` and keep what they composed."""
-    for pool, future in {id(v[1]): v for v in _PENDING.values()}.values():
+def collect_steps(future=None) -> None:
+    """Wait for the tasks of :func:`compose_steps`' helper processes (or only ``future``'s)
+    and keep what they composed and analysed."""
+    for pool, task in [h for h in _HELPERS if future is None or h[1] is future]:
+        _HELPERS.remove((pool, task))
         try:
-            for step, cfg in future.result():
-                _remember(step, cfg)
+            for step, cfg, anchor in task.result():
+                if cfg is not None:
+                    _remember(step, cfg)
+                if anchor is not None:
+                    _ANCHORS[step] = anchor
         except Exception:  # noqa: BLE001 - the helper died or its results did not come back: compose here
             pass
-        finally:
+        if not any(p is pool for p, _ in _HELPERS):
             pool.shutdown(wait=True)
-    _PENDING.clear()
+    for step in [s for s, f in _PENDING.items() if not any(f is t for _, t in _HELPERS)]:
+        del _PENDING[step]
 
 
 def _helper():
@@ -333,11 +408,25 @@ def _helper():
 
 
 def _compose_all(steps: list) -> list:
+    """(step, composition, None) of ``steps`` (in the helper process)."""
     out = []
     for step in steps:
         try:
-            out.append((step, compose_config(list(step), return_hydra_config=True)))
+            out.append((step, compose_config(list(step), return_hydra_config=True), None))
         except Exception:  # noqa: BLE001 - the launching process composes it again and reports it
+            continue
+    return out
+
+
+def _analyse_all(steps: list) -> list:
+    """(step, None, derive.Anchor) of the anchors ``steps`` (in the helper process)."""
+    from .derive import analyse
+
+    out = []
+    for step in steps:
+        try:
+            out.append((step, None, analyse(step, group_names())))
+        except Exception:  # noqa: BLE001 - analysed again where it is needed
             continue
     return out
 

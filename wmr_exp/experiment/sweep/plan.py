@@ -133,7 +133,7 @@ def _grid_diagonal(jobs: list[list[str]]) -> list[list[str]] | None:
 
 
 def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None" = None,
-               tolerate_interpolation: bool = False, compile_loops: bool = False) -> None:
+               tolerate_interpolation: bool = False, compile_loops: bool = False, ahead=()) -> None:
     """Compose and validate each job's config (jobs that differ only in keys that do not
     change a run, once); raise ConfigError naming the first mistake.
 
@@ -153,7 +153,8 @@ def check_jobs(jobs: list[list[str]], hydra_overrides=(), parse: "Parsed | None"
         if values not in seen:
             seen.add(values)
             todo.append([*hydra_overrides, *job_config_overrides(job)])
-    with steps_ahead(todo, parse):  # two processes at once where they fork
+    more = [[*hydra_overrides, *job_config_overrides(job)] for job in ahead]
+    with steps_ahead([*todo, *more], parse):  # two processes at once where they fork
         for overrides in todo:
             try:
                 run_cfg, _ = validate(compose_plain(overrides, parse))
