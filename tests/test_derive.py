@@ -126,3 +126,23 @@ def test_a_group_another_config_writes_into_is_not_swapped(fresh, global_writer)
     # the swap would have lost the other config's write
     naive = derive.derive(a, compose.compose_step(a), derive.Anchor({"disturbance": ("disturbance", "config")}), b)
     assert naive.disturbance.step.F == 2.0
+
+
+def test_a_group_chosen_twice_is_left_to_hydra(fresh):
+    assert derive.candidates(("disturbance=step", "disturbance=none"), group_names()) == {}
+    compose.compose_steps([("disturbance=step", "disturbance=none"), ("disturbance=none", "disturbance=step")])
+    assert not compose._DERIVED
+
+
+def test_a_forked_process_forgets_its_parents_helper_tasks(fresh):
+    import os
+    import threading
+    from concurrent.futures import Future
+
+    never = Future()  # a task of a pool this process does not own: waiting for it would hang
+    compose._HELPERS.append((os.getpid() + 1, None, never))
+    compose._PENDING[("disturbance=step",)] = never
+    t = threading.Thread(target=compose.collect_steps, daemon=True)
+    t.start()
+    t.join(10)
+    assert not t.is_alive() and not compose._HELPERS and not compose._PENDING

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import re
 from collections import OrderedDict
 from pathlib import Path
@@ -233,7 +234,7 @@ def is_untyped(cfg) -> bool:
 
 _STEPS: OrderedDict[tuple, DictConfig] = OrderedDict()  # compose_step's cache, the newest last
 _PENDING: dict = {}  # step -> the future of the compose_steps helper composing it
-_HELPERS: list = []  # (pool, future) of each compose_steps helper task not collected yet
+_HELPERS: list = []  # (pid, pool, future) of each compose_steps helper task not collected yet
 _DERIVED: dict = {}  # step -> the anchor step compose_steps derives it from (derive.py)
 _ANCHORS: dict = {}  # anchor step -> its derive.Anchor (leaf groups), or None before analysis
 STEPS_CACHED = 256
@@ -282,7 +283,10 @@ def _remember(config_step: tuple, cfg: DictConfig) -> DictConfig:
 
 
 def _clear_steps() -> None:
+    from .derive import clear
+
     collect_steps()
+    clear()
     _STEPS.clear()
     _DERIVED.clear()
     _ANCHORS.clear()
@@ -347,7 +351,7 @@ def compose_steps(steps) -> None:
     if pool is not None:
         try:
             composing = pool.submit(_compose_all, theirs)  # first: this process may wait for them
-            _HELPERS.extend([(pool, composing), (pool, pool.submit(_analyse_all, analyse))])
+            _HELPERS.extend([(os.getpid(), pool, composing), (os.getpid(), pool, pool.submit(_analyse_all, analyse))])
             _PENDING.update((step, composing) for step in theirs)
         except Exception:  # noqa: BLE001 - e.g. no fork possible now: compose here
             pool.shutdown(wait=False)
@@ -377,9 +381,13 @@ def steps_ahead(override_lists, parse=None):
 
 def collect_steps(future=None) -> None:
     """Wait for the tasks of :func:`compose_steps`' helper processes (or only ``future``'s)
-    and keep what they composed and analysed."""
-    for pool, task in [h for h in _HELPERS if future is None or h[1] is future]:
-        _HELPERS.remove((pool, task))
+    and keep what they composed and analysed. In a process forked before they were collected,
+    forget them (their pool is its parent's)."""
+    for entry in [h for h in _HELPERS if future is None or h[2] is future]:
+        _HELPERS.remove(entry)
+        pid, pool, task = entry
+        if pid != os.getpid():
+            continue
         try:
             for step, cfg, anchor in task.result():
                 if cfg is not None:
@@ -388,16 +396,15 @@ def collect_steps(future=None) -> None:
                     _ANCHORS[step] = anchor
         except Exception:  # noqa: BLE001 - the helper died or its results did not come back: compose here
             pass
-        if not any(p is pool for p, _ in _HELPERS):
+        if not any(p is pool for _, p, _ in _HELPERS):
             pool.shutdown(wait=True)
-    for step in [s for s, f in _PENDING.items() if not any(f is t for _, t in _HELPERS)]:
+    for step in [s for s, f in _PENDING.items() if not any(f is t for _, _, t in _HELPERS)]:
         del _PENDING[step]
 
 
 def _helper():
     """A pool of one process forked from this one, or None where that is not safe or useful."""
     import multiprocessing
-    import os
     import sys
     from concurrent.futures import ProcessPoolExecutor
 

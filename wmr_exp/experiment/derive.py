@@ -106,12 +106,17 @@ def _options(override) -> list | None:
 
 def candidates(step: tuple, groups: frozenset) -> dict:
     """Position -> group of the lines of ``step`` that choose options of a leaf-looking group
-    (what a sibling may swap)."""
-    out = {}
-    for i, o in enumerate(_parse(step)):
-        if o.key_or_group in groups and _options(o) is not None:
-            out[i] = o.key_or_group
-    return out
+    (what a sibling may swap); a group chosen twice is left to Hydra, which refuses it."""
+    parsed = _parse(step)
+    keys = [o.key_or_group for o in parsed]
+    return {i: o.key_or_group for i, o in enumerate(parsed)
+            if o.key_or_group in groups and keys.count(o.key_or_group) == 1 and _options(o) is not None}
+
+
+def clear() -> None:
+    """Forget the configs read from conf/ (they may have changed on disk)."""
+    for cached in (_loader, _repository, _leaf_option):
+        cached.cache_clear()
 
 
 def _writes_under(content, rel: str) -> bool:
