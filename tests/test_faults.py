@@ -403,15 +403,31 @@ def test_adhoc_sweeps_resume_in_a_folder_named_after_their_overrides(tmp_path):
     assert list((tmp_path / "outputs" / "multirun").iterdir()) == folders
 
 
+def test_a_sweep_whose_run_folder_is_a_file_is_one_line_before_any_run(tmp_path):
+    d = tmp_path / "s"
+    d.mkdir()
+    (d / "seed=1").write_text("not a folder\n")
+    res = cli("-m", "seed=0,1", f"hydra.sweep.dir={d}", "sweep.report=false")
+    assert res.returncode == 2
+    assert res.stderr.startswith("wmr_exp: config error: overrides = 'seed=1 ") and res.stderr.rstrip().endswith(
+        f"its run folder {d / 'seed=1'} exists and is not a folder: move it away or run somewhere else"), res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in d.iterdir()) == ["seed=1"]  # nothing was run
+
+
 def test_a_single_run_whose_folder_is_a_file_is_one_line(tmp_path):
-    """hydra.run.dir naming an existing file: one line naming the key, exit 1, the file untouched
-    (Hydra itself would raise FileExistsError with a traceback)."""
+    """hydra.run.dir naming an existing file: bad input, as a sweep's run folder that is a file:
+    one line naming the key, exit 2, the file untouched (Hydra itself would raise
+    FileExistsError with a traceback)."""
     blocker = tmp_path / "taken"
     blocker.write_text("not a folder\n")
     res = cli("sim.duration=1", f"hydra.run.dir={blocker}")
-    assert res.returncode == 1
-    assert "hydra.run.dir" in res.stderr and "is not a folder" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 2
+    assert res.stderr.strip() == (f"wmr_exp: config error: hydra.run.dir = '{blocker}': it exists and is not a "
+                                  "folder: move it away or run somewhere else"), res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
     assert blocker.read_text() == "not a folder\n"
+
 
 
 def test_a_command_exits_with_its_code_and_its_output_complete(tmp_path):

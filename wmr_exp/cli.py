@@ -33,7 +33,7 @@ from .core.status import FAILED
 from .names import METRICS, SUMMARY
 from .experiment.sweep import journal
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, hydra_overrides_of,
+from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, check_run_folder, hydra_overrides_of,
                                     job_config_overrides, plan_jobs, validation_jobs)
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
@@ -63,12 +63,24 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
         multirun = _is_multirun(argv, hcfg)
         if multirun:
             check_job_folders(all_jobs, hcfg)
+        else:
+            _check_run_dir(hcfg)
         check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
                    tolerate_interpolation=multirun, compile_loops=True, ahead=all_jobs if multirun else ())
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
     return 0, (all_jobs, hcfg)
+
+
+def _check_run_dir(hcfg) -> None:
+    """A single run's ``hydra.run.dir`` must not be a file (a folder only Hydra can resolve is
+    left to Hydra)."""
+    try:
+        run_dir = Path(str(hcfg.hydra.run.dir))
+    except Exception:  # noqa: BLE001
+        return
+    check_run_folder(run_dir, "hydra.run.dir", str(run_dir))
 
 
 def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
@@ -257,11 +269,6 @@ def main(argv: list[str] | None = None) -> int:
                 why = cannot_write(target) if target is not None else ""
                 if why:  # nothing can be written at all: one line, nothing started
                     print(f"wmr_exp: cannot write in {target} ({why}): nothing was run", file=sys.stderr)
-                    return 1
-                run_dir = None if multirun or target is None else Path(str(hcfg.hydra.run.dir))
-                if run_dir is not None and run_dir.exists() and not run_dir.is_dir():
-                    print(f"wmr_exp: hydra.run.dir = {run_dir}: exists and is not a folder; move it away or "
-                          "choose another hydra.run.dir: nothing was run", file=sys.stderr)
                     return 1
                 if multirun:
                     code = reuse_finished_sweep(jobs, hcfg)

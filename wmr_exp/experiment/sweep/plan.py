@@ -246,6 +246,15 @@ def check_job_folders(jobs: list[list[str]], hcfg) -> None:
             raise ConfigError("overrides", " ".join(job), f"the run folder's name would be {len(longest.encode())} "
                                                          f"bytes, more than a file system allows ({NAME_MAX}): "
                                                          "shorten the values")
-        if sweep_dir is not None and (sweep_dir / name).exists() and not (sweep_dir / name).is_dir():
-            raise ConfigError("overrides", " ".join(job), f"its run folder {sweep_dir / name} exists and is not a "
-                                                         "folder: move it away")
+        if sweep_dir is not None:
+            check_run_folder(sweep_dir / name, "overrides", " ".join(job))
+
+
+def check_run_folder(folder: Path, key: str, value: str) -> None:
+    """A run's folder must be a folder where something already is: ConfigError naming ``key``
+    (and ``value``, what set it) otherwise. Hydra itself would raise FileExistsError."""
+    from ..config import ConfigError
+
+    if folder.exists() and not folder.is_dir():
+        which = "it" if value == str(folder) else f"its run folder {folder}"
+        raise ConfigError(key, value, f"{which} exists and is not a folder: move it away or run somewhere else")
