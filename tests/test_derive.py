@@ -146,3 +146,13 @@ def test_a_forked_process_forgets_its_parents_helper_tasks(fresh):
     t.start()
     t.join(10)
     assert not t.is_alive() and not compose._HELPERS and not compose._PENDING
+
+
+def test_an_anchor_composed_from_other_config_sources_is_not_swapped(fresh):
+    a, b = ("disturbance=none",), ("disturbance=step",)
+    cfg = compose.compose_step(a)
+    anchor = derive.analyse(a, group_names())
+    assert derive.derive(a, cfg, anchor, b) is not None
+    other = cfg.copy()
+    other.hydra.runtime.config_sources[0].path = "/somewhere/else"  # e.g. a hydra.searchpath added to config.yaml
+    assert derive.derive(a, other, anchor, b) is None

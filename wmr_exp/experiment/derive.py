@@ -64,11 +64,10 @@ def _leaf_option(path: str) -> bool:
 
 @functools.lru_cache(maxsize=1)
 def _repository():
-    """The loader's repository, caching each config it loads (as Hydra does within one
-    composition: what it loads is copied into the composition, never changed)."""
-    from hydra._internal.config_repository import CachingConfigRepository
-
-    return CachingConfigRepository(_loader().repository)
+    """The repository Hydra composes conf/config.yaml from (its ``hydra.searchpath`` added, as
+    Hydra adds it), caching each config it loads, as Hydra does within one composition (what it
+    loads is copied into the composition, never changed)."""
+    return _loader()._parse_overrides_and_create_caching_repo("config", [])[1]
 
 
 @functools.lru_cache(maxsize=1)
@@ -167,13 +166,20 @@ def analyse(step: tuple, groups: frozenset) -> Anchor:
     return Anchor(leaves)
 
 
+def _same_sources(cfg: DictConfig) -> bool:
+    """Whether ``cfg`` was composed from the config sources this module reads options from
+    (a ``hydra.searchpath`` in the primary config would add others)."""
+    mine = [(src.provider, src.path) for src in _repository().get_sources()]
+    return [(src.provider, src.path) for src in cfg.hydra.runtime.config_sources] == mine
+
+
 def derive(anchor_step: tuple, anchor_cfg: DictConfig, anchor: Anchor, step: tuple) -> DictConfig | None:
     """``step``'s composition from ``anchor_step``'s (``anchor_cfg``, analysed as ``anchor``),
     or None where they differ in more than the choices of the anchor's leaf groups."""
     from hydra._internal.config_loader_impl import get_overrides_dirname
     from hydra.core.default_element import ResultDefault
 
-    if len(step) != len(anchor_step) or not anchor.leaves:
+    if len(step) != len(anchor_step) or not anchor.leaves or not _same_sources(anchor_cfg):
         return None
     mine, theirs = _parse(step), _parse(anchor_step)
     swaps = []
