@@ -249,3 +249,31 @@ def test_a_worker_that_dies_loses_no_other_job(tmp_path):
     assert "worker process running this job died" in (tmp_path / "seed=2" / "failed.txt").read_text()
     for i in (0, 1, 3, 4, 5):  # run again at most twice after a crash took its batch's answers
         assert 1 <= len((tmp_path / f"seed={i}" / "ran.txt").read_text()) <= 3
+
+
+def test_workers_that_do_not_fork_derive_what_the_check_registered(multirun, monkeypatch):
+    """A Dask worker gets the check's families with the launch (Spec.families) and derives the
+    siblings itself: Hydra composes only their anchor there."""
+    import pickle
+
+    m = multirun(["controller=paper", "disturbance=none,step", "seed=0,1", "hydra.mode=MULTIRUN"])
+    hydra_lines = tuple(OmegaConf.to_container(m.config.hydra.overrides.hydra))
+    parse = Parsed()
+    steps = list(dict.fromkeys(hydra_lines + tuple(o.input_line for o in parse(job) if is_config_step(o, m.spec.groups))
+                               for job in m.jobs()))
+    compose.compose_step.cache_clear()
+    compose.compose_steps(steps)
+    spec = batching.make_spec(HydraContext(config_loader=m.loader, callbacks=None), wmr_cli._job, m.config,
+                              forked=False)
+    assert spec.families[0] == {steps[1]: steps[0]}
+    sent = pickle.loads(pickle.dumps(spec.families))  # what the worker receives
+    compose.compose_step.cache_clear()  # the worker: nothing composed, nothing registered
+    calls = []
+    hydra_compose = compose.compose_config
+    monkeypatch.setattr(compose, "compose_config", lambda o, **k: calls.append(tuple(o)) or hydra_compose(o, **k))
+    batching.WORKER.token = None
+    batching.WORKER.enter(type(spec)(**{**spec.__dict__, "families": sent}))
+    got = compose.compose_step(steps[1])
+    assert calls == [steps[0]]  # the anchor by Hydra; the sibling derived from it
+    assert OmegaConf.to_yaml(got) == OmegaConf.to_yaml(hydra_compose(list(steps[1]), return_hydra_config=True))
+    compose.compose_step.cache_clear()

@@ -59,6 +59,7 @@ class Spec:
     why_not_fast: str = ""          # why no job may take the plain path ("" = they may)
     own_conf: bool = False          # the app composes from wmr_exp's conf/ as compose_step does
     state: Any = None               # Hydra's singletons, for workers that did not fork from here
+    families: Any = None            # compose.families(): what workers that did not fork derive
     token: str = field(default_factory=lambda: uuid.uuid4().hex)
 
     @property
@@ -96,9 +97,12 @@ def make_spec(hydra_context, task_function, config: DictConfig, forked: bool) ->
     loader = hydra_context.config_loader
     own = (config.hydra.job.config_name == "config"
            and [(e.provider, e.path) for e in loader.get_search_path().get_path()] == config_search_path())
+    from wmr_exp.experiment.compose import families
+
     return Spec(master=config, hydra_context=hydra_context, task_function=task_function,
                 groups=all_groups(loader), why_not_fast=why, own_conf=own,
-                state=None if forked else Singleton.get_state())
+                state=None if forked else Singleton.get_state(),
+                families=None if forked or not own else families())
 
 
 # --------------------------------------------------------------------------- one combination
@@ -286,6 +290,10 @@ class _Worker:
 
         if spec.state is not None:
             Singleton.set_state(spec.state)
+        if spec.families is not None:
+            from wmr_exp.experiment.compose import adopt_families
+
+            adopt_families(spec.families)
         self.token, self.parse, self.bases = spec.token, Parsed(OverridesParser.create()), OrderedDict()
 
     def base(self, spec: Spec, step: Tuple[str, ...], size: int = 8):

@@ -363,6 +363,25 @@ def compose_steps(steps) -> None:
             pass
 
 
+def families() -> tuple[dict, dict]:
+    """What :func:`compose_steps` registered, as plain data for a process that did not fork
+    from this one (a Dask worker): ({sibling: anchor}, {anchor: its derive.Anchor})."""
+    collect_steps()
+    return dict(_DERIVED), {a: an for a, an in _ANCHORS.items() if an is not None}
+
+
+def adopt_families(fams: tuple[dict, dict]) -> None:
+    """Register another process's :func:`families` here: its siblings are derived from their
+    anchors, each anchor composed by Hydra where it is first needed."""
+    derived, anchors = fams
+    for step, anchor in derived.items():
+        if step not in _STEPS:
+            _DERIVED.setdefault(step, anchor)
+    for anchor, analysis in anchors.items():
+        if _ANCHORS.get(anchor) is None:
+            _ANCHORS[anchor] = analysis
+
+
 @contextlib.contextmanager
 def steps_ahead(override_lists, parse=None):
     """For the block: the combinations of group choices of ``override_lists`` composed ahead by
