@@ -261,6 +261,33 @@ def test_progress_lines_when_not_a_terminal(small_sweep, tmp_path):
     assert sorted(ln.split("] ")[2].split(":")[0] for ln in lines) == sorted(metrics_files(tmp_path))
 
 
+def test_log_gets_the_summary_line_with_eta_every_summary_every_seconds(tmp_path):
+    now, out = [0.0], io.StringIO()  # not a terminal: a log (Slurm, nohup, CI)
+    p = Progress(tmp_path, total=8, name="log", stream=out, interval=100, clock=lambda: now[0],
+                 summary_every=10.0).start()
+    summaries = lambda: [ln for ln in out.getvalue().splitlines() if ln.startswith("[log] ") and "ETA" in ln]
+    for i in range(3):  # a run every 3 s: a summary once 10 s have passed since the last one
+        now[0] += 3.0
+        record(tmp_path, f"r{i}", "ok" if i else "failed", 3.0, False)
+        p.poll()
+    assert summaries() == []  # 9 s: none yet
+    now[0] += 3.0
+    record(tmp_path, "r3", "ok", 3.0, False)
+    p.poll()
+    # 12 s, 4 of 8 done; the rate from the first run (at 3 s): 3 runs in 9 s, 4 left -> 12 s
+    assert summaries() == ["[log] 4/8 done, 1 failed, 0 diverged, 0 reused | elapsed 0:00:12, ETA 0:00:12"]
+    now[0] += 20.0
+    p.poll()  # nothing finished: no line
+    assert len(summaries()) == 1
+    per_run = [ln for ln in out.getvalue().splitlines() if ln.startswith("[log] [")]
+    assert [ln.split("] [")[1].split("]")[0] for ln in per_run] == [f"{i}/8" for i in range(1, 5)]
+    now[0] += 10.0
+    record(tmp_path, "r4", "diverged", 3.0, False)
+    p.poll()  # 42 s: 4 runs in 39 s since the first, 3 left -> 29.25 s
+    assert summaries()[-1] == "[log] 5/8 done, 1 failed, 1 diverged, 0 reused | elapsed 0:00:42, ETA 0:00:29"
+    p.stop()
+
+
 def test_live_progress_line_on_a_terminal(tmp_path):
     class Tty(io.StringIO):
         def isatty(self):

@@ -2,9 +2,10 @@
 
 Each finished job appends one line to the sweep journal (:mod:`.journal`); the launching
 process tails it in a thread and prints a live line on a terminal, or one line per run
-otherwise. The ETA is the runs left over the rate at which runs finish here, measured from
-the first finished run on (so start-up, compiling and reused runs do not inflate it), for
-any number of workers and any batching. The journal
+otherwise, with the live line itself (done, failed, elapsed, ETA) every ``summary_every``
+seconds in which runs finished, for logs (Slurm, nohup, CI). The ETA is the runs left over the
+rate at which runs finish here, measured from the first finished run on (so start-up, compiling
+and reused runs do not inflate it), for any number of workers and any batching. The journal
 is shared by every command running the sweep (two identical sweeps into one folder): a
 command counts only the lines written after it started by its own jobs (``by``: the
 launching process, which jobs know from ``$WMR_EXP_LAUNCHER_PID``), and each run once.
@@ -40,19 +41,21 @@ class Progress:
     """Tails the journal and prints done/total, failed, elapsed and ETA."""
 
     def __init__(self, sweep_dir: Path, total: int, name: str, stream=None, interval: float = 0.5,
-                 clock=time.monotonic):
+                 clock=time.monotonic, summary_every: float = 10.0):
         self.sweep_dir = Path(sweep_dir)
         self._tail = journal.Tail(self.sweep_dir)
         self.total, self.name = total, name
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty()
         self.interval = interval
+        self.summary_every = summary_every
         self.counts = dict.fromkeys(STATUSES, 0)
         self.reused = 0
         self.unrecorded = 0
         self.done = 0
         self.clock = clock
         self._t0 = clock()
+        self._summary = (self._t0, 0)  # (time, done) of the last summary line written to a log
         self._first = None  # (time, fresh runs done) at the first fresh run
         self._seen: set[str] = set()
         self._me = str(os.getpid())
@@ -63,6 +66,7 @@ class Progress:
         journal.journal_dir(self.sweep_dir).mkdir(parents=True, exist_ok=True)
         self._tail = journal.Tail(self.sweep_dir, from_now=True)  # this multirun's lines only
         self._t0 = self.clock()
+        self._summary = (self._t0, 0)
         self._thread.start()
         return self
 
@@ -118,6 +122,9 @@ class Progress:
             self._first = (self.clock(), self.done - self.reused)  # the rate is measured from here
         if self.live:
             self.stream.write("\r\033[K" + self.line())
+        elif self.done > self._summary[1] and self.clock() - self._summary[0] >= self.summary_every:
+            self.stream.write(self.line() + "\n")
+            self._summary = (self.clock(), self.done)
         self.stream.flush()
 
     def _loop(self) -> None:
