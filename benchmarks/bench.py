@@ -169,21 +169,36 @@ def run_section() -> None:
 SIM_OVERRIDES = ["controller=paper", "disturbance=random"]  # a 20 s run
 
 
-def sim_time() -> tuple[float, float]:
-    """Best-of simulate() (reference, kernel, metrics) and write_run() for a 20 s run."""
-    from wmr_exp.core.simulate import simulate
-    from wmr_exp.experiment.config import validate
-    from wmr_exp.experiment.compose import compose_plain
-    from wmr_exp.experiment.runner import write_run
+class SimTimer:
+    """Best-of simulate() (reference, kernel, metrics) and write_run() for a 20 s run, in this
+    process. ``sample()`` measures again and keeps the best; the per-run section samples before
+    every sweep, so the simulation's best-of and the sweeps' best-of come from the same minutes
+    (this VM's speed drifts by up to ~1.7x from one minute to the next)."""
 
-    cfg = compose_plain([*SIM_OVERRIDES, "seed=1"])
-    run_cfg, traj = validate(cfg)
-    holder = {}
-    t_sim = best_of(lambda: holder.setdefault("sim", simulate(run_cfg, traj)), 7)
-    c_sim = best_of_cpu(lambda: simulate(run_cfg, traj), 7)
-    with tempfile.TemporaryDirectory(prefix="wmr-bench-w-") as d:
-        t_write = best_of(lambda: write_run(Path(d) / "run", cfg, run_cfg, holder["sim"], SIM_OVERRIDES, 0.0), 7)
-    return t_sim, t_write, c_sim
+    def __init__(self):
+        from wmr_exp.core.simulate import simulate
+        from wmr_exp.experiment.compose import compose_plain
+        from wmr_exp.experiment.config import validate
+
+        self._cfg = compose_plain([*SIM_OVERRIDES, "seed=1"])
+        self._run_cfg, self._traj = validate(self._cfg)
+        self._simulate = lambda: simulate(self._run_cfg, self._traj)
+        self._sim = self._simulate()
+        self.reset()
+
+    def reset(self) -> None:
+        self.t_sim = self.c_sim = self.t_write = float("inf")
+        self.samples = 0
+
+    def sample(self, repeat: int = 3) -> None:
+        from wmr_exp.experiment.runner import write_run
+
+        self.t_sim = min(self.t_sim, best_of(self._simulate, repeat))
+        self.c_sim = min(self.c_sim, best_of_cpu(self._simulate, repeat))
+        with tempfile.TemporaryDirectory(prefix="wmr-bench-w-") as d:
+            self.t_write = min(self.t_write, best_of(
+                lambda: write_run(Path(d) / "run", self._cfg, self._run_cfg, self._sim, SIM_OVERRIDES, 0.0), repeat))
+        self.samples += repeat
 
 
 def best_of_cpu(fn, repeat: int) -> float:
@@ -219,7 +234,7 @@ def sweep(args: list[str], sweep_dir: Path, rss: bool = False) -> float | tuple[
     return wall, kb / 1024
 
 
-def per_run_section(tmp: Path, t_sim: float, t_write: float, c_sim: float) -> None:
+def per_run_section(tmp: Path, timer: SimTimer) -> None:
     """Per-run cost inside a multirun: the marginal wall time of one more job on one worker
     (N vs 1 jobs of a 20 s run), against the simulation alone; the same in CPU time (which
     other load on the machine disturbs less). N is larger for Dask, whose cluster start-up
@@ -231,17 +246,22 @@ def per_run_section(tmp: Path, t_sim: float, t_write: float, c_sim: float) -> No
                           "Dask launcher, a LocalCluster of 1 worker process", 129))
     for name, extra, label, big in launchers:
         walls, cpus = {}, {}
+        timer.reset()
         for n in (1, big):
             runs = []
-            for k in range(2):
+            for k in range(3):  # best of 3: this VM's load moves single sweeps by 10-30 %
+                timer.sample()
                 runs.append((sweep(["-m", *SIM_OVERRIDES, f"seed=range({n})", *extra], tmp / f"per-{name}-{n}-{k}"),
                              LAST_CPU["sweep"]))
             walls[n], cpus[n] = min(r[0] for r in runs), min(r[1] for r in runs)
+        timer.sample()
         t_job = (walls[big] - walls[1]) / (big - 1)
         c_job = (cpus[big] - cpus[1]) / (big - 1)
+        t_sim, c_sim, t_write = timer.t_sim, timer.c_sim, timer.t_write
         target = " (target <= 2)" if name == "wmr_exp" else ""
         print(f"per run  {label} ({big} vs 1 jobs): {t_job * 1e3:.1f} ms a job = simulation {t_sim * 1e3:.1f} ms + "
-              f"{(t_job - t_sim) * 1e3:.1f} ms outside it (of which writing the run folder {t_write * 1e3:.1f} ms)")
+              f"{(t_job - t_sim) * 1e3:.1f} ms outside it (of which writing the run folder {t_write * 1e3:.1f} ms; "
+              f"simulation and writing best of {timer.samples}, measured between these sweeps)")
         print(f"         overhead / simulation = {(t_job - t_sim) / t_sim:.2f}{target}; in CPU time "
               f"{c_job * 1e3:.1f} ms a job, simulation {c_sim * 1e3:.1f} ms: {(c_job - c_sim) / c_sim:.2f}")
 
@@ -356,9 +376,8 @@ def main() -> None:
     us = engine_section()
     baseline_section(us)
     run_section()
-    t_sim, t_write, c_sim = sim_time()
     with tempfile.TemporaryDirectory(prefix="wmr-bench-") as tmp:
-        per_run_section(Path(tmp), t_sim, t_write, c_sim)
+        per_run_section(Path(tmp), SimTimer())
         if not args.quick:
             d = sweep_section(Path(tmp))
             report_section(d)
