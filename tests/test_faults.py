@@ -212,6 +212,60 @@ def test_killed_launcher_takes_its_workers_with_it(tmp_path, launcher):
     assert _alive(proc.pid) == []
 
 
+# A "worker" W whose "launcher" L is given by pid; W waits until it is orphaned (L ended), or
+# runs at once, then asks die_with_parent as a joblib worker's first job does, then says it lives.
+_WORKER = textwrap.dedent("""
+    import os, sys, time
+    from wmr_exp.experiment.lifecycle import die_with_parent
+    launcher, marker, here, wait = int(sys.argv[1]), sys.argv[2], sys.argv[3] == "here", sys.argv[4] == "wait"
+    while wait and os.getppid() == launcher:
+        time.sleep(0.01)
+    die_with_parent(launcher, here=here)
+    open(marker, "w").write("alive")
+""")
+
+
+def _state(pid: int) -> str:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_bytes()
+    except OSError:
+        return "gone"
+    return stat[stat.rindex(b")") + 2:][:1].decode()
+
+
+@pytest.mark.parametrize("here", [True, False])
+def test_a_worker_orphaned_before_its_first_job_ends_there(tmp_path, here):
+    """The launcher L starts W and is SIGKILLed before W asks (L is a zombie while W looks: it
+    counts as ended). W ends at once where L ran on this machine, and lives where it did not
+    (another host's pid says nothing)."""
+    marker = tmp_path / "alive"
+    spawn = (f"import subprocess, sys, os; w = subprocess.Popen([sys.executable, '-c', {_WORKER!r}, str(os.getpid()), "
+             f"{str(marker)!r}, {'here' if here else 'elsewhere'!r}, 'wait']); print(w.pid, flush=True); "
+             "os.kill(os.getpid(), 9)")
+    launcher = subprocess.Popen([PY, "-c", spawn], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    worker = int(launcher.stdout.readline())
+    deadline = time.time() + 60
+    while time.time() < deadline and _state(worker) not in ("gone", "Z") and not marker.exists():
+        time.sleep(0.05)
+    assert _state(launcher.pid) == "Z"  # not reaped yet: W saw a zombie
+    launcher.wait()
+    if here:
+        time.sleep(0.5)
+        assert not marker.exists() and _state(worker) in ("gone", "Z")
+    else:
+        assert marker.read_text() == "alive"
+
+
+def test_a_worker_whose_launcher_runs_but_is_not_its_parent_lives(tmp_path):
+    """A job in a process the launcher did not start itself (a Dask or submitit worker): this
+    test's process plays the launcher, alive, and W's parent is another process."""
+    marker = tmp_path / "alive"
+    spawn = (f"import subprocess, sys; subprocess.run([sys.executable, '-c', {_WORKER!r}, '{os.getpid()}', "
+             f"{str(marker)!r}, 'here', 'now'], check=True)")
+    subprocess.run([PY, "-c", spawn], cwd=ROOT, check=True, timeout=120)
+    assert marker.read_text() == "alive"
+
+
 # ---------------------------------------------------------------- 9. bounded runs, single runs
 
 @pytest.mark.parametrize("override, shown", [

@@ -14,6 +14,7 @@ import contextlib
 import logging
 import os
 import signal
+import socket
 import sys
 import time
 from pathlib import Path
@@ -38,7 +39,7 @@ from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_j
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
-LAUNCHER_PID = journal.LAUNCHER_PID  # set by main(): workers it starts end with it (see _die_with_launcher)
+LAUNCHER_PID, LAUNCHER_HOST = journal.LAUNCHER_PID, journal.LAUNCHER_HOST  # set by main(): see _die_with_launcher
 
 
 
@@ -134,7 +135,7 @@ def _die_with_launcher() -> None:
     """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
     launcher = os.environ.get(LAUNCHER_PID, "")
     if launcher.isdigit():
-        die_with_parent(int(launcher))
+        die_with_parent(int(launcher), here=os.environ.get(LAUNCHER_HOST) == socket.gethostname())
 
 
 def _job(cfg: DictConfig) -> dict:
@@ -275,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
                     if code is not None:
                         return code
             sys.argv = [sys.argv[0], *argv]
-            os.environ[LAUNCHER_PID] = str(os.getpid())
+            os.environ[LAUNCHER_PID], os.environ[LAUNCHER_HOST] = str(os.getpid()), socket.gethostname()
             try:
                 task()
             except ValueError as exc:

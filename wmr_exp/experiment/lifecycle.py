@@ -65,14 +65,29 @@ def signals_ignored():
             signal.signal(s, handler)
 
 
-def die_with_parent(parent: int | None = None) -> None:
+def running(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine and has not ended (a zombie has)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except OSError:
+        return False
+    return stat[stat.rindex(b")") + 2:][:1] not in (b"Z", b"X")
+
+
+def die_with_parent(parent: int | None = None, here: bool = False) -> None:
     """Have this process killed (SIGKILL) when its parent dies (Linux; elsewhere a no-op).
 
     With ``parent`` given, only when that process is this one's parent (a worker of the
-    launching command, not the command itself). Usable as a process pool's ``initializer``."""
+    launching command, not the command itself). Usable as a process pool's ``initializer``.
+    With ``here`` too (``parent`` runs on this machine), a process whose ``parent`` has already
+    ended is killed now: a worker orphaned before it could ask (joblib's workers ask at their
+    first job, which can come after the launching command was killed)."""
     if not sys.platform.startswith("linux"):
         return
     if parent is not None and (os.getppid() != parent or os.getpid() == parent):
+        if here and os.getpid() != parent and not running(parent):
+            os.kill(os.getpid(), signal.SIGKILL)
         return
     expected = os.getppid()
     try:
