@@ -266,6 +266,43 @@ def test_a_worker_whose_launcher_runs_but_is_not_its_parent_lives(tmp_path):
     assert marker.read_text() == "alive"
 
 
+_GUARDED = textwrap.dedent("""
+    import os, subprocess, sys, time
+    from wmr_exp.experiment.lifecycle import workers_end_with_me
+    os.environ["WMR_EXP_TEST_LAUNCHER"] = str(os.getpid())
+    # a worker blocked for ever before it could ask for anything: it reads a pipe it also writes
+    stuck = "import os; r, w = os.pipe(); print(os.getpid(), flush=True); os.read(r, 1)"
+    with workers_end_with_me("WMR_EXP_TEST_LAUNCHER"):
+        worker = subprocess.Popen([sys.executable, "-c", stuck], stdout=subprocess.PIPE, text=True)
+        print(worker.stdout.readline().strip(), flush=True)
+        if sys.argv[1] == "killed":
+            time.sleep(600)
+    print("left", flush=True)
+""")
+
+
+@pytest.mark.parametrize("how", ["killed", "left"])
+def test_workers_that_cannot_ask_end_with_a_killed_launcher(tmp_path, how):
+    """A SIGKILLed launcher's workers that never asked for the parent-death signal are ended by
+    its watchdog; a launcher that leaves the block normally leaves them alone."""
+    launcher = subprocess.Popen([PY, "-c", _GUARDED, how], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    worker = int(launcher.stdout.readline())
+    try:
+        if how == "killed":
+            os.kill(launcher.pid, signal.SIGKILL)
+        launcher.wait(timeout=60)
+        deadline = time.time() + (20 if how == "killed" else 2)  # "left": time to do wrong
+        while time.time() < deadline and _state(worker) not in ("gone", "Z"):
+            time.sleep(0.05)
+        if how == "killed":
+            assert _state(worker) in ("gone", "Z")
+        else:
+            assert launcher.stdout.read().strip() == "left" and _state(worker) not in ("gone", "Z")
+    finally:
+        if _state(worker) not in ("gone", "Z"):
+            os.kill(worker, signal.SIGKILL)
+
+
 # ---------------------------------------------------------------- 9. bounded runs, single runs
 
 @pytest.mark.parametrize("override, shown", [

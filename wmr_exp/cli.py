@@ -28,7 +28,7 @@ from .experiment.compose import CONF_DIR, compose_plain, steps_ahead
 from .experiment.config import ConfigError, excerpt
 from .experiment.identity import run_id
 from .experiment.job import hydra_files, one_line, outcome_line, plain_config, record_outcome, run_job, sweep_job
-from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number
+from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number, workers_end_with_me
 from .experiment.io.run_files import finished_record, temp_path
 from .core.status import FAILED
 from .names import METRICS, SUMMARY
@@ -278,7 +278,8 @@ def main(argv: list[str] | None = None) -> int:
             sys.argv = [sys.argv[0], *argv]
             os.environ[LAUNCHER_PID], os.environ[LAUNCHER_HOST] = str(os.getpid()), socket.gethostname()
             try:
-                task()
+                with workers_end_with_me(LAUNCHER_PID) if multirun else contextlib.nullcontext():
+                    task()
             except ValueError as exc:
                 if not str(exc).startswith("Only one of"):  # Hydra's check of its command-line flags
                     raise

@@ -5,6 +5,8 @@ A long command (a sweep, ``--verify``) turns SIGTERM into :class:`Interrupted`, 
 locks are released), launchers such as joblib stop their workers, and the command prints
 what finished instead of a traceback. A worker asks Linux to kill it when its parent dies,
 even by SIGKILL (``prctl(PR_SET_PDEATHSIG)``), so that no worker is left computing for nobody.
+A worker that cannot ask in time (joblib's, which is loky's code until its first job) is ended
+by :func:`workers_end_with_me`'s watchdog.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import ctypes
 import ctypes.util
 import os
 import signal
+import subprocess
 import sys
 import threading
 
@@ -97,3 +100,57 @@ def die_with_parent(parent: int | None = None, here: bool = False) -> None:
         return
     if os.getppid() != expected:  # the parent died before the request took effect
         os.kill(os.getpid(), signal.SIGKILL)
+
+
+# The watchdog: reads its stdin until EOF; "done" before it means this process ended as it
+# should. Without it, every process started with KEY=VALUE in its environment is SIGKILLed,
+# twice 0.5 s apart (a worker being spawned shows its environment once it has exec'd).
+_WATCHDOG = """
+import os, signal, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+key, data = sys.argv[1].encode(), b""
+while True:
+    chunk = os.read(0, 64)
+    if not chunk:
+        break
+    data += chunk
+if data.endswith(b"done"):
+    sys.exit(0)
+for _ in range(2):
+    for pid in (int(p) for p in os.listdir("/proc") if p.isdigit() and int(p) != os.getpid()):
+        try:
+            with open(f"/proc/{pid}/environ", "rb") as fh:
+                mine = key in fh.read().split(b"\\0")
+            if mine:
+                os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    time.sleep(0.5)
+"""
+
+
+@contextlib.contextmanager
+def workers_end_with_me(key: str):
+    """While the block runs, a watchdog process ends (SIGKILL) every process started with
+    ``key``'s value of this process's environment (``NAME``: ``NAME=value``) if this process
+    dies without leaving the block, even by SIGKILL (Linux; elsewhere a no-op). For workers that
+    cannot ask for the parent-death signal before they could block for ever: a joblib worker
+    still being spawned when its launcher is killed waits on a half-sent message of a queue whose
+    both ends it holds."""
+    if not sys.platform.startswith("linux") or not os.path.isdir("/proc") or key not in os.environ:
+        yield
+        return
+    try:
+        dog = subprocess.Popen([sys.executable, "-I", "-c", _WATCHDOG, f"{key}={os.environ[key]}"],
+                               stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        yield
+        return
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            dog.stdin.write(b"done")
+            dog.stdin.close()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            dog.wait(timeout=5)
