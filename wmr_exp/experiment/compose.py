@@ -433,28 +433,29 @@ def _helper():
     return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
 
 
-def _compose_all(steps: list) -> list:
-    """(step, composition, None) of ``steps`` (in the helper process)."""
+def _each(steps: list, what) -> list:
+    """(step, *what(step)) of each of ``steps`` that does not raise (in the helper process; the
+    launching process does again what failed here, and reports it)."""
     out = []
     for step in steps:
         try:
-            out.append((step, compose_config(list(step), return_hydra_config=True), None))
-        except Exception:  # noqa: BLE001 - the launching process composes it again and reports it
+            out.append((step, *what(step)))
+        except Exception:  # noqa: BLE001
             continue
     return out
+
+
+def _compose_all(steps: list) -> list:
+    """(step, composition, None) of ``steps``."""
+    return _each(steps, lambda step: (compose_config(list(step), return_hydra_config=True), None))
 
 
 def _analyse_all(steps: list) -> list:
-    """(step, None, derive.Anchor) of the anchors ``steps`` (in the helper process)."""
+    """(step, None, derive.Anchor) of the anchors ``steps``."""
     from .derive import analyse
 
-    out = []
-    for step in steps:
-        try:
-            out.append((step, None, analyse(step, group_names())))
-        except Exception:  # noqa: BLE001 - analysed again where it is needed
-            continue
-    return out
+    groups = group_names()
+    return _each(steps, lambda step: (None, analyse(step, groups)))
 
 
 def config_search_path() -> list[tuple]:

@@ -135,8 +135,8 @@ def workers_end_with_me(key: str):
     ``key``'s value of this process's environment (``NAME``: ``NAME=value``) if this process
     dies without leaving the block, even by SIGKILL (Linux; elsewhere a no-op). For workers that
     cannot ask for the parent-death signal before they could block for ever: a joblib worker
-    still being spawned when its launcher is killed waits on a half-sent message of a queue whose
-    both ends it holds."""
+    still being spawned when its launcher is killed was seen blocked for good reading a queue
+    whose two ends it holds."""
     if not sys.platform.startswith("linux") or not os.path.isdir("/proc") or key not in os.environ:
         yield
         return
