@@ -26,7 +26,7 @@ from wmr_exp.cli import prevalidate
 from wmr_exp.experiment.compose import compose_plain
 from wmr_exp.experiment.config import validate
 from wmr_exp.experiment.sweep.collect import collect
-from wmr_exp.experiment.sweep.plan import adhoc_sweep_name
+from wmr_exp.experiment.resolvers import adhoc_sweep_name
 
 BASIC = ["hydra/launcher=basic", "sweep.report=false", "output.mcap=false"]
 PY = sys.executable

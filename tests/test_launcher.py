@@ -1,4 +1,4 @@
-"""The wmr_exp launcher's composition shortcut against Hydra's own composition.
+"""The wmr_exp launcher's way of running a job against Hydra's own.
 
 For every job of every shipped sweep file: the grid is the basic sweeper's, and the plain
 config, the run folder and the three ``.hydra`` files the launcher makes are exactly what
@@ -10,7 +10,7 @@ launcher.
 from __future__ import annotations
 
 import os
-from pathlib import Path
+import pickle
 
 import pandas as pd
 import pytest
@@ -23,13 +23,11 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import HydraContext, RunMode
 from omegaconf import OmegaConf, open_dict
 
-from hydra_plugins.wmr_exp_launcher import _batching as batching
 from sweep_util import cli, metrics_files
-from wmr_exp import cli as wmr_cli
-from wmr_exp.experiment import compose
-from wmr_exp.experiment.compose import CONF_DIR
-from wmr_exp.experiment.overrides import is_config_step
-from wmr_exp.experiment.sweep.plan import Parsed, expand, sweep_params
+from wmr_exp.experiment.compose import CONF_DIR, Parser
+from wmr_exp.experiment.job import Task
+from wmr_exp.experiment.launch import Launch, PlainJob
+from wmr_exp.experiment.sweep.plan import expand, sweep_params
 
 SWEEPS = sorted(p.stem for p in (CONF_DIR / "sweep").glob("*.yaml"))
 
@@ -38,7 +36,7 @@ class Multirun:
     """The master config and config loader of ``python -m wmr_exp ARGS``, made as Hydra's
     ``_run_hydra`` makes them (the mode, then the composition for a multirun)."""
 
-    def __init__(self, overrides: list[str]):
+    def __init__(self, overrides: list[str], task=None):
         GlobalHydra.instance().clear()
         self.hydra = Hydra.create_main_hydra2(task_name="wmr_exp",
                                               config_search_path=create_config_search_path(str(CONF_DIR)))
@@ -48,15 +46,17 @@ class Multirun:
         self.config = self.hydra.compose_config("config", overrides, run_mode=RunMode.MULTIRUN)
         str(self.config.hydra.sweep.dir)  # resolved (and cached) before any job, as Hydra's sweepers do
         self.loader = self.hydra.config_loader
-        self.spec = batching.make_spec(HydraContext(config_loader=self.loader, callbacks=None), wmr_cli._job,
-                                       self.config, forked=True)
+        self.launch = Launch(HydraContext(config_loader=self.loader, callbacks=None), task or Task(), self.config)
 
     def close(self):
         GlobalHydra.instance().clear()
 
     def jobs(self) -> list[list[str]]:
         args = list(self.config.hydra.overrides.task)
-        return expand(sweep_params(self.config), args, Parsed(OverridesParser.create(config_loader=self.loader)))
+        return expand(sweep_params(self.config), args, Parser(self.loader))
+
+    def prepared(self, idx: int, job: list[str]) -> PlainJob | None:
+        return self.launch.prepare(self.launch.base(self.launch.composer.choices(self.launch.parse(job))), idx, job)
 
     def hydra_job(self, idx: int, job: list[str]) -> dict:
         """What Hydra's launcher + run_job give for this job (joblib's job id)."""
@@ -90,48 +90,26 @@ def multirun():
 ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
 
 
-@pytest.mark.parametrize("name, own_conf", [*((n, True) for n in SWEEPS), ("uncertainty", False), ("paper", False),
-                                            ("ad hoc", True), ("ad hoc", False)])
-def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, own_conf, multirun):
+@pytest.mark.parametrize("name", [*SWEEPS, "ad hoc"])
+def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, multirun):
     m = multirun(ADHOC if name == "ad hoc" else [f"+sweep={name}"])
-    # own_conf: through wmr_exp's cached compose_step (the app composes from conf/); else
-    # through the app's config loader (load_sweep_config), as for any other Hydra app
-    assert m.spec.own_conf
-    m.spec.own_conf = own_conf
     jobs = m.jobs()
     # the grid is Hydra's basic sweeper's, job for job and in order
     params = [f"{k}={v}" for k, v in sweep_params(m.config).items()] + list(m.config.hydra.overrides.task)
     hydra_grid = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(params), None)[0]
     assert jobs == hydra_grid and len(jobs) > 1
-    parse = Parsed()
-    bases = {}
-    if own_conf:  # as after the up-front check: siblings of a combination are derived from it
-        hydra_lines = tuple(OmegaConf.to_container(m.config.hydra.overrides.hydra))
-        keys = [hydra_lines + tuple(o.input_line for o in parse(job) if is_config_step(o, m.spec.groups))
-                for job in jobs]
-        compose.compose_step.cache_clear()
-        compose.compose_steps(keys)
-        compose.collect_steps()
-        assert any(k in compose._DERIVED for k in keys) == (name not in ("ablation", "timestep", "uncertainty")), name
     for idx, job in enumerate(jobs):
-        parsed = parse(job)
-        step = tuple(o.input_line for o in parsed if is_config_step(o, m.spec.groups))
-        base = bases.setdefault(step, batching.compose_base(m.spec, step))
-        mine = batching.prepare(m.spec, base, idx, parsed)
-        assert mine is not None and not mine.error, job  # the shortcut applies to every shipped job
+        mine = m.prepared(idx, job)
+        assert mine is not None and not mine.error, job  # the plain way applies to every shipped job
         want = m.hydra_job(idx, job)
         assert mine.cfg == want["cfg"], job
-        assert mine.out_dir == want["out_dir"], job
-        assert mine.files == want["files"], job
+        assert str(mine.out_dir) == want["out_dir"], job
+        assert mine.hydra_files == want["files"], job
 
 
-def test_the_config_groups_are_what_hydras_list_groups_gives(multirun):
-    """all_groups asks the loader's repository directly; the same groups as Hydra's own
-    list_groups, recursively (conf/'s, Hydra's and the plugins')."""
-    from wmr_exp.experiment.compose import all_groups
-
+def test_group_choices_are_the_overrides_hydra_composes_with(multirun):
     m = multirun(["controller=paper"])
-    found, todo = set(), [""]
+    found, todo = set(), [""]  # every config group, as Hydra's list_groups gives them
     while todo:
         parent = todo.pop()
         for name in m.loader.list_groups(parent):
@@ -139,17 +117,15 @@ def test_the_config_groups_are_what_hydras_list_groups_gives(multirun):
             if path not in found:
                 found.add(path)
                 todo.append(path)
-    assert all_groups(m.loader) == frozenset(found) == m.spec.groups
     assert {"controller/inner", "controller/outer", "sweep", "hydra/launcher", "hydra/sweeper"} <= found
-
-
-def test_config_steps_are_the_overrides_hydra_composes_with(multirun):
-    m = multirun(["controller=paper"])
-    parsed = OverridesParser.create().parse_overrides(
-        ["controller=paper", "controller/inner=ideal", "+sweep=paper", "hydra.sweep.dir=x", "seed=1",
-         "controller.inner.beta1=2", "controller.outer={k1: 2}", "disturbance=[step,random]", "~cache"])
-    assert [o.input_line for o in parsed if is_config_step(o, m.spec.groups)] == [
-        "controller=paper", "controller/inner=ideal", "+sweep=paper", "hydra.sweep.dir=x", "disturbance=[step,random]"]
+    lines = ["controller=paper", "controller/inner=ideal", "+sweep=paper", "hydra.sweep.dir=x", "seed=1",
+             "controller.inner.beta1=2", "controller.outer={k1: 2}", "disturbance=[step,random]", "~cache"]
+    parsed = OverridesParser.create().parse_overrides(lines)
+    # Hydra's rule (defaults_list.Overrides): a group of the loader, a hydra.* line or a @package
+    hydra_rule = [o.input_line for o in parsed if o.is_hydra_override() or o.package is not None
+                  or (o.key_or_group in found and not isinstance(o.value(), dict))]
+    assert m.launch.composer.choices(parsed) == tuple(hydra_rule) == (
+        "controller=paper", "controller/inner=ideal", "+sweep=paper", "hydra.sweep.dir=x", "disturbance=[step,random]")
 
 
 @pytest.mark.parametrize("job, why", [
@@ -160,9 +136,7 @@ def test_config_steps_are_the_overrides_hydra_composes_with(multirun):
 ])
 def test_jobs_the_shortcut_cannot_copy_go_to_hydra(job, why, multirun, tmp_path):
     m = multirun(["controller=paper", f"hydra.sweep.dir={tmp_path}/${{sweep.name}}"])
-    parsed = OverridesParser.create().parse_overrides(job)
-    step = tuple(o.input_line for o in parsed if is_config_step(o, m.spec.groups))
-    assert batching.prepare(m.spec, batching.compose_base(m.spec, step), 0, parsed) is None, why
+    assert m.prepared(0, job) is None, why
 
 
 def test_a_mistake_in_one_job_is_a_failed_run_not_a_lost_sweep(tmp_path):
@@ -170,10 +144,10 @@ def test_a_mistake_in_one_job_is_a_failed_run_not_a_lost_sweep(tmp_path):
     # Hydra's side the way a job that slipped through meets it
     m = Multirun(["seed=0", f"hydra.sweep.dir={tmp_path}"])
     try:
-        out = batching.run_batch(m.spec, (), [(0, ["seed=0", "sim.nope=1"]), (1, ["seed=1", "sim.duration=0.2"])])
+        out = m.launch.run_batch((), [(0, ["seed=0", "sim.nope=1"]), (1, ["seed=1", "sim.duration=0.2"])])
     finally:
         m.close()
-    assert [o.completed for o in out] == [True, True]
+    assert [o.status.name for o in out] == ["COMPLETED", "COMPLETED"]
     bad = pd.read_json(tmp_path / "seed=0,sim.nope=1" / "metrics.json", typ="series")
     assert bad["status"] == "failed" and "sim.nope" in bad["error"] and "unknown key" in bad["error"]
     assert yaml.safe_load((tmp_path / "seed=1,sim.duration=0.2" / "metrics.json").read_text())["status"] == "ok"
@@ -207,43 +181,38 @@ def test_a_multirun_through_the_launcher_writes_what_hydras_basic_launcher_write
     pd.testing.assert_frame_equal(ma, mb)
 
 
-def _crashing_plain_job(cfg, out_dir, overrides, sweep_dir, hydra_record=None, error=""):
-    """A plain job that takes its worker process down for seed=2 (a segfault, the OOM killer)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if error:
-        (out_dir / "failed.txt").write_text(error)
-        return {"status": "failed"}
-    if "seed=2" in overrides:
-        os.kill(os.getpid(), 9)
-    with open(out_dir / "ran.txt", "a") as fh:
-        fh.write("x")
-    return {"status": "ok"}
+class CrashingTask:
+    """A plain task that takes its worker process down for seed=2 (a segfault, the OOM killer)."""
 
+    def __call__(self, cfg):
+        raise AssertionError("the launcher calls run_plain")
 
-def _crashing_task(cfg):
-    raise AssertionError("the launcher calls plain_job")
-
-
-_crashing_task.plain_job = _crashing_plain_job
+    def run_plain(self, job: PlainJob):
+        job.out_dir.mkdir(parents=True, exist_ok=True)
+        if job.error:
+            (job.out_dir / "failed.txt").write_text(job.error)
+            return {"status": "failed"}
+        if "seed=2" in job.overrides:
+            os.kill(os.getpid(), 9)
+        with open(job.out_dir / "ran.txt", "a") as fh:
+            fh.write("x")
+        return {"status": "ok"}
 
 
 def test_a_worker_that_dies_loses_no_other_job(tmp_path):
     import multiprocessing
 
-    from hydra_plugins.wmr_exp_launcher.launcher import WmrExpLauncher
+    from hydra_plugins.wmr_exp_launcher.launcher import WmrExpLauncher, _in_order
 
-    m = Multirun(["seed=0", f"hydra.sweep.dir={tmp_path}"])
+    m = Multirun(["seed=0", f"hydra.sweep.dir={tmp_path}"], task=CrashingTask())
     try:
-        spec = batching.make_spec(HydraContext(config_loader=m.loader, callbacks=None), _crashing_task, m.config,
-                                  forked=True)
         jobs = [[f"seed={i}"] for i in range(6)]
-        batches = batching.plan_batches(spec, jobs, 0, 3, 2)
+        batches = m.launch.batches(jobs, 0, 3, 2)
         assert [len(b) for _, b in batches] == [3, 3]
-        outcomes = WmrExpLauncher(n_jobs=2)._pool(spec, batches, 2, multiprocessing.get_context("fork"))
+        done = WmrExpLauncher(n_jobs=2).pool(m.launch, batches, 2, multiprocessing.get_context("fork"))
     finally:
         m.close()
-    rets = batching.job_returns(outcomes)
+    rets = _in_order(done, [(i, j) for i, j in enumerate(jobs)])
     assert [r.overrides for r in rets] == jobs  # one answer a job, in order
     assert [r.return_value["status"] for r in rets] == ["ok", "ok", "failed", "ok", "ok", "ok"]
     assert "worker process running this job died" in (tmp_path / "seed=2" / "failed.txt").read_text()
@@ -251,29 +220,13 @@ def test_a_worker_that_dies_loses_no_other_job(tmp_path):
         assert 1 <= len((tmp_path / f"seed={i}" / "ran.txt").read_text()) <= 3
 
 
-def test_workers_that_do_not_fork_derive_what_the_check_registered(multirun, monkeypatch):
-    """A Dask worker gets the check's families with the launch (Spec.families) and derives the
-    siblings itself: Hydra composes only their anchor there."""
-    import pickle
-
-    m = multirun(["controller=paper", "disturbance=none,step", "seed=0,1", "hydra.mode=MULTIRUN"])
-    hydra_lines = tuple(OmegaConf.to_container(m.config.hydra.overrides.hydra))
-    parse = Parsed()
-    steps = list(dict.fromkeys(hydra_lines + tuple(o.input_line for o in parse(job) if is_config_step(o, m.spec.groups))
-                               for job in m.jobs()))
-    compose.compose_step.cache_clear()
-    compose.compose_steps(steps)
-    spec = batching.make_spec(HydraContext(config_loader=m.loader, callbacks=None), wmr_cli._job, m.config,
-                              forked=False)
-    assert spec.families[0] == {steps[1]: steps[0]}
-    sent = pickle.loads(pickle.dumps(spec.families))  # what the worker receives
-    compose.compose_step.cache_clear()  # the worker: nothing composed, nothing registered
-    calls = []
-    hydra_compose = compose.compose_config
-    monkeypatch.setattr(compose, "compose_config", lambda o, **k: calls.append(tuple(o)) or hydra_compose(o, **k))
-    batching.WORKER.token = None
-    batching.WORKER.enter(type(spec)(**{**spec.__dict__, "families": sent}))
-    got = compose.compose_step(steps[1])
-    assert calls == [steps[0]]  # the anchor by Hydra; the sibling derived from it
-    assert OmegaConf.to_yaml(got) == OmegaConf.to_yaml(hydra_compose(list(steps[1]), return_hydra_config=True))
-    compose.compose_step.cache_clear()
+def test_a_launch_sent_to_a_worker_that_did_not_fork_runs_its_jobs_as_here(multirun, tmp_path):
+    """A Dask worker gets the launch pickled, Hydra's singletons (config store, ...) with it,
+    and composes its batches itself: the same config and files as in this process."""
+    cloudpickle = pytest.importorskip("cloudpickle", reason="Dask's serialiser: pip install 'wmr_exp[dask]'")
+    m = multirun(["controller=paper", "disturbance=none,step", "seed=0,1", f"hydra.sweep.dir={tmp_path}"])
+    sent = pickle.loads(cloudpickle.dumps(m.launch))  # as Dask sends it (OmegaConf's resolvers are closures)
+    for idx, job in enumerate(m.jobs()):
+        here = m.prepared(idx, job)
+        there = sent.prepare(sent.base(sent.composer.choices(sent.parse(job))), idx, job)
+        assert (there.cfg, there.out_dir, there.hydra_files) == (here.cfg, here.out_dir, here.hydra_files)

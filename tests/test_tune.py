@@ -15,7 +15,7 @@ import yaml
 
 from sweep_util import cli
 from wmr_exp.core.controllers.registry import all_loops
-from wmr_exp.experiment.compose import CONF_DIR, compose_plain
+from wmr_exp.experiment.compose import CONF_DIR, Parser, compose_plain
 from wmr_exp.experiment.config import ConfigError, validate
 from wmr_exp.experiment.sweep.plan import axes, plan_jobs
 from wmr_exp.experiment.tune.objective import run_objective, trial_summary
@@ -247,7 +247,7 @@ def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_f
     from wmr_exp.names import TUNED_DIR
 
     _, hcfg = plan_jobs(["+sweep=disturbance"])
-    main = set(axes({"disturbance": hcfg.hydra.sweeper.params.disturbance}, [])[0])
+    main = set(axes({"disturbance": hcfg.hydra.sweeper.params.disturbance}, [], Parser())[0])
     runs = tune_config(compose_plain(TUNE)).train_runs
     assert {o for _, ovs, _ in runs for o in ovs if o.startswith("disturbance=")} == main
     assert all("scenario=drawn" in ovs for _, ovs, _ in runs)

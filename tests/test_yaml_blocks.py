@@ -1,4 +1,5 @@
-"""The launcher's .hydra YAML made of cached blocks is byte for byte what OmegaConf writes."""
+"""The .hydra YAML made of cached blocks (wmr_exp.experiment.hydra_record) is byte for byte what
+OmegaConf writes, whatever changed between two jobs."""
 
 import copy
 import random
@@ -6,7 +7,7 @@ import random
 import pytest
 from omegaconf import OmegaConf
 
-from hydra_plugins.wmr_exp_launcher._yaml import Blocks, to_yaml
+from wmr_exp.experiment.hydra_record import YamlBlocks
 
 LEAVES = [0, 1, -3, 2.5, 1e-7, True, None, "", "plain", "two words", "a: colon", "${sim.dt}", "'quoted'",
           "line one\nline two", "ünïcødé", "x" * 150, "- dash", "null", "yes", "0755", [], {}, [1, "a", None],
@@ -44,28 +45,27 @@ def test_jobs_dumped_from_shared_blocks_are_what_omegaconf_writes(seed):
     rng = random.Random(seed)
     base = tree(rng)
     all_paths = list(paths(base))
-    blocks = Blocks()
+    blocks = YamlBlocks()
     for _ in range(6):  # the jobs of one batch: each changes a few paths of the same base
         where = rng.sample(all_paths, min(len(all_paths), rng.randint(0, 3)))
         job = change(rng, base, where)
-        mine = blocks.dump(job, where)
-        assert mine == to_yaml(job)
-        assert mine == OmegaConf.to_yaml(OmegaConf.create(job)).encode()
+        assert blocks.dump(job) == OmegaConf.to_yaml(OmegaConf.create(job))
+        assert blocks.dump({"hydra": job}) == OmegaConf.to_yaml(OmegaConf.create({"hydra": job}))
 
 
-def test_a_changed_path_not_declared_is_what_the_blocks_cache_would_hide():
-    # the contract: every changed path is declared; an undeclared change keeps the first job's lines
-    blocks = Blocks()
-    first, second = {"seed": 1, "sim": {"dt": 0.001}}, {"seed": 2, "sim": {"dt": 0.002}}
-    assert blocks.dump(first, [("seed",)]) == to_yaml(first)
-    assert blocks.dump(second, [("seed",)]) != to_yaml(second)
-    assert blocks.dump(second, [("seed",), ("sim", "dt")]) == to_yaml(second)
+def test_the_cache_is_used_and_sees_every_change():
+    blocks = YamlBlocks()
+    first, second = {"seed": 1, "sim": {"dt": 0.001, "n": [1, 2]}}, {"seed": 1, "sim": {"dt": 0.002, "n": [1, 2]}}
+    assert blocks.dump(first) == OmegaConf.to_yaml(first)
+    cached = len(blocks._blocks)
+    assert blocks.dump(first) == OmegaConf.to_yaml(first) and len(blocks._blocks) == cached  # all from the cache
+    assert blocks.dump(second) == OmegaConf.to_yaml(second)  # a changed leaf is emitted again
 
 
 def test_an_empty_tree_and_an_emptied_mapping():
-    blocks = Blocks()
-    assert blocks.dump({}, []) == to_yaml({}) == b"{}\n"
+    blocks = YamlBlocks()
+    assert blocks.dump({}) == OmegaConf.to_yaml({}) == "{}\n"
     base = {"hydra": {"job": {"id": "x_0", "num": 0}, "run": {"dir": "d"}}}
-    blocks.dump(base, [("hydra", "job", "id")])
+    assert blocks.dump(base) == OmegaConf.to_yaml(base)
     emptied = {"hydra": {"job": {}, "run": {"dir": "d"}}}
-    assert blocks.dump(emptied, [("hydra", "job", "id"), ("hydra", "job", "num")]) == to_yaml(emptied)
+    assert blocks.dump(emptied) == OmegaConf.to_yaml(emptied)

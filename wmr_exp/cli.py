@@ -11,36 +11,28 @@ SIGTERM and Ctrl-C stop the sweep and its workers and print the summary of what 
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
 import signal
 import socket
 import sys
-import time
 from pathlib import Path
 
 import hydra
-from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
 
-from .experiment.compose import CONF_DIR, compose_plain, steps_ahead
-from .experiment.config import ConfigError, excerpt
-from .experiment.identity import run_id
-from .experiment.job import hydra_files, one_line, outcome_line, plain_config, record_outcome, run_job, sweep_job
-from .experiment.lifecycle import die_with_parent, sigterm_raises, signal_number, workers_end_with_me
-from .experiment.io.run_files import finished_record, temp_path
-from .core.status import FAILED
-from .names import METRICS, SUMMARY
-from .experiment.sweep import journal
 from .callback import finish, sweep_settings
-from .experiment.sweep.plan import (Parsed, as_lines, check_job_folders, check_jobs, check_run_folder, hydra_overrides_of,
-                                    job_config_overrides, plan_jobs, validation_jobs)
+from .experiment.compose import CONF_DIR, conf_composer
+from .experiment.config import ConfigError
+from .experiment.identity import run_id
+from .experiment.io.run_files import finished_record, temp_path
+from .experiment.job import Task, one_line
+from .experiment.lifecycle import LAUNCHER_HOST, LAUNCHER_PID, sigterm_raises, signal_number, workers_end_with_me
+from .experiment.sweep.plan import (check_job_folders, check_jobs, check_run_folder, job_config_overrides, plan_jobs,
+                                    validation_jobs)
+from .names import METRICS, SUMMARY
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
-LAUNCHER_PID, LAUNCHER_HOST = journal.LAUNCHER_PID, journal.LAUNCHER_HOST  # set by main(): see _die_with_launcher
-
 
 
 def _overrides(argv: list[str]) -> list[str]:
@@ -59,15 +51,15 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     (it may resolve where the job runs; if not, that run is recorded as failed); a single run
     must resolve."""
     overrides = _overrides(argv)
+    composer = conf_composer()
     try:
-        all_jobs, hcfg = plan_jobs(overrides)
+        all_jobs, hcfg = plan_jobs(overrides, composer)
         multirun = _is_multirun(argv, hcfg)
         if multirun:
-            check_job_folders(all_jobs, hcfg)
+            check_job_folders(all_jobs, hcfg, composer.parse)
         else:
             _check_run_dir(hcfg)
-        check_jobs(validation_jobs(all_jobs), hydra_overrides_of(overrides, hcfg, "-m" in argv or "--multirun" in argv),
-                   tolerate_interpolation=multirun, compile_loops=True, ahead=all_jobs if multirun else ())
+        check_jobs(validation_jobs(all_jobs), composer, tolerate_interpolation=multirun, compile_loops=True)
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
         return 2, None
@@ -95,12 +87,10 @@ def reuse_finished_sweep(jobs: list[list[str]], hcfg) -> int | None:
     done = {rec.get("run_id") for rec in records if rec}
     if len(done) < len(jobs):
         return None
-    parse = Parsed()
-    configs = [job_config_overrides(job) for job in jobs]
+    composer = conf_composer()
     try:
-        with steps_ahead(configs, parse):  # two processes at once where they fork
-            if any(run_id(compose_plain(c, parse)) not in done for c in configs):
-                return None
+        if any(run_id(composer.plain(job_config_overrides(job))) not in done for job in jobs):
+            return None
     except ConfigError:  # e.g. an interpolation only a job resolves: let the jobs decide
         return None
     name, report = sweep_settings(hcfg, sweep_dir)
@@ -120,70 +110,6 @@ def cannot_write(folder: Path) -> str:
         return ""
     except OSError as exc:
         return f"{type(exc).__name__}: {one_line(exc, 160)}"
-
-
-def _log_to_file(line: str) -> None:
-    """Add ``line`` to the job's log file (Hydra's wmr_exp.log), not to the console again."""
-    record = logging.LogRecord(__name__, logging.INFO, __file__, 0, line, None, None)
-    for handler in logging.getLogger().handlers:
-        if isinstance(handler, logging.FileHandler):
-            with contextlib.suppress(Exception):
-                handler.handle(record)
-
-
-def _die_with_launcher() -> None:
-    """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
-    launcher = os.environ.get(LAUNCHER_PID, "")
-    if launcher.isdigit():
-        die_with_parent(int(launcher), here=os.environ.get(LAUNCHER_HOST) == socket.gethostname())
-
-
-def _job(cfg: DictConfig) -> dict:
-    """One Hydra job: simulate and write the run folder; never raise for a failed run.
-
-    In a multirun a finished run with the same identity (config and code hash) is reused
-    unless ``cache.force=true``. A single run prints one line (status, headline metrics, its
-    folder) and exits 1 when it failed.
-    """
-    _die_with_launcher()
-    hc = HydraConfig.get()
-    out_dir = Path(hc.runtime.output_dir)
-    overrides = as_lines(hc.overrides.task)
-    multirun = hc.mode == RunMode.MULTIRUN
-    t0 = time.perf_counter()
-    sweep_dir = Path(hc.sweep.dir).resolve() if multirun else None
-    if sweep_dir is not None and not out_dir.resolve().is_relative_to(sweep_dir):
-        print(f"wmr_exp: {excerpt(str(out_dir), 200)}: outside the sweep folder {sweep_dir}: not run",
-              file=sys.stderr, flush=True)
-        return {"status": FAILED, "reused": False}
-    data, error, trace = plain_config(cfg)
-    if multirun and not error and data.get("tune"):
-        return _trial(hc, out_dir, overrides, data, sweep_dir)
-    outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg), error=error, trace=trace)
-    if multirun:
-        record_outcome(sweep_dir, out_dir, outcome, overrides, time.perf_counter() - t0)
-    else:
-        line = outcome_line(outcome, out_dir, time.perf_counter() - t0)
-        print(line, file=sys.stderr if outcome.status == FAILED else sys.stdout, flush=True)
-        _log_to_file(line)
-        if outcome.status == FAILED:
-            raise SystemExit(1)
-    return {"status": outcome.status, "reused": outcome.reused}
-
-
-def _trial(hc, out_dir: Path, overrides: list[str], data: dict, sweep_dir: Path) -> float:
-    """One Optuna trial of a tuning study: its training runs, each its own run folder below
-    ``out_dir``; the return value (the objective) goes to Hydra's Optuna sweeper."""
-    from .experiment.tune.trial import run_trial
-
-    t0 = time.perf_counter()
-    value, rec = run_trial(out_dir, overrides, data, int(hc.job.num))
-    try:
-        journal.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
-                       time.perf_counter() - t0, rec["reused"] == rec["n_runs"])
-    except OSError:
-        pass
-    return value
 
 
 def tune_all(argv: list[str]) -> int:
@@ -213,10 +139,7 @@ def prevalidate_tune(argv: list[str]) -> int:
     return 0
 
 
-# the wmr_exp launchers (hydra_plugins/wmr_exp_launcher) call this with the plain config they
-# composed, instead of building a DictConfig and Hydra's job context for every run
-_job.plain_job = sweep_job
-task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)
+task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(Task())
 
 
 def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:

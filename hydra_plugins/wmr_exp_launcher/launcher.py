@@ -3,8 +3,8 @@
 ``hydra/launcher=wmr_exp`` (the sweep files' default) runs batches on a pool of local
 processes; ``hydra/launcher=dask`` on a ``distributed`` cluster (a local one, an existing
 scheduler, or Slurm/PBS/SGE through dask-jobqueue; ``pip install 'wmr_exp[dask]'``). Both run
-each batch with :func:`._batching.run_batch` (one composition by Hydra per combination of
-group choices, each job set up as Hydra would); see that module.
+each batch with :meth:`wmr_exp.experiment.launch.Launch.run_batch` (one composition by Hydra
+per combination of group choices, each job set up as Hydra would); see that module.
 """
 
 import logging
@@ -15,12 +15,14 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, List, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 from hydra.core.config_store import ConfigStore
+from hydra.core.utils import configure_log, setup_globals
 from hydra.plugins.launcher import Launcher
 
 log = logging.getLogger(__name__)
+WORKER_DIED = "the worker process running this job died (a crash or the out-of-memory killer)"
 
 
 @dataclass
@@ -47,7 +49,7 @@ ConfigStore.instance().store(group="hydra/launcher", name="dask", node=DaskLaunc
 
 
 class _BatchLauncher(Launcher):
-    """What both launchers share: Hydra's set-up and the batching."""
+    """What both launchers share: Hydra's set-up and the batches."""
 
     def __init__(self, batch_size: Any = "auto") -> None:
         self.batch_size = batch_size
@@ -56,110 +58,119 @@ class _BatchLauncher(Launcher):
     def setup(self, *, hydra_context, task_function, config) -> None:
         self.hydra_context, self.task_function, self.config = hydra_context, task_function, config
 
-    def _start(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int, workers: int, forked: bool):
-        from hydra.core.utils import configure_log, setup_globals
-
-        from ._batching import make_spec, plan_batches
+    def _start(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int, workers: int):
+        from wmr_exp.experiment.launch import Launch
 
         setup_globals()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
-        spec = make_spec(self.hydra_context, self.task_function, self.config, forked=forked)
-        batches = plan_batches(spec, job_overrides, initial_job_idx, self.batch_size, workers)
-        log.info(f"{type(self).__name__}: {len(job_overrides)} jobs in {len(batches)} batches on {workers} "
-                 f"workers{'' if not spec.why_not_fast else ' (each job composed by Hydra: ' + spec.why_not_fast + ')'}"
+        launch = Launch(self.hydra_context, self.task_function, self.config)
+        batches = launch.batches(job_overrides, initial_job_idx, self.batch_size, workers)
+        log.info(f"{type(self).__name__}: {len(job_overrides)} jobs in {len(batches)} batches on {workers} workers"
+                 f"{' (each job the way of Hydra: ' + launch.why_not + ')' if launch.why_not else ''}"
                  f", sweep output dir: {self.config.hydra.sweep.dir}")
-        return spec, batches
+        return launch, batches
+
+
+def _in_order(returns: list, jobs: Sequence) -> list:
+    """One JobReturn a job, in job order."""
+    by_idx = dict(returns)
+    return [by_idx[i] for i, _ in jobs]
 
 
 # --------------------------------------------------------------------------- local processes
+_LAUNCH = None  # the launch this worker process serves (set by _worker_init, in the worker only)
+
+
+def _worker_init(launch, forked: bool) -> None:
+    """A local pool worker's start: it ends with the launching process (even a SIGKILLed one),
+    takes fresh standard streams after a fork (the launching process's progress thread may
+    hold theirs mid-write) and keeps the launch it serves."""
+    from wmr_exp.experiment.lifecycle import die_with_parent
+
+    global _LAUNCH
+    die_with_parent()
+    if forked:
+        sys.stdout = open(1, "w", buffering=1, closefd=False)
+        sys.stderr = open(2, "w", buffering=1, closefd=False)
+    _LAUNCH = launch
+
+
+def _worker_batch(choices, jobs) -> list:
+    return list(zip((i for i, _ in jobs), _LAUNCH.run_batch(choices, jobs)))
+
+
 class WmrExpLauncher(_BatchLauncher):
     """Batches of jobs on a pool of local worker processes (see the module docstring).
 
-    A worker that dies (a crash, the OOM killer) loses no other job: the unfinished jobs
-    are run again one a batch, and a job that takes a fresh worker down on its own is
-    recorded as failed."""
+    A worker that dies (a crash, the OOM killer) loses no other job: the unfinished jobs run
+    again one a batch, and a job that takes a fresh worker down on its own is recorded as failed."""
 
     def __init__(self, n_jobs: int = -1, batch_size: Any = "auto", start_method: Optional[str] = None) -> None:
         super().__init__(batch_size)
         self.n_jobs, self.start_method = n_jobs, start_method
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int):
-        from ._batching import job_returns, run_batch
-
         workers = self.n_jobs if self.n_jobs and self.n_jobs > 0 else (os.cpu_count() or 1)
         method = self.start_method or ("fork" if "fork" in multiprocessing.get_all_start_methods()
                                        and sys.platform != "darwin" else "spawn")
-        spec, batches = self._start(job_overrides, initial_job_idx, workers, forked=method == "fork")
+        launch, batches = self._start(job_overrides, initial_job_idx, workers)
+        jobs = [j for _, b in batches for j in b]
         if workers == 1:  # in this process, as Hydra's basic launcher; its logging restored after
-            from hydra.core.utils import configure_log
-
-            outcomes = [o for step, jobs in batches for o in run_batch(spec, step, jobs)]
+            done = [r for choices, b in batches for r in zip((i for i, _ in b), launch.run_batch(choices, b))]
             configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         else:
-            outcomes = self._pool(spec, batches, workers, multiprocessing.get_context(method))
-        return job_returns(outcomes)
+            done = self.pool(launch, batches, workers, multiprocessing.get_context(method))
+        return _in_order(done, sorted(jobs))
 
-    def _pool(self, spec, batches, workers: int, ctx) -> List[Any]:
-        outcomes, left = [], list(batches)
-        rounds = 0
+    def pool(self, launch, batches, workers: int, ctx) -> list:
+        """Run ``batches`` on ``workers`` processes; (index, JobReturn) of every job. After a
+        worker died, what is left runs again one job a batch, on one worker from the third round."""
+        done, left, rounds = [], list(batches), 0
         while left:
             rounds += 1
-            n = min(workers, len(left)) if rounds < 3 else 1
-            done, broken = self._round(spec, left, n, ctx)
-            outcomes += done
-            finished = {o.idx for o in done}
-            rest = [(step, [j for j in jobs if j[0] not in finished]) for step, jobs in left]
-            rest = [(step, [j]) for step, jobs in rest for j in jobs]  # one job a batch from here
+            finished, broken = self._round(launch, left, min(workers, len(left)) if rounds < 3 else 1, ctx)
+            done += finished
+            ran = {i for i, _ in finished}
+            rest = [(c, [j]) for c, jobs in left for j in jobs if j[0] not in ran]
             if broken and rounds >= 3 and rest:
-                outcomes.append(self._worker_died(spec, *rest[0]))
-                rest = rest[1:]
+                (_, [(idx, overrides)]), rest = rest[0], rest[1:]
+                log.error(f"job #{idx} ({' '.join(overrides)}): {WORKER_DIED}; recorded as failed")
+                done.append((idx, launch.failed(idx, overrides, RuntimeError(WORKER_DIED))))
             left = rest if broken else []
-        return outcomes
+        return done
 
-    def _round(self, spec, batches, workers: int, ctx):
-        """Run ``batches``; return (the outcomes of the batches that finished, whether the pool broke)."""
-        from ._batching import pool_init, pool_run
-
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=pool_init,
-                                   initargs=(spec, ctx.get_start_method() == "fork"))
+    @staticmethod
+    def _round(launch, batches, workers: int, ctx) -> tuple[list, bool]:
+        """Run ``batches``; (the results of the batches that finished, whether the pool broke)."""
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                   initargs=(launch, ctx.get_start_method() == "fork"))
         futures = []
         try:
-            futures = [pool.submit(pool_run, step, jobs) for step, jobs in batches]
+            futures = [pool.submit(_worker_batch, choices, jobs) for choices, jobs in batches]
             pending, broken = set(futures), False
             while pending and not broken:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 broken = any(isinstance(f.exception(), BrokenProcessPool) for f in finished)
         except BaseException:  # Ctrl-C, SIGTERM: the workers stop now, not after their batches
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            for proc in multiprocessing.active_children():  # the pool's workers
                 proc.kill()  # SIGKILL: a worker may ignore SIGTERM; run files are written atomically
             raise
         pool.shutdown(wait=True, cancel_futures=True)
-        done = [o for f in futures if f.done() and not f.cancelled() and f.exception() is None for o in f.result()]
-        other = next((f.exception() for f in futures if f.done() and not f.cancelled() and f.exception() is not None
+        ok = [f for f in futures if f.done() and not f.cancelled()]
+        other = next((f.exception() for f in ok if f.exception() is not None
                       and not isinstance(f.exception(), BrokenProcessPool)), None)
         if other is not None:
             raise other
-        return done, broken
-
-    @staticmethod
-    def _worker_died(spec, step, jobs, exc: Optional[BaseException] = None):
-        """Record the job of a single-job batch that took its worker down as a failed run."""
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
-        from ._batching import composition_failed
-
-        idx, overrides = jobs[0]
-        why = "the worker process running this job died (a crash or the out-of-memory killer)"
-        if exc is not None:
-            why += f": {type(exc).__name__}: {exc}"
-        log.error(f"job #{idx} ({' '.join(overrides)}): {why}; recorded as failed")
-        parsed = OverridesParser.create().parse_overrides(list(overrides))
-        return composition_failed(spec, idx, parsed, RuntimeError(why))
+        return [r for f in ok if f.exception() is None for r in f.result()], broken
 
 
 # --------------------------------------------------------------------------- Dask
+def _dask_batch(launch, choices, jobs) -> list:
+    return list(zip((i for i, _ in jobs), launch.run_batch(choices, jobs)))
+
+
 class DaskLauncher(_BatchLauncher):
     """Batches of jobs on a Dask ``distributed`` cluster (see the module docstring).
 
@@ -193,30 +204,29 @@ class DaskLauncher(_BatchLauncher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int):
         from distributed import as_completed
 
-        from ._batching import job_returns, run_batch
-
         client, cluster = self._client()
         try:
             workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_workers)
-            spec, batches = self._start(job_overrides, initial_job_idx, workers, forked=False)
-            shared = client.scatter(spec, broadcast=True)
-            futures = {client.submit(run_batch, shared, step, jobs, pure=False): (step, jobs) for step, jobs in batches}
-            outcomes = []
-            queue = as_completed(list(futures))
+            launch, batches = self._start(job_overrides, initial_job_idx, workers)
+            shared = client.scatter(launch, broadcast=True)
+            futures = {client.submit(_dask_batch, shared, c, b, pure=False): (c, b) for c, b in batches}
+            done, queue = [], as_completed(list(futures))
             for f in queue:
-                step, jobs = futures.pop(f)
+                choices, jobs = futures.pop(f)
                 try:
-                    outcomes += f.result()
+                    done += f.result()
                 except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: its workers kept dying
                     if len(jobs) > 1:  # again one job a batch, to find the one that kills workers
                         for job in jobs:
-                            g = client.submit(run_batch, shared, step, [job], pure=False)
-                            futures[g] = (step, [job])
+                            g = client.submit(_dask_batch, shared, choices, [job], pure=False)
+                            futures[g] = (choices, [job])
                             queue.add(g)
                     else:
-                        outcomes.append(WmrExpLauncher._worker_died(spec, step, jobs, exc))
+                        idx, overrides = jobs[0]
+                        log.error(f"job #{idx} ({' '.join(overrides)}): {exc}; recorded as failed")
+                        done.append((idx, launch.failed(idx, overrides, RuntimeError(f"{WORKER_DIED}: {exc}"))))
                 f.release()
-            return job_returns(outcomes)
+            return _in_order(done, sorted(j for _, b in batches for j in b))
         finally:
             client.close()
             if cluster is not None:

@@ -1,17 +1,13 @@
-"""wmr_exp's sweeper: the basic sweeper's grid on Hydra's public ``Sweeper`` interface, with
-wmr_exp's own check of the jobs instead of a second Hydra composition of every job.
+"""wmr_exp's sweeper: the basic sweeper's grid, checked without composing every job twice.
 
-The grid is the basic sweeper's (``hydra.sweeper.params`` then the command line, the
-cartesian product, batches of ``max_batch_size``; :func:`wmr_exp.experiment.sweep.plan.expand`).
-Hydra's ``BasicSweeper`` composes every job of a batch before the launch to catch a bad
-override early, and the launcher composes each job again: two full compositions a run, each
-several times a 20 s simulation. This sweeper checks a batch with
-:func:`wmr_exp.experiment.sweep.plan.check_jobs` instead (every job of a batch of up to 64,
-else every value of every axis; types, ranges and options, stricter than Hydra's check): one
-composition by Hydra per combination of group choices, the value overrides applied on top.
-A job that still fails is recorded by the launcher as a failed run with the message.
+The grid is Hydra's ``BasicSweeper``'s (``hydra.sweeper.params`` then the command line, the
+cartesian product, batches of ``max_batch_size``). Why not that sweeper itself: before each
+launch it composes every job of the batch with ``load_sweep_config`` (~0.1 s a job for conf/:
+70 s for the 686 jobs of the default sweep, on top of the launch). This one checks a batch
+with :func:`wmr_exp.experiment.sweep.plan.check_jobs` (each job of a batch of up to 64, else
+every value of every axis; types, ranges and options, stricter than Hydra's check), one
+composition per combination of group choices, shared with ``python -m wmr_exp``'s own check.
 """
-
 
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,11 +32,8 @@ class WmrExpSweeper(Sweeper):
 
     def __init__(self, max_batch_size: Optional[int] = None, params: Optional[dict] = None) -> None:
         super().__init__()
-        self.max_batch_size = max_batch_size
-        self.params = dict(params or {})
-        self.hydra_context = None
-        self.config = None
-        self.launcher = None
+        self.max_batch_size, self.params = max_batch_size, dict(params or {})
+        self.hydra_context = self.config = self.launcher = None
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         from hydra.core.plugins import Plugins
@@ -51,29 +44,23 @@ class WmrExpSweeper(Sweeper):
 
     def batches(self, arguments: List[str]) -> List[List[List[str]]]:
         """Every job's overrides, in batches of ``max_batch_size`` (all in one when None)."""
-        from hydra.core.override_parser.overrides_parser import OverridesParser
+        from wmr_exp.experiment.compose import Parser
+        from wmr_exp.experiment.sweep.plan import expand
 
-        from wmr_exp.experiment.sweep.plan import Parsed, expand
-
-        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
-        jobs = expand(self.params, arguments, Parsed(parser))
+        jobs = expand(self.params, arguments, Parser(self.hydra_context.config_loader))
         size = self.max_batch_size if self.max_batch_size not in (None, -1) else max(1, len(jobs))
         return [jobs[i:i + size] for i in range(0, len(jobs), size)]
 
     def validate_batch_is_legal(self, batch) -> None:
-        from omegaconf import OmegaConf
-
         from wmr_exp.experiment.sweep.plan import check_jobs, validation_jobs
 
-        hydra_lines = OmegaConf.to_container(self.config.hydra.overrides.hydra) if self.config is not None else []
-        check_jobs(validation_jobs([list(job) for job in batch]), hydra_lines, tolerate_interpolation=True)
+        check_jobs(validation_jobs([list(job) for job in batch]), tolerate_interpolation=True)
 
     def sweep(self, arguments: List[str]) -> Any:
         from omegaconf import OmegaConf
 
         from wmr_exp.names import MULTIRUN
 
-        assert self.config is not None and self.launcher is not None
         batches = self.batches(arguments)
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)

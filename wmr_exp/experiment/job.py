@@ -8,7 +8,7 @@ Hydra itself writes nothing into a run folder), simulate and write the run. What
 not resolve) becomes the run's ``failed`` record, or one line on stderr when not even that can
 be written; the :class:`Outcome` says which. It takes the resolved config as a plain dict:
 the CLI's task resolves Hydra's DictConfig (:func:`plain_config`), the wmr_exp launchers
-compose it themselves and call :func:`sweep_job`, which adds the job's line to the sweep
+compose it themselves and call :meth:`Task.run_plain`, which adds the job's line to the sweep
 journal (progress, metrics.parquet).
 """
 
@@ -23,15 +23,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ..core.status import FAILED
 from ..names import ERROR, HYDRA_DIR, METRICS
-from .compose import interpolation_reason, to_plain
+from .compose import to_plain
 from .identity import run_id
 from .io.run_files import atomic_write_bytes, finished_record, is_disk_full, run_lock
+from .launch import PlainJob
+from .resolvers import as_lines
 from .runner import execute, write_failed, write_run
 from .sweep import journal
+from .values import interpolation_reason
 
 # the metrics a single run's line shows: the first three of these that it has
 HEADLINE = ("iae_pos_post", "peak_err_post", "chatter_rms", "iae_pos", "ss_err_pos", "peak_torque")
@@ -150,19 +154,6 @@ def _run_locked(cfg: dict, out_dir: Path, overrides: list[str], reuse: bool, hyd
                                traceback.format_exc(), time.perf_counter() - t0, rid)
 
 
-def sweep_job(cfg: dict | None, out_dir: Path, overrides: list[str], sweep_dir: Path,
-              hydra_record: dict[str, bytes] | None = None, error: str = "", trace: str = "") -> dict:
-    """One job of a multirun from its plain config: :func:`run_job` (finished runs reused),
-    then its journal line. Returns ``{"status", "reused"}``. The wmr_exp launchers call this
-    as the task function's ``plain_job``; ``cfg`` None comes with ``error``."""
-    t0 = time.perf_counter()
-    out_dir = Path(out_dir)
-    outcome = run_job(cfg if cfg is not None else {}, out_dir, overrides, reuse=True, hydra_record=hydra_record,
-                      error=error or ("" if cfg is not None else "no config"), trace=trace)
-    record_outcome(Path(sweep_dir), out_dir, outcome, overrides, time.perf_counter() - t0)
-    return {"status": outcome.status, "reused": outcome.reused}
-
-
 def record_outcome(sweep_dir: Path, out_dir: Path, outcome: Outcome, overrides: list[str], wall: float) -> None:
     """The job's line in the sweep journal; a journal that cannot be written is skipped (it is
     a shortcut: the run's files are what count)."""
@@ -190,3 +181,75 @@ def outcome_line(outcome: Outcome, out_dir: Path, wall: float) -> str:
     if outcome.status != "ok" and t_end is not None:
         metrics = f"at t = {t_end:.4g} s" + (f"; {metrics}" if metrics else "")
     return f"wmr_exp: {outcome.status} in {wall:.1f} s" + (f": {metrics}" if metrics else "") + f" -> {out_dir}"
+
+
+class Task:
+    """The Hydra task of ``python -m wmr_exp``: Hydra calls it with a job's config (a single
+    run, or a job of Hydra's own launchers); wmr_exp's launchers call :meth:`run_plain` with the
+    plain config they composed (it is a :class:`.launch.PlainTask`). A job never raises for a
+    failed run; in a multirun a finished run with the same identity is reused unless
+    ``cache.force=true``, and each job adds its line to the sweep journal."""
+
+    def __call__(self, cfg: DictConfig) -> dict:
+        from .lifecycle import die_with_launcher
+
+        die_with_launcher()
+        hc = HydraConfig.get()
+        out_dir, overrides = Path(hc.runtime.output_dir), as_lines(hc.overrides.task)
+        multirun = hc.mode == RunMode.MULTIRUN
+        t0 = time.perf_counter()
+        sweep_dir = Path(hc.sweep.dir).resolve() if multirun else None
+        if sweep_dir is not None and not out_dir.resolve().is_relative_to(sweep_dir):
+            print(f"wmr_exp: {one_line(out_dir, 200)}: outside the sweep folder {sweep_dir}: not run",
+                  file=sys.stderr, flush=True)
+            return {"status": FAILED, "reused": False}
+        data, error, trace = plain_config(cfg)
+        if multirun and not error and data.get("tune"):
+            return _trial(hc, out_dir, overrides, data, sweep_dir)
+        outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg),
+                          error=error, trace=trace)
+        if multirun:
+            record_outcome(sweep_dir, out_dir, outcome, overrides, time.perf_counter() - t0)
+        else:
+            line = outcome_line(outcome, out_dir, time.perf_counter() - t0)
+            print(line, file=sys.stderr if outcome.status == FAILED else sys.stdout, flush=True)
+            _log_to_file(line)
+            if outcome.status == FAILED:
+                raise SystemExit(1)
+        return {"status": outcome.status, "reused": outcome.reused}
+
+    def run_plain(self, job: PlainJob) -> dict:
+        """One job of a multirun from its plain config (``cfg`` None comes with ``error``)."""
+        t0 = time.perf_counter()
+        outcome = run_job(job.cfg if job.cfg is not None else {}, job.out_dir, job.overrides, reuse=True,
+                          hydra_record=job.hydra_files,
+                          error=job.error or ("" if job.cfg is not None else "no config"))
+        record_outcome(job.sweep_dir, job.out_dir, outcome, job.overrides, time.perf_counter() - t0)
+        return {"status": outcome.status, "reused": outcome.reused}
+
+
+def _log_to_file(line: str) -> None:
+    """Add ``line`` to the job's log file (Hydra's wmr_exp.log), not to the console again."""
+    import contextlib
+    import logging
+
+    record = logging.LogRecord(__name__, logging.INFO, __file__, 0, line, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            with contextlib.suppress(Exception):
+                handler.handle(record)
+
+
+def _trial(hc, out_dir: Path, overrides: list[str], data: dict, sweep_dir: Path) -> float:
+    """One Optuna trial of a tuning study: its training runs, each its own run folder below
+    ``out_dir``; the return value (the objective) goes to Hydra's Optuna sweeper."""
+    from .tune.trial import run_trial
+
+    t0 = time.perf_counter()
+    value, rec = run_trial(out_dir, overrides, data, int(hc.job.num))
+    try:
+        journal.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
+                       time.perf_counter() - t0, rec["reused"] == rec["n_runs"])
+    except OSError:
+        pass
+    return value

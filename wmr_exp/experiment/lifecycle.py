@@ -21,6 +21,8 @@ import sys
 import threading
 
 PR_SET_PDEATHSIG = 1
+LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"    # the launching process's id, set by wmr_exp.cli.main for its jobs
+LAUNCHER_HOST = "WMR_EXP_LAUNCHER_HOST"  # and the machine it runs on
 
 
 class Interrupted(KeyboardInterrupt):
@@ -100,6 +102,15 @@ def die_with_parent(parent: int | None = None, here: bool = False) -> None:
         return
     if os.getppid() != expected:  # the parent died before the request took effect
         os.kill(os.getpid(), signal.SIGKILL)
+
+
+def die_with_launcher() -> None:
+    """In a worker process of ``python -m wmr_exp`` (joblib, ...): end with the launcher."""
+    import socket
+
+    launcher = os.environ.get(LAUNCHER_PID, "")
+    if launcher.isdigit():
+        die_with_parent(int(launcher), here=os.environ.get(LAUNCHER_HOST) == socket.gethostname())
 
 
 # The watchdog: reads its stdin until EOF; "done" before it means this process ended as it

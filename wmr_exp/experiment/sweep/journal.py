@@ -21,10 +21,9 @@ from pathlib import Path
 from typing import Iterator
 
 from ...names import JOURNAL
+from ..lifecycle import LAUNCHER_PID
 
 COMPACT = "rows.jsonl"
-LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"  # the launching process's id, set by wmr_exp.cli.main for its jobs
-LAUNCHER_HOST = "WMR_EXP_LAUNCHER_HOST"  # and the machine it runs on
 
 
 def _launcher() -> str:

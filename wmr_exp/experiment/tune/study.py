@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..compose import CONF_DIR, _PARSER, compose_plain
+from ..compose import CONF_DIR, compose_plain, conf_composer
 from ..config import ConfigError, compile_check, validate
 from .protocol import RESERVED, SWEEPER, tune_config
 from .space import check_inside, search_space
@@ -44,7 +44,7 @@ def validate_study(overrides: list[str]) -> int:
     Every training run's config is validated, with every gain at its default and at both ends
     of its range, and the controller's engine compiled; the command line may not sweep (the sampler chooses the gains) nor set a key
     that the training set fixes."""
-    for o in _PARSER.parse_overrides(list(overrides)):
+    for o in conf_composer().parse(list(overrides)):
         key = o.key_or_group.lstrip("+~")
         if o.is_sweep_override():
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
