@@ -4,13 +4,18 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run paper test bench sysdeps clean-outputs
+.PHONY: run paper test bench sysdeps clean-outputs constraints
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,dask]'
+	$(PY) -m pip install -q -c constraints.txt -e '.[dev,dask]'
 	touch $(STAMP)
+
+# constraints.txt: the versions the tests passed with (run after `make test` on upgraded packages)
+constraints: $(STAMP)
+	{ sed -n '1,2p' constraints.txt; $(PY) -m pip freeze --exclude-editable | grep -iv '^wmr.exp'; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
 
 # Debian tools used by the report tests (headless Chromium, poppler, DejaVu fonts); skipped when not root.
 sysdeps:

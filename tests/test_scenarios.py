@@ -13,6 +13,7 @@ import yaml
 from wmr_exp import run
 from wmr_exp.experiment.config import ConfigError
 from wmr_exp.core.disturbances import DISTURBANCES, drawable
+from wmr_exp.experiment.compose import compose_plain
 from wmr_exp.core.fields import MAX_BOUND, MIN_FACTOR
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -24,10 +25,10 @@ def col(r, k):
 
 
 def part_files():
-    for path in sorted((CONF / "disturbance").glob("*.yaml")):
-        data = yaml.safe_load(path.read_text()) or {}
-        for name, part in data.items():
-            yield path.stem, name, part
+    """Each shipped disturbance option as composed (generated from its dataclass)."""
+    for kind in sorted(DISTURBANCES):
+        for name, part in compose_plain([f"disturbance={kind}"])["disturbance"].items():
+            yield kind, name, part
 
 
 # ------------------------------------------------------------------ declared ranges
@@ -153,7 +154,8 @@ def test_scale_multiplies_magnitudes_and_divides_limits():
 
 
 def test_scale_of_parameter_factors_and_bounds():
-    from wmr_exp.core.disturbances import ParamMismatch, instance
+    from wmr_exp.core.disturbances import instance
+    from wmr_exp.core.disturbances.param_mismatch import ParamMismatch
 
     part = ParamMismatch(m_scale=1.25, I_scale=0.9, r_scale=None, bound_r=0.5)
     scaled, _ = instance(part, "param_mismatch", 0, s=4.0)

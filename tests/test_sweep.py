@@ -63,7 +63,7 @@ def test_run_folder_contents(small_sweep):
     ts = pd.read_parquet(rd / "timeseries.parquet")
     assert list(ts.columns) == list(COLUMNS) and set(SPEC_COLUMNS) <= set(ts.columns)
     assert len(ts) == 6000 and np.allclose(np.diff(ts["t"]), 1e-3)
-    # the step disturbance of conf/disturbance/step.yaml: F = 2 N, T = 1 N m from t0 = 5 s
+    # the step disturbance (wmr_exp/core/disturbances/step.py): F = 2 N, T = 1 N m from t0 = 5 s
     assert np.all(ts.loc[ts.t < 5.0, ["d_1", "d_2"]].to_numpy() == 0.0)
     assert np.allclose(ts.loc[ts.t >= 5.0, ["d_1", "d_2"]].to_numpy(), [2.0, 1.0])
     prov = read_json(rd / "provenance.json")

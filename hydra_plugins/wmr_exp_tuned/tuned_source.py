@@ -39,10 +39,9 @@ class TunedConfigSource(ConfigSource):
         if full is None or not os.path.isfile(full):
             raise ConfigLoadError(f"Config not found : {config_path}")
         with open(full, encoding="utf-8") as f:
-            header = ConfigSource._get_header_dict(f.read(512))
-            f.seek(0)
+            # a tuned preset (wmr_exp.experiment.tune.preset) has no "# @package" line: the default package
             return ConfigResult(config=OmegaConf.load(f), path=self.full_path(), provider=self.provider,
-                                header=header)
+                                header={"package": None})
 
     def available(self) -> bool:
         return True  # a folder not written yet is an empty group, not a problem

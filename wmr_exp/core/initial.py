@@ -6,9 +6,13 @@ engines do not know about them.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from .disturbances import part_rng
+from .fields import num
 
 #: Name of the initial condition's own random stream (next to the disturbance parts').
 IC_STREAM = "initial_condition"
@@ -54,3 +58,17 @@ def shift_reference(ref: np.ndarray, frame: tuple[float, float]) -> np.ndarray:
         ref[:, 0] += frame[0]
         ref[:, 1] += frame[1]
     return ref
+
+
+@dataclass
+class ScenarioConfig:
+    """How a seed places and draws the task (SPEC §5): the disturbance parts' draws, their size,
+    the initial condition's distribution around plant.q0, and the frame offset."""
+
+    randomize: bool = field(default=False, metadata=dict(boolean=True))
+    scale: float = num(1.0, gt=0.0)
+    ic_pos: float = num(0.0, ge=0.0, unit="m")
+    ic_heading: float = num(0.0, ge=0.0, le=math.pi, unit="rad")
+    offset_x: float = num(0.0, unit="m")
+    offset_y: float = num(0.0, unit="m")
+    tau_authority: float = num(2.0, gt=0.0, unit="N m")

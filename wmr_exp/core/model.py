@@ -4,8 +4,11 @@ All functions are scalar routines (:func:`wmr_exp.core.jit.scalar`): compiled in
 engines, plain Python when called from Python.
 """
 
+import math
+from dataclasses import dataclass
 from math import cos, pi, sin
 
+from .fields import num, vector
 from .jit import scalar
 
 TWO_PI = 2.0 * pi
@@ -72,3 +75,15 @@ def plant_rhs(theta, v, w, tau_1, tau_2, m, inertia, b, r, f_d, t_d):
 def friction(v, w, c_v, c_c, c_w, c_cw):
     """Viscous plus Coulomb friction (F, T), added to tau_d_bar (SPEC §1)."""
     return c_v * v + c_c * sign(v), c_w * w + c_cw * sign(w)
+
+
+@dataclass
+class PlantConfig:
+    """Nominal physical parameters (section 5; r from SPEC §1) and the initial state."""
+
+    m: float = num(4.0, gt=0.0, unit="kg")
+    I: float = num(2.5, gt=0.0, unit="kg m^2")
+    b: float = num(0.25, gt=0.0, unit="m")
+    r: float = num(0.05, gt=0.0, unit="m")
+    q0: list = vector([1.0, 1.0, math.pi / 6], 3, unit="m, m, rad")
+    mu0: list = vector([0.0, 0.0], 2, unit="m/s, rad/s")

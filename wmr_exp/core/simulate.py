@@ -10,10 +10,28 @@ import numpy as np
 from . import engine_build
 from .columns import COLUMNS, D_1, D_2, LOOP_COLUMNS, OMEGA, T, TORQUE_COLUMNS, V, X_REF
 from .controllers.loop import MU_C_DOT, param_values
+from .fields import choice, num
 from .disturbances import Scenario, apply_disturbances
 from .initial import initial_offsets, initial_state, shift_reference
 from .metrics import diverged_metrics, run_metrics
 from .status import DIVERGED, LOST, OK
+
+
+@dataclass
+class SimConfig:
+    """Time stepping (SPEC §3), divergence guard, logging and metric tolerances."""
+
+    dt: float = num(1e-3, gt=0.0, le=0.1, unit="s")
+    duration: float = num(20.0, gt=0.0, unit="s")
+    mu_c_dot: str = choice("exact", MU_C_DOT)
+    divergence_limit: float = num(1e4, gt=0.0)
+    tol_pos: float = num(0.02, gt=0.0, unit="m")
+    tol_theta: float = num(0.02, gt=0.0, unit="rad")
+    tol_s: float = num(0.01, gt=0.0)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration / self.dt))
 
 
 @dataclass

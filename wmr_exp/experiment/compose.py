@@ -29,6 +29,11 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ..core.controllers.registry import all_loops, is_builtin
+from ..core.disturbances import DISTURBANCES, config_node
+from ..core.initial import ScenarioConfig
+from ..core.metrics import MetricsConfig
+from ..core.model import PlantConfig
+from ..core.simulate import SimConfig
 from . import resolvers
 from .config import ConfigError, shorten
 from .values import apply_values, check_missing, copy_tree, resolve_values
@@ -38,17 +43,27 @@ GRAMMAR = "https://hydra.cc/docs/advanced/override_grammar/basic/"
 resolvers.register()
 
 
-def register_loop_configs() -> None:
-    """The options of controller/outer and controller/inner: one config node per registered
-    loop (built-in or installed with an entry point), generated from its parameter dataclass,
-    so its defaults are written once. A loop from outside wmr_exp also records its ``module``."""
+def register_configs() -> None:
+    """Config nodes generated from the dataclasses that declare them, so each default is
+    written once: controller/outer and controller/inner (one option per registered loop,
+    built-in or installed with an entry point; a loop from outside wmr_exp also records its
+    ``module``), disturbance (one option per registered kind, and ``none``), and the defaults
+    of sim, plant, metrics and scenario (the options conf/config.yaml's defaults list names)."""
+    from dataclasses import asdict
+
     store = ConfigStore.instance()
+    for group, name, cls in (("sim", "default", SimConfig), ("plant", "paper", PlantConfig),
+                             ("metrics", "default", MetricsConfig), ("scenario", "fixed", ScenarioConfig)):
+        store.store(group=group, name=name, node=asdict(cls()), provider="wmr_exp")
     for loop in all_loops():
         node = {"kind": loop.name, **({} if is_builtin(loop) else {"module": loop.module}), **loop.defaults()}
         store.store(group=f"controller/{loop.part}", name=loop.name, node=node, provider="wmr_exp")
+    store.store(group="disturbance", name="none", node={}, provider="wmr_exp")
+    for kind, cls in DISTURBANCES.items():
+        store.store(group="disturbance", name=kind, node=config_node(cls), provider="wmr_exp")
 
 
-register_loop_configs()
+register_configs()
 
 
 # --------------------------------------------------------------------------- where configs come from

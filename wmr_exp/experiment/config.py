@@ -1,4 +1,6 @@
-"""Validated run configuration: the composed Hydra config checked against dataclass schemas.
+"""Validated run configuration: the composed Hydra config checked against the dataclasses
+that declare each part of a run (the plant :class:`~wmr_exp.core.model.PlantConfig`, the time
+stepping :class:`~wmr_exp.core.simulate.SimConfig`, the loops', the disturbances', ...).
 
 Every user mistake becomes one :class:`ConfigError` naming the key, the value and what
 is allowed, before any work starts.
@@ -11,101 +13,25 @@ import inspect
 import math
 import os
 import re
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
-from ..core.controllers.loop import MU_C_DOT, PARTS
+from ..core.controllers.loop import PARTS
 from ..core.controllers.registry import LoopError, find
 from ..core.disturbances import DISTURBANCES
 from ..core.engine_build import LoopCompileError
-from ..core.fields import choice, num, vector
+from ..core.fields import ConfigError, check_dataclass, choice, excerpt, num, shorten
+from ..core.initial import ScenarioConfig
+from ..core.metrics import MetricsConfig
+from ..core.model import PlantConfig
+from ..core.simulate import SimConfig
 from ..core.trajectories import TRAJECTORIES
 
-
-MAX_SHOWN = 80  # characters of a value an error message quotes
+__all__ = ["ConfigError", "excerpt", "shorten", "validate", "RunConfig", "compile_check"]
 MAX_SEED = 2**63 - 1  # metrics.parquet keeps seeds as int64
 # peak memory of a run a control sample (simulation, metrics, writing its files), measured with
 # /usr/bin/time on runs of 1e6 and 3e6 samples (~420 B) and rounded up
 RUN_BYTES_PER_SAMPLE = 600
-
-
-def excerpt(value: Any, limit: int = MAX_SHOWN) -> str:
-    """``repr(value)`` on one line, cut to ``limit`` characters (an error never echoes a whole input)."""
-    try:
-        text = repr(value)
-    except Exception:  # noqa: BLE001 - e.g. an int too long to print
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def shorten(text: Any, limit: int = 160) -> str:
-    """``text`` on one line, cut to ``limit`` characters (for messages quoted inside an error)."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-class ConfigError(ValueError):
-    """A bad config value: ``key``, ``value`` and what is ``allowed``."""
-
-    def __init__(self, key: str, value: Any, allowed: str):
-        self.key, self.value, self.allowed = key, value, allowed
-        super().__init__(f"config error: {key} = {excerpt(value)}: {allowed}")
-
-    def __reduce__(self):  # picklable, so a launcher's worker can send it back
-        return type(self), (self.key, self.value, self.allowed)
-
-
-@dataclass
-class PlantConfig:
-    """Nominal physical parameters (section 5; r from SPEC §1) and the initial state."""
-
-    m: float = num(4.0, gt=0.0, unit="kg")
-    I: float = num(2.5, gt=0.0, unit="kg m^2")
-    b: float = num(0.25, gt=0.0, unit="m")
-    r: float = num(0.05, gt=0.0, unit="m")
-    q0: list = vector([1.0, 1.0, math.pi / 6], 3, unit="m, m, rad")
-    mu0: list = vector([0.0, 0.0], 2, unit="m/s, rad/s")
-
-
-@dataclass
-class SimConfig:
-    """Time stepping (SPEC §3), divergence guard, logging and metric tolerances."""
-
-    dt: float = num(1e-3, gt=0.0, le=0.1, unit="s")
-    duration: float = num(20.0, gt=0.0, unit="s")
-    mu_c_dot: str = choice("exact", MU_C_DOT)
-    divergence_limit: float = num(1e4, gt=0.0)
-    tol_pos: float = num(0.02, gt=0.0, unit="m")
-    tol_theta: float = num(0.02, gt=0.0, unit="rad")
-    tol_s: float = num(0.01, gt=0.0)
-
-    @property
-    def n_steps(self) -> int:
-        return int(round(self.duration / self.dt))
-
-
-@dataclass
-class MetricsConfig:
-    """Windows and thresholds of the metrics (SPEC §6.1, the ``lost`` status of §6)."""
-
-    t_transient: float = num(5.0, ge=0.0, unit="s")
-    onset_window: float = num(5.0, gt=0.0, unit="s")
-    hf_cutoff_hz: float = num(50.0, gt=0.0, unit="Hz")
-    lost_pos: float = num(0.5, gt=0.0, unit="m")
-
-
-@dataclass
-class ScenarioConfig:
-    """How a seed places and draws the task (SPEC §5): the disturbance parts' draws, their size,
-    the initial condition's distribution around plant.q0, and the frame offset."""
-
-    randomize: bool = field(default=False, metadata=dict(boolean=True))
-    scale: float = num(1.0, gt=0.0)
-    ic_pos: float = num(0.0, ge=0.0, unit="m")
-    ic_heading: float = num(0.0, ge=0.0, le=math.pi, unit="rad")
-    offset_x: float = num(0.0, unit="m")
-    offset_y: float = num(0.0, unit="m")
-    tau_authority: float = num(2.0, gt=0.0, unit="N m")
 
 
 @dataclass
@@ -152,92 +78,6 @@ class RunConfig:
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     extra: dict = field(default_factory=dict)
-
-
-def _check_number(key, value, meta):
-    if value is None:
-        if meta.get("optional"):
-            return None
-        raise ConfigError(key, value, "a number is required")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, value, "must be a number")
-    try:
-        as_float = float(value)
-    except OverflowError:
-        raise ConfigError(key, value, f"a whole number of {len(str(abs(value))) if abs(value) < 10**4000 else 'over 4000'} "
-                                      "digits: too large (must be finite)") from None
-    if not math.isfinite(as_float):
-        raise ConfigError(key, value, "must be finite")
-    if meta.get("integer"):
-        if float(value) != int(value):
-            raise ConfigError(key, value, "must be a whole number")
-        value = int(value)
-    unit = f" ({meta['unit']})" if meta.get("unit") else ""
-    for op, test, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
-                           ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
-        bound = meta.get(op)
-        if bound is not None and not test(value, bound):
-            raise ConfigError(key, value, f"must be {word} {bound:g}{unit}")
-    return value if meta.get("integer") else float(value)
-
-
-def _check_ranges(cls, key, value) -> dict:
-    """A part's ``ranges``: parameter -> [low, high], each end within the parameter's bounds."""
-    from ..core.disturbances import drawable
-
-    if value is None:
-        return {}
-    allowed = drawable(cls)
-    if not isinstance(value, dict):
-        raise ConfigError(key, value, f"must be a mapping parameter -> [low, high] of {', '.join(allowed)}")
-    out = {}
-    known = {f.name: f for f in fields(cls)}
-    for name, pair in value.items():
-        if name not in allowed:
-            raise ConfigError(f"{key}.{name}", pair, f"no range for this key; allowed: {', '.join(allowed)}")
-        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-            raise ConfigError(f"{key}.{name}", pair, "must be [low, high]")
-        meta = {**known[name].metadata, "optional": False}
-        lo, hi = (_check_number(f"{key}.{name}[{i}]", v, meta) for i, v in enumerate(pair))
-        if lo > hi:
-            raise ConfigError(f"{key}.{name}", pair, "must be [low, high] with low <= high")
-        out[name] = [lo, hi]
-    return out
-
-
-def check_dataclass(cls, data, path: str):
-    """Build ``cls`` from the mapping ``data``, checking keys, types and ranges."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(path, data, f"must be a mapping of {cls.__name__} keys")
-    known = {f.name: f for f in fields(cls)}
-    for key in data:
-        if key not in known:
-            allowed = ", ".join(known) or "(none)"
-            raise ConfigError(f"{path}.{key}", data[key], f"unknown key; allowed keys in {path}: {allowed}")
-    values = {}
-    for name, f in known.items():
-        key = f"{path}.{name}"
-        if name not in data:
-            continue
-        value, meta = data[name], f.metadata
-        if meta.get("boolean"):
-            if not isinstance(value, bool):
-                raise ConfigError(key, value, "must be true or false")
-        elif meta.get("ranges"):
-            value = _check_ranges(cls, key, value)
-        elif "choices" in meta:
-            if value not in meta["choices"]:
-                raise ConfigError(key, value, f"allowed: {', '.join(meta['choices'])}")
-        elif "length" in meta:
-            if not isinstance(value, (list, tuple)) or len(value) != meta["length"]:
-                raise ConfigError(key, value, f"must be a list of {meta['length']} numbers")
-            value = [_check_number(f"{key}[{i}]", v, {"ge": meta.get("ge")}) for i, v in enumerate(value)]
-        elif meta:
-            value = _check_number(key, value, meta)
-        values[name] = value
-    return cls(**values)
 
 
 def _check_trajectory(data):

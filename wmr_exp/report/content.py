@@ -9,7 +9,7 @@ from fractions import Fraction
 
 import pandas as pd
 
-from ..core.metrics import METRIC_UNITS
+from ..core.metrics import METRIC_UNITS, METRICS
 from ..names import PROVENANCE
 from .load import Sweep, finite, one_line, run_config, run_provenance
 from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
@@ -17,30 +17,8 @@ from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METR
 
 MAX_LISTED = 200  # failed/diverged runs listed by name
 
-METRIC_TITLES = {
-    "iae_pos_post": "IAE pos. after T_tr", "peak_err_post": "peak error after T_tr", "onset_peak": "onset peak",
-    "recovery_time": "recovery time", "chatter_rms": "chatter RMS", "control_effort": "control effort",
-    "switch_rate": "switch rate", "xi_drift": "ξ̂ drift",
-    "iae_pos": "IAE pos.", "itae_pos": "ITAE pos.", "conv_time": "conv. time", "reach_time": "reach time",
-    "ss_err_pos": "s.s. error", "chattering_tv": "chatter TV", "chattering_hf": "chatter HF",
-    "peak_torque": "peak torque",
-}
-METRIC_HELP = {
-    "iae_pos_post": "sum of e_pos dt over W = [T_tr, T), after the start-up transient",
-    "peak_err_post": "max e_pos over W", "onset_peak": "max e_pos within the onset window after the "
-    "disturbance onset, minus e_pos at the onset (n/a: no onset)",
-    "recovery_time": "first t - t_on from which e_pos stays within tol_pos to the end (n/a: no onset)",
-    "chatter_rms": "RMS over W of the torque above the cut-off (zero-phase Butterworth high-pass, order 4)",
-    "control_effort": "sum ||tau||^2 dt over the run", "switch_rate": "sign changes of tau_(k+1) - tau_k per "
-    "second over W, mean of the wheels", "xi_drift": "||xi_hat(T) - xi_hat(T/2)|| / (T/2)",
-    "iae_pos": "sum |e_pos| dt", "itae_pos": "sum t |e_pos| dt",
-    "conv_time": "first t from which e_pos and |theta_e| stay within tolerance to the end",
-    "reach_time": "first t from which ||s|| stays within tolerance to the end",
-    "ss_err_pos": "RMS of e_pos over the last 20 %",
-    "chattering_tv": "torque total variation per second over the second half",
-    "chattering_hf": "share of the torque power above 50 Hz over the second half",
-    "peak_torque": "max |tau_i|",
-}
+METRIC_TITLES = {m.name: m.title for m in METRICS.values()}  # the metric registry's (wmr_exp.core.metrics)
+METRIC_HELP = {m.name: m.help for m in METRICS.values()}
 
 
 # --------------------------------------------------------------------------- formatting

@@ -268,10 +268,10 @@ class _Extent:
 
 
 def extent(ax) -> _Extent:
-    ext = getattr(ax, "_wmr_extent", None)
+    ext = getattr(ax, "wmr_extent", None)
     if ext is None:
         ext = _Extent()
-        ax._wmr_extent = ext
+        ax.wmr_extent = ext
     return ext
 
 
@@ -341,7 +341,7 @@ def axes_meta(fig: Figure) -> list[dict]:
     """Each fitted axes: its limits, scale, and the range of the data it must show."""
     out = []
     for i, ax in enumerate(fig.axes):
-        ext = getattr(ax, "_wmr_extent", None)
+        ext = getattr(ax, "wmr_extent", None)
         if ext is None or ext.empty:
             continue
         out.append({"axes": i, "ylabel": ax.get_ylabel(), "xscale": ax.get_xscale(), "yscale": ax.get_yscale(),

@@ -11,24 +11,13 @@ import math
 
 import pandas as pd
 
+from ..core.disturbances import DISTURBANCES
 from .content import fmt, frac
 from .evidence import Evidence, fail_text, failures
 from .load import finite
 
 MAX_ITEMS = 4   # scenarios listed by name in a note
 GREEK = {"eps1": "ε1", "eps2": "ε2", "eta1": "η1", "eta2": "η2"}
-#: What each disturbance kind applies (the formula the config's parameters enter).
-SIGNALS = {
-    "constant": "a constant force F and torque T from t_start",
-    "sinusoidal": "τ̄_d = (A sin(ωt + φ), A cos(ωt + φ)) (force in N, torque in N·m)",
-    "step": "a step of force F and torque T at t0",
-    "random": "band-limited Gaussian force and torque (std_F, std_T, Butterworth low-pass at cutoff_hz), seeded",
-    "param_mismatch": "the plant's true m, I, r scaled (ΔM̄ ≠ 0)",
-    "payload": "mass dm and inertia dI added at t0 (ΔM̄ steps)",
-    "friction": "viscous and Coulomb friction on v and ω",
-    "measurement_noise": "white noise on the measured q and μ, seeded",
-    "saturation": "each wheel torque clipped to ±tau_max",
-}
 
 
 def _inner(cfg):
@@ -93,7 +82,7 @@ def left_open(ev: Evidence, controller_cfgs: dict, scenario_cfgs: dict) -> list[
     if kinds:
         items = []
         for kind, scen in kinds.items():
-            text = f"{kind}: {SIGNALS.get(kind, 'as configured')}"
+            text = f"{kind}: {getattr(DISTURBANCES.get(kind), 'summary', 'as configured')}"
             if "dist_frac" in df:
                 v = pd.to_numeric(df.loc[df["scenario"].isin(scen) & df["status"].isin(["ok", "lost"]), "dist_frac"],
                                   errors="coerce").dropna()

@@ -31,18 +31,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..fields import num
+from . import tracking, torque, sliding, adaptation  # noqa: F401, I001 - their metrics register, in this order
 from ._window import check_dt, vec
 from .adaptation import ls_slope, xi_drift, xi_rates
+from .registry import METRICS, Metric, Signals, metric
 from .sliding import s_band_frac, s_max_post
 from .torque import (chatter_rms, chattering_hf, chattering_tv, control_effort, highpass, peak_torque,
                      switch_rate)
-from .tracking import (conv_time, iae, iae_post, ise, itae, lost_time, onset_response, peak_post, reach_time,
-                       rmse, settle_time, ss_err)
+from .tracking import (LOST_FRACTION, conv_time, iae, iae_post, ise, itae, lost_time, onset_response, peak_post,
+                       reach_time, rmse, settle_time, ss_err)
 
 __all__ = [
+    "METRICS", "Metric", "Signals", "metric", "MetricsConfig",
     "METRIC_NAMES", "METRIC_UNITS", "HEADLINE", "SERIES_KEYS", "LOST_FRACTION",
     "iae", "ise", "itae", "rmse", "settle_time", "conv_time", "reach_time", "ss_err",
     "iae_post", "peak_post", "onset_response", "lost_time",
@@ -50,85 +55,25 @@ __all__ = [
     "s_max_post", "s_band_frac", "ls_slope", "xi_rates", "xi_drift", "run_metrics", "diverged_metrics",
 ]
 
-#: Keys returned by :func:`run_metrics`, in this order: the headline set (SPEC §6.1) first.
-METRIC_NAMES: tuple[str, ...] = (
-    "iae_pos_post",
-    "peak_err_post",
-    "onset_peak",
-    "recovery_time",
-    "chatter_rms",
-    "switch_rate",
-    "control_effort",
-    "s1_max_post",
-    "s2_max_post",
-    "s_band_frac",
-    "t_diverge",
-    "iae_x",
-    "iae_y",
-    "iae_theta",
-    "iae_pos",
-    "ise_pos",
-    "itae_pos",
-    "rmse_pos",
-    "conv_time",
-    "reach_time",
-    "ss_err_pos",
-    "chattering_tv",
-    "chattering_hf",
-    "peak_torque",
-    "xi_0_final",
-    "xi_1_final",
-    "xi_2_final",
-    "xi_drift",
-    "xi_0_rate",
-    "xi_1_rate",
-    "xi_2_rate",
-)
+
+@dataclass
+class MetricsConfig:
+    """Windows and thresholds of the metrics (SPEC §6.1, the ``lost`` status of §6)."""
+
+    t_transient: float = num(5.0, ge=0.0, unit="s")
+    onset_window: float = num(5.0, gt=0.0, unit="s")
+    hf_cutoff_hz: float = num(50.0, gt=0.0, unit="Hz")
+    lost_pos: float = num(0.5, gt=0.0, unit="m")
+
 
 #: The metrics that separate controllers (SPEC §6.1): the report's headline columns.
-HEADLINE: tuple[str, ...] = ("iae_pos_post", "peak_err_post", "onset_peak", "recovery_time", "chatter_rms",
-                             "control_effort")
-
+HEADLINE: tuple[str, ...] = tuple(m.name for m in METRICS.values() if m.headline)
+#: Keys returned by :func:`run_metrics`: the headline set first, then the others, as registered.
+METRIC_NAMES: tuple[str, ...] = (*HEADLINE, *(m.name for m in METRICS.values() if not m.headline))
 #: SI unit of each metric ("1" = dimensionless fraction).
-METRIC_UNITS: dict[str, str] = {
-    "iae_pos_post": "m·s",
-    "peak_err_post": "m",
-    "onset_peak": "m",
-    "recovery_time": "s",
-    "chatter_rms": "N·m",
-    "switch_rate": "1/s",
-    "control_effort": "N²·m²·s",
-    "s1_max_post": "m/s",
-    "s2_max_post": "rad/s",
-    "s_band_frac": "1",
-    "t_diverge": "s",
-    "iae_x": "m·s",
-    "iae_y": "m·s",
-    "iae_theta": "rad·s",
-    "iae_pos": "m·s",
-    "ise_pos": "m²·s",
-    "itae_pos": "m·s²",
-    "rmse_pos": "m",
-    "conv_time": "s",
-    "reach_time": "s",
-    "ss_err_pos": "m",
-    "chattering_tv": "N·m/s",
-    "chattering_hf": "1",
-    "peak_torque": "N·m",
-    "xi_0_final": "m/s²",
-    "xi_1_final": "1/s²",
-    "xi_2_final": "1/m",
-    "xi_drift": "ξ̂/s",
-    "xi_0_rate": "m/s³",
-    "xi_1_rate": "1/s³",
-    "xi_2_rate": "1/(m·s)",
-}
-
+METRIC_UNITS: dict[str, str] = {m.name: m.unit for m in METRICS.values()}
 #: 1-D arrays :func:`run_metrics` expects in ``series``.
 SERIES_KEYS: tuple[str, ...] = ("t", "x_e", "y_e", "theta_e", "s_1", "s_2", "tau_1", "tau_2", "xi_0", "xi_1", "xi_2")
-
-#: Final share of the horizon over which ``e_pos > metrics.lost_pos`` means ``lost`` (SPEC §6).
-LOST_FRACTION = 0.1
 
 
 def run_metrics(
@@ -190,52 +135,13 @@ def run_metrics(
     bad = [k for k, v in a.items() if v.size != n]
     if bad:
         raise ValueError(f"series {bad} differ in length from t ({n})")
-    dt = check_dt(dt)
-    t = a["t"]
-    e_pos = np.hypot(a["x_e"], a["y_e"])
-    s_norm = np.hypot(a["s_1"], a["s_2"])
-    tau = np.column_stack([a["tau_1"], a["tau_2"]])
-    xi = np.column_stack([a["xi_0"], a["xi_1"], a["xi_2"]])
-    t_on = min(onsets) if len(onsets) else math.nan
-    onset_peak, recovery = onset_response(t, e_pos, t_on, onset_window, tol_pos)
-    rates = xi_rates(t, xi, dt)
-
-    out = {
-        "iae_pos_post": iae_post(t, e_pos, dt, t_transient),
-        "peak_err_post": peak_post(t, e_pos, t_transient),
-        "onset_peak": onset_peak,
-        "recovery_time": recovery,
-        "chatter_rms": chatter_rms(t, tau, dt, t_transient, hf_cutoff_hz),
-        "switch_rate": switch_rate(t, tau, dt, t_transient),
-        "control_effort": control_effort(tau, dt),
-        "s1_max_post": s_max_post(t, a["s_1"], t_transient),
-        "s2_max_post": s_max_post(t, a["s_2"], t_transient),
-        "s_band_frac": s_band_frac(t, a["s_1"], a["s_2"], t_transient, tol_s),
-        # lost is judged only after the shared transient (like the post-transient metrics): a
-        # run no longer than T_tr has had no time to converge, so it is not declared lost
-        "t_diverge": lost_time(t, e_pos, n * dt, lost_pos, LOST_FRACTION) if n * dt > t_transient else math.inf,
-        "iae_x": iae(a["x_e"], dt),
-        "iae_y": iae(a["y_e"], dt),
-        "iae_theta": iae(a["theta_e"], dt),
-        "iae_pos": iae(e_pos, dt),
-        "ise_pos": ise(e_pos, dt),
-        "itae_pos": itae(t, e_pos, dt),
-        "rmse_pos": rmse(e_pos),
-        "conv_time": conv_time(t, e_pos, a["theta_e"], tol_pos, tol_theta),
-        "reach_time": reach_time(t, s_norm, tol_s),
-        "ss_err_pos": ss_err(t, e_pos, n * dt, window_fraction),
-        "chattering_tv": chattering_tv(t, tau, dt),
-        "chattering_hf": chattering_hf(t, tau, dt, hf_cutoff_hz),
-        "peak_torque": peak_torque(tau),
-        "xi_0_final": float(a["xi_0"][-1]),
-        "xi_1_final": float(a["xi_1"][-1]),
-        "xi_2_final": float(a["xi_2"][-1]),
-        "xi_drift": xi_drift(t, xi, dt),
-        "xi_0_rate": rates[0],
-        "xi_1_rate": rates[1],
-        "xi_2_rate": rates[2],
-    }
-    return {k: float(out[k]) for k in METRIC_NAMES}
+    sig = Signals(t=a["t"], dt=check_dt(dt), x_e=a["x_e"], y_e=a["y_e"], theta_e=a["theta_e"], s_1=a["s_1"],
+                  s_2=a["s_2"], tau=np.column_stack([a["tau_1"], a["tau_2"]]),
+                  xi=np.column_stack([a["xi_0"], a["xi_1"], a["xi_2"]]),
+                  t_on=min(onsets) if len(onsets) else math.nan, tol_pos=tol_pos, tol_theta=tol_theta, tol_s=tol_s,
+                  window_fraction=window_fraction, t_transient=t_transient, onset_window=onset_window,
+                  hf_cutoff_hz=hf_cutoff_hz, lost_pos=lost_pos)
+    return {k: float(METRICS[k].fn(sig)) for k in METRIC_NAMES}
 
 
 def diverged_metrics(t_diverge: float) -> dict[str, float]:

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ._window import check_dt, second_half, vec
+from .registry import Signals, metric
 
 
 def ls_slope(t, y) -> float:
@@ -88,3 +89,20 @@ def xi_drift(t, xi, dt: float) -> float:
     if span <= 0.0:
         return math.nan
     return float(np.linalg.norm(xi[-1] - xi[k]) / span)
+
+
+# ------------------------------------------------------------------ registered (SPEC §6, §6.1)
+for _i, _unit in enumerate(("m/s²", "1/s²", "1/m")):
+    metric(f"xi_{_i}_final", unit=_unit, title=f"ξ̂{_i}(T)", help=f"xi_hat_{_i} at the end of the run")(
+        lambda s, i=_i: float(s.xi[-1, i]))
+
+
+@metric("xi_drift", unit="ξ̂/s", title="ξ̂ drift", help="||xi_hat(T) - xi_hat(T/2)|| / (T/2)")
+def _xi_drift(s: Signals) -> float:
+    return xi_drift(s.t, s.xi, s.dt)
+
+
+for _i, _unit in enumerate(("m/s³", "1/s³", "1/(m·s)")):
+    metric(f"xi_{_i}_rate", unit=_unit, title=f"ξ̂{_i} rate",
+           help=f"least-squares slope of xi_hat_{_i} over the second half")(
+        lambda s, i=_i: s.memo("xi_rates", lambda: xi_rates(s.t, s.xi, s.dt))[i])

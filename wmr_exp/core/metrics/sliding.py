@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ._window import post_window, same_length, vec
+from .registry import Signals, metric
 
 
 def s_max_post(t, s, t_transient: float) -> float:
@@ -61,3 +62,20 @@ def s_band_frac(t, s_1, s_2, t_transient: float, tol_s: float) -> float:
         return math.nan
     inside = (np.abs(s_1[w]) <= tol_s) & (np.abs(s_2[w]) <= tol_s)
     return float(np.mean(inside))
+
+
+# ------------------------------------------------------------------ registered (SPEC §6, §6.1)
+@metric("s1_max_post", unit="m/s", title="max |s₁| after T_tr", help="max |s_1| over W")
+def _s1_max_post(s: Signals) -> float:
+    return s_max_post(s.t, s.s_1, s.t_transient)
+
+
+@metric("s2_max_post", unit="rad/s", title="max |s₂| after T_tr", help="max |s_2| over W")
+def _s2_max_post(s: Signals) -> float:
+    return s_max_post(s.t, s.s_2, s.t_transient)
+
+
+@metric("s_band_frac", unit="1", title="share in the s band",
+        help="share of W with |s_1| <= tol_s and |s_2| <= tol_s")
+def _s_band_frac(s: Signals) -> float:
+    return s_band_frac(s.t, s.s_1, s.s_2, s.t_transient, s.tol_s)

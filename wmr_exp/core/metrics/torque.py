@@ -9,6 +9,7 @@ import numpy as np
 from scipy import signal
 
 from ._window import check_dt, post_window, same_length, second_half, torque, vec
+from .registry import Signals, metric
 
 #: Order of the zero-phase Butterworth high-pass of ``chatter_rms`` (SPEC §6.1).
 HP_ORDER = 4
@@ -216,3 +217,36 @@ def peak_torque(tau) -> float:
         Peak torque in N·m (``nan`` if any sample is NaN).
     """
     return float(np.max(np.abs(torque(tau))))
+
+
+# ------------------------------------------------------------------ registered (SPEC §6, §6.1)
+@metric("chatter_rms", unit="N·m", title="chatter RMS", headline=True,
+        help="RMS over W of the torque above the cut-off (zero-phase Butterworth high-pass, order 4)")
+def _chatter_rms(s: Signals) -> float:
+    return chatter_rms(s.t, s.tau, s.dt, s.t_transient, s.hf_cutoff_hz)
+
+
+@metric("control_effort", unit="N²·m²·s", title="control effort", headline=True, help="sum ||tau||^2 dt over the run")
+def _control_effort(s: Signals) -> float:
+    return control_effort(s.tau, s.dt)
+
+
+@metric("switch_rate", unit="1/s", title="switch rate",
+        help="sign changes of tau_(k+1) - tau_k per second over W, mean of the wheels")
+def _switch_rate(s: Signals) -> float:
+    return switch_rate(s.t, s.tau, s.dt, s.t_transient)
+
+
+@metric("chattering_tv", unit="N·m/s", title="chatter TV", help="torque total variation per second over the second half")
+def _chattering_tv(s: Signals) -> float:
+    return chattering_tv(s.t, s.tau, s.dt)
+
+
+@metric("chattering_hf", unit="1", title="chatter HF", help="share of the torque power above the cut-off over the second half")
+def _chattering_hf(s: Signals) -> float:
+    return chattering_hf(s.t, s.tau, s.dt, s.hf_cutoff_hz)
+
+
+@metric("peak_torque", unit="N·m", title="peak torque", help="max |tau_i|")
+def _peak_torque(s: Signals) -> float:
+    return peak_torque(s.tau)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from ._window import check_dt, post_window, same_length, tail_mask, until_mask, vec
+from .registry import Signals, metric
 
 
 # ------------------------------------------------------------------ error integrals
@@ -349,3 +350,94 @@ def lost_time(t, e_pos, horizon: float, lost_pos: float, fraction: float = 0.1) 
     if not np.any(w) or not np.all(e_pos[w] > lost_pos):
         return math.inf
     return settle_time(t, e_pos > lost_pos)
+
+
+# ------------------------------------------------------------------ registered (SPEC §6, §6.1)
+LOST_FRACTION = 0.1  # final share of the horizon over which e_pos > metrics.lost_pos means lost (SPEC §6)
+
+
+@metric("iae_pos_post", unit="m·s", title="IAE pos. after T_tr", headline=True,
+        help="sum of e_pos dt over W = [T_tr, T), after the start-up transient")
+def _iae_pos_post(s: Signals) -> float:
+    return iae_post(s.t, s.e_pos, s.dt, s.t_transient)
+
+
+@metric("peak_err_post", unit="m", title="peak error after T_tr", headline=True, help="max e_pos over W")
+def _peak_err_post(s: Signals) -> float:
+    return peak_post(s.t, s.e_pos, s.t_transient)
+
+
+def _onset(s: Signals) -> tuple[float, float]:
+    return s.memo("onset", lambda: onset_response(s.t, s.e_pos, s.t_on, s.onset_window, s.tol_pos))
+
+
+@metric("onset_peak", unit="m", title="onset peak", headline=True,
+        help="max e_pos within the onset window after the disturbance onset, minus e_pos at the onset (n/a: no onset)")
+def _onset_peak(s: Signals) -> float:
+    return _onset(s)[0]
+
+
+@metric("recovery_time", unit="s", title="recovery time", headline=True,
+        help="first t - t_on from which e_pos stays within tol_pos to the end (n/a: no onset)")
+def _recovery_time(s: Signals) -> float:
+    return _onset(s)[1]
+
+
+@metric("t_diverge", unit="s", title="time to failure",
+        help="the time the run diverged or was lost (inf while it tracks)")
+def _t_diverge(s: Signals) -> float:
+    # lost is judged only after the shared transient (like the post-transient metrics): a run no
+    # longer than T_tr has had no time to converge, so it is not declared lost
+    return lost_time(s.t, s.e_pos, s.horizon, s.lost_pos, LOST_FRACTION) if s.horizon > s.t_transient else math.inf
+
+
+@metric("iae_x", unit="m·s", title="IAE x_e", help="sum |x_e| dt")
+def _iae_x(s: Signals) -> float:
+    return iae(s.x_e, s.dt)
+
+
+@metric("iae_y", unit="m·s", title="IAE y_e", help="sum |y_e| dt")
+def _iae_y(s: Signals) -> float:
+    return iae(s.y_e, s.dt)
+
+
+@metric("iae_theta", unit="rad·s", title="IAE θ_e", help="sum |theta_e| dt")
+def _iae_theta(s: Signals) -> float:
+    return iae(s.theta_e, s.dt)
+
+
+@metric("iae_pos", unit="m·s", title="IAE pos.", help="sum |e_pos| dt")
+def _iae_pos(s: Signals) -> float:
+    return iae(s.e_pos, s.dt)
+
+
+@metric("ise_pos", unit="m²·s", title="ISE pos.", help="sum e_pos^2 dt")
+def _ise_pos(s: Signals) -> float:
+    return ise(s.e_pos, s.dt)
+
+
+@metric("itae_pos", unit="m·s²", title="ITAE pos.", help="sum t |e_pos| dt")
+def _itae_pos(s: Signals) -> float:
+    return itae(s.t, s.e_pos, s.dt)
+
+
+@metric("rmse_pos", unit="m", title="RMSE pos.", help="RMS of e_pos over the run")
+def _rmse_pos(s: Signals) -> float:
+    return rmse(s.e_pos)
+
+
+@metric("conv_time", unit="s", title="conv. time",
+        help="first t from which e_pos and |theta_e| stay within tolerance to the end")
+def _conv_time(s: Signals) -> float:
+    return conv_time(s.t, s.e_pos, s.theta_e, s.tol_pos, s.tol_theta)
+
+
+@metric("ss_err_pos", unit="m", title="s.s. error", help="RMS of e_pos over the last 20 %")
+def _ss_err_pos(s: Signals) -> float:
+    return ss_err(s.t, s.e_pos, s.horizon, s.window_fraction)
+
+
+@metric("reach_time", unit="s", title="reach time",
+        help="first t from which ||s|| stays within tolerance to the end (0 by construction for the integral surface (18))")
+def _reach_time(s: Signals) -> float:
+    return reach_time(s.t, s.s_norm, s.tol_s)

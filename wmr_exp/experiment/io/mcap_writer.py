@@ -76,7 +76,6 @@ import numpy as np
 
 from mcap.writer import Writer
 
-from . import mcap_records
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
 from .run_files import temp_path
 
@@ -423,13 +422,11 @@ def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_y
         sid = schema(*_plain_schema_record(topic))
         channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sid))
         per_row.append(msgs)
-    messages = [
-        (ch, ns, m.encode(), i)
-        for i, ns, row in zip(range(len(ns_list)), ns_list, zip(*per_row))
-        for ch, m in zip(channels, row)
-        if m is not None
-    ]
-    mcap_records.add_messages(writer, messages)
+    add = writer.add_message
+    for i, ns, row in zip(range(len(ns_list)), ns_list, zip(*per_row)):
+        for ch, m in zip(channels, row):
+            if m is not None:
+                add(channel_id=ch, log_time=ns, data=m.encode(), publish_time=ns, sequence=i)
     first_ns = ns_list[0] if ns_list else 0
     writer.add_attachment(create_time=0, log_time=first_ns, name="config.yaml",
                           media_type="application/yaml", data=config_yaml.encode("utf-8"))

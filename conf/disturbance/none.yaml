@@ -1,1 +1,0 @@
-# No disturbance, nominal plant.
