@@ -1,5 +1,6 @@
-"""Tuning (issue 14): search spaces on the dataclasses, the protocol, seeds held out, the
-objective, +tune=all then an evaluation sweep of the tuned presets, and the report's sections."""
+"""Tuning (issues 14, 22): search spaces on the dataclasses, the protocol, seeds held out, the
+objective, an Optuna study in a journal file that resumes, +tune=NAME for any preset, an
+evaluation sweep of the tuned presets, and the report's sections."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from wmr_exp.experiment.sweep.plan import axes, plan_jobs
 from wmr_exp.experiment.tune.objective import run_objective, trial_summary
 from wmr_exp.experiment.tune.protocol import SWEEPER, TRAIN_SEED_MIN, Objective, tune_config
 from wmr_exp.experiment.tune.space import check_inside, search_space
-from wmr_exp.experiment.tune.study import tune_names, validate_study
+from wmr_exp.experiment.tune.study import study_argv, tune_names, validate_study
 from wmr_exp.experiment.tune.trial import train_overrides
 from wmr_exp.report.factorial import main_effects
 from wmr_exp.report.tuning import front
@@ -50,21 +51,32 @@ def test_search_ranges_lie_inside_each_fields_bounds():
     assert n >= 10  # every loop with gains declares them
 
 
-def test_every_preset_has_a_tune_file_and_its_gains_are_a_point_of_its_space():
+def test_every_preset_can_be_tuned_and_its_gains_are_a_point_of_its_space():
     presets = sorted(p.stem for p in (CONF_DIR / "controller").glob("*.yaml"))
-    assert tune_names() == presets
-    for name in presets:
-        cfg = compose_plain([f"+tune={name}", SWEEPER])
+    assert set(presets) <= set(tune_names()) and not any(n.startswith("tuned/") for n in tune_names())
+    for name in presets:  # with or without a conf/tune/NAME.yaml
+        cfg = compose_plain(study_argv([f"+tune={name}"]))
         space = search_space(cfg)
         assert space, name
         check_inside(cfg, space)  # the default gains are a candidate of the search
         assert cfg["controller"]["name"] == name
+        # an inner loop is tuned with the paper's outer gains kept, unless the preset says otherwise
+        outer = {k for k in space if k.startswith("controller.outer.")}
+        assert bool(outer) == (name == "kanayama_only"), name
+
+
+def test_a_name_that_is_no_preset_is_one_line():
+    with pytest.raises(ConfigError, match=r"tune = 'pd_dobb': not a controller preset; allowed: all, .*classic_smc"):
+        study_argv(["+tune=pd_dobb"])
+    r = cli("+tune=pd_dobb")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a controller preset" in r.stderr
 
 
 def test_fixed_keys_are_left_out_and_structure_kept():
     space = search_space(compose_plain(TUNE))
     assert "controller.inner.phi" not in space  # classic SMC keeps sign switching
-    assert {"controller.inner.lam", "controller.inner.k", "controller.outer.k1"} <= set(space)
+    assert {"controller.inner.lam", "controller.inner.k"} <= set(space)
+    assert not any(k.startswith("controller.outer.") for k in space)  # (15) keeps the paper's k1, k2
     assert space["controller.inner.k"].scale == "log"
 
 
@@ -82,6 +94,7 @@ def test_a_tuned_value_may_not_leave_its_range():
     (["scenario=fixed"], "scenario"),
     (["controller.inner.k=1,2"], "controller.inner.k"),
     (["+hydra.sweeper.params.controller.inner.k=interval(0,1000)"], "hydra.sweeper.params"),
+    (["tune.parts=[middle]"], "tune.parts"),
     (["tune.train.seeds=[5]"], "tune.train.seeds"),
     (["tune.objective.terms.iae_pos_postt=1"], "tune.objective.terms.iae_pos_postt"),
     (["tune.n_trials=0"], "tune.n_trials"),
@@ -169,29 +182,38 @@ def test_factorial_sweep_crosses_every_outer_with_every_inner_loop():
     assert cfg["controller"]["name"] == "kanayama+ideal"
 
 
+TUNED = ("classic_smc", "kanayama_only", "classic_smc_bl")  # a tune file's choices, both loops, no tune file
+
+
 @pytest.fixture(scope="module")
 def tuned(tmp_path_factory):
-    """+tune=all with a tiny budget, then the disturbance sweep of the tuned presets, from an
+    """Three studies with a tiny budget, then the disturbance sweep of the tuned presets, from an
     empty working directory (as a fresh clone would have)."""
     cwd = tmp_path_factory.mktemp("tune")
     small = ["tune.n_trials=2", "sim.duration=6", "tune.train.seeds=[1000]"]
-    t = cli("+tune=all", *small, "hydra/launcher=basic", cwd=cwd, timeout=600, check=True)
-    e = cli("+sweep=disturbance", "controllers=tuned", "sim.duration=6", "disturbance=none,random", "seed=0",
-            cwd=cwd, timeout=600, check=True)
+    t = [cli(f"+tune={name}", *small, cwd=cwd, timeout=600, check=True) for name in TUNED]
+    e = cli("+sweep=disturbance", "controllers=tuned", f"sweep.presets='{','.join(TUNED)}'", "sim.duration=6",
+            "disturbance=none,random", "seed=0", cwd=cwd, timeout=600, check=True)
     return cwd, t, e
 
 
-def test_tune_all_writes_a_preset_per_controller_with_its_record(tuned):
-    cwd, t, _ = tuned
-    names = tune_names()
-    assert f"tuned {len(names)} of {len(names)} controllers" in t.stderr
-    for name in names:
-        preset = yaml.safe_load((cwd / "outputs/tuned" / f"{name}.yaml").read_text())
+def test_each_study_writes_a_preset_with_its_record_and_its_journal(tuned):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    cwd, _, _ = tuned
+    for name in TUNED:
+        text = (cwd / "outputs/tuned" / f"{name}.yaml").read_text()
+        preset = yaml.safe_load(text)
         assert preset["name"] == f"{name}_tuned" and preset["tuned"]["train_seeds"] == [1000]
         rec = json.loads((cwd / "outputs/tuned" / f"{name}.json").read_text())
         assert rec["budget"] == {"n_trials": 2, "completed": 2, "batch": 2}
         assert rec["sampler"]["seed"] == 0 and rec["train"]["seeds"] == [1000]
-        assert rec["code"]["git_commit"] and rec["code"]["code_hash"]
+        assert rec["code"]["git_commit"] and rec["code"]["code_hash"] and rec["code"]["optuna"].split(".")[0] >= "4"
+        # the header says what was searched and names a command that works (the fixture ran it)
+        assert f"python -m wmr_exp +tune={name} " in text and f"Searched ({', '.join(rec['searched']['parts'])}" in text
+        assert all(k in text for k in rec["searched"]["keys"])
         hist = pd.read_parquet(cwd / "outputs/tuned" / f"{name}.trials.parquet")
         assert hist["trial"].tolist() == [0, 1]
         best = hist.loc[hist["objective"].idxmin()]
@@ -209,6 +231,12 @@ def test_tune_all_writes_a_preset_per_controller_with_its_record(tuned):
         # each trial is a folder of ordinary run folders, one per training scenario x seed
         runs = sorted((cwd / "outputs/tune" / name / "trial_0").glob("*,seed=1000/metrics.json"))
         assert len(runs) == 7 and all((r.parent / "timeseries.parquet").is_file() for r in runs)
+        # Optuna's own record of the study, as optuna-dashboard loads it
+        study = optuna.load_study(study_name=f"tune_{name}", storage=JournalStorage(JournalFileBackend(
+            str(cwd / "outputs/tune" / name / "study.log"))))
+        done = [t for t in study.trials if t.state.name == "COMPLETE"]
+        assert sorted(t.number for t in done) == [0, 1]
+        assert sorted(t.value for t in done) == pytest.approx(sorted(hist["objective"]))
 
 
 def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
@@ -216,13 +244,13 @@ def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
     train = pd.read_parquet(cwd / "outputs/tune/classic_smc/metrics.parquet")
     evaluation = pd.read_parquet(cwd / "outputs/sweeps/disturbance/metrics.parquet")
     assert set(train["seed"]) == {1000} and set(evaluation["seed"]) == {0}
-    assert set(evaluation["controller"]) == {f"{p}{n}" for n in tune_names() for p in ("", "tuned/")}
+    assert set(evaluation["controller"]) == {f"{p}{n}" for n in TUNED for p in ("", "tuned/")}
 
 
 def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
     cwd, _, e = tuned
     sweep = cwd / "outputs/sweeps/disturbance"
-    assert sorted(p.name for p in (sweep / "tuning").glob("*.json")) == [f"{n}.json" for n in tune_names()]
+    assert sorted(p.name for p in (sweep / "tuning").glob("*.json")) == sorted(f"{n}.json" for n in TUNED)
     html = (sweep / "report.html").read_text()
     for text in ("Tuning: protocol", "2 trials per controller", "seed 0", "disjoint from", "1000",
                  "Pareto fronts: tracking against control effort", "Pareto fronts: tracking against chattering",
@@ -235,12 +263,26 @@ def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
     assert "tuned: best of 2 trials in [" in html
 
 
-def test_a_study_resumes_from_its_run_folders(tuned):
+def test_a_study_continues_where_it_stopped(tuned):
+    """More trials on the same study: Optuna's journal has the first two, so the count
+    continues at 2 (the first two trials' runs are not run again)."""
     cwd, _, _ = tuned
-    r = cli("+tune=classic_smc", "tune.n_trials=2", "sim.duration=6", "tune.train.seeds=[1000]", cwd=cwd,
+    r = cli("+tune=classic_smc", "tune.n_trials=3", "sim.duration=6", "tune.train.seeds=[1000]", cwd=cwd,
             timeout=300, check=True)
-    assert "; 2 reused ->" in r.stdout  # both trials' runs found on disk with the same identity
     assert "objective" in r.stderr  # progress: one line per trial with its objective
+    assert sorted(p.parent.name for p in (cwd / "outputs/tune/classic_smc").glob("trial_*/trial.json")) == \
+        ["trial_0", "trial_1", "trial_2"]
+    rec = json.loads((cwd / "outputs/tuned/classic_smc.json").read_text())
+    assert rec["budget"]["completed"] == 3
+
+
+def test_tune_all_runs_one_study_per_preset(monkeypatch):
+    from wmr_exp import cli as wmr_cli
+
+    seen = []
+    monkeypatch.setattr(wmr_cli, "main", lambda argv: seen.append(argv) or 0)
+    assert wmr_cli.tune_all(["+tune=all", "tune.n_trials=3"]) == 0
+    assert seen == [[f"+tune={n}", "tune.n_trials=3"] for n in tune_names()]
 
 
 def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_folder():
@@ -253,3 +295,45 @@ def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_f
     assert all("scenario=drawn" in ovs for _, ovs, _ in runs)
     assert compose_plain(["+sweep=disturbance"])["scenario"] == compose_plain(["scenario=drawn"])["scenario"]
     assert f"wmr-tuned://{TUNED_DIR}" in list(hcfg.hydra.searchpath)
+
+
+def test_a_killed_study_resumes_from_its_journal(tmp_path):
+    """SIGKILL while a trial runs, then the same command: Optuna's journal keeps the finished
+    trials, the one left running is asked again with its gains, and the count goes on to the budget."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    args = ["+tune=no_adapt", "tune.n_trials=4", "tune.batch=1", "sim.duration=6", "tune.train.seeds=[1000]"]
+    proc = subprocess.Popen([sys.executable, "-m", "wmr_exp", *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    study_dir = tmp_path / "outputs/tune/no_adapt"
+    deadline = time.monotonic() + 120
+    while not (study_dir / "trial_2").exists() and time.monotonic() < deadline:  # trial 1 told, 2 running
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert (study_dir / "trial_2").exists()
+
+    def study():
+        return optuna.load_study(study_name="tune_no_adapt",
+                                 storage=JournalStorage(JournalFileBackend(str(study_dir / "study.log"))))
+
+    before = study().trials
+    assert 2 <= sum(t.state.name == "COMPLETE" for t in before) < 4 and before[-1].state.name == "RUNNING"
+    r = cli(*args, cwd=tmp_path, timeout=300, check=True)
+    assert "tuned preset ->" in r.stdout
+    after = study().trials
+    complete = [t for t in after if t.state.name == "COMPLETE"]
+    assert len(complete) == 4  # the budget, counted across both commands
+    assert [t.number for t in after] == list(range(len(after)))  # numbers continue, none reused
+    left = [t for t in before if t.state.name == "RUNNING"]
+    for t in left:  # a trial the kill left running: failed, and its gains asked again
+        assert after[t.number].state.name == "FAIL"
+        assert any(c.params == t.params for c in complete)

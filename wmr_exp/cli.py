@@ -128,15 +128,18 @@ def tune_all(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
-def prevalidate_tune(argv: list[str]) -> int:
-    from .experiment.tune.study import validate_study
+def prevalidate_tune(argv: list[str]) -> list[str] | None:
+    """The study's command line (``+tune=NAME`` expanded), checked; None after printing the
+    first mistake."""
+    from .experiment.tune.study import study_argv, validate_study
 
     try:
+        argv = study_argv(argv)
         validate_study(_overrides(argv))
     except ConfigError as exc:
         print(f"wmr_exp: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        return None
+    return argv
 
 
 task = hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(Task())
@@ -167,14 +170,14 @@ def _interrupted(exc: KeyboardInterrupt, hcfg, multirun: bool) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     checked = not any(a.split("=")[0] in HYDRA_INFO_FLAGS for a in argv)
-    from .experiment.tune.study import ALL, tune_choice, with_sweeper
+    from .experiment.tune.study import ALL, study_argv, tune_choice
 
     tune = tune_choice(argv)
     if tune == ALL:
         return tune_all(argv)
     if tune:
-        argv = with_sweeper(argv)
-        if checked and prevalidate_tune(argv):
+        argv = prevalidate_tune(argv) if checked else study_argv(argv)
+        if argv is None:
             return 2
         checked = False  # a study's jobs are Optuna's trials: validate_study has checked them
     hcfg, multirun = None, "-m" in argv or "--multirun" in argv

@@ -4,4 +4,4 @@ defaults:
   - protocol
   - override /controller: kanayama_only
 tune:
-  fixed: []
+  parts: [outer, inner]   # the Kanayama law is this preset's own outer loop: both are searched

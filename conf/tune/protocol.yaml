@@ -1,19 +1,19 @@
 # @package _global_
-# The tuning protocol, the same for every controller (python -m wmr_exp +tune=NAME): one
-# budget, one seeded TPE sampler, one training set, one objective. conf/tune/NAME.yaml picks
-# the controller and the gains it keeps fixed; the search ranges are declared by the loops'
-# parameter dataclasses (num(..., search=(low, high, scale))), not here.
-# Hydra's Optuna sweeper (TPE, its default sampler, seeded below) is selected by the command
-# line: wmr_exp.cli adds hydra/sweeper=optuna to a +tune=NAME command, since conf/config.yaml's
-# own choice of sweeper would win over an override in this file.
-defaults:
-  - override /hydra/launcher: joblib
+# The tuning protocol, the same for every controller (python -m wmr_exp +tune=NAME, NAME any
+# controller preset): one budget, one seeded TPE sampler, one training set, one objective. The
+# search ranges are declared by the loops' parameter dataclasses (num(..., search=(low, high,
+# scale))), not here; conf/tune/NAME.yaml, where there is one, only adds a preset's choices
+# (tune.parts, tune.fixed). The study is wmr_exp's Optuna sweeper (hydra_plugins/wmr_exp_tuner),
+# selected on the command line by wmr_exp.cli (conf/config.yaml's own choice would win over
+# an override in this file); its journal is outputs/tune/NAME/study.log.
 
 tune:
   n_trials: 100       # trials per controller: the same budget for every controller
-  seed: 0             # seed of the TPE sampler (a re-run proposes the same gains: it resumes)
+  seed: 0             # seed of the TPE sampler
   batch: 2            # trials asked and launched at once (the launcher runs them in parallel)
+  parts: [inner]      # the loops whose gains are searched: a preset on (15) keeps the paper's outer gains
   fixed: []           # controller keys kept at the preset's value (structural choices)
+  trial: null         # set for each trial's job by the sweeper (its Optuna trial number)
   train:
     # the main job's scenarios (conf/sweep/disturbance.yaml: scenario=drawn, every part's
     # parameters and q(0) drawn per seed, 60 s) on seeds >= 1000; every evaluation sweep uses
@@ -50,15 +50,7 @@ hydra:
     dir: outputs/tune/${controller.name}
     subdir: trial_${hydra.job.num}
   sweeper:
-    direction: minimize
     study_name: tune_${controller.name}
     n_trials: ${tune.n_trials}
     n_jobs: ${tune.batch}
-    sampler:
-      seed: ${tune.seed}
-    # the search space: the gains the loops' dataclasses declare (wmr_exp.experiment.tune.space)
-    custom_search_space: wmr_exp.experiment.tune.space.suggest
-  hydra_logging:
-    loggers:
-      alembic:          # imported by optuna; its plugin set-up is not news
-        level: WARNING
+    seed: ${tune.seed}

@@ -205,7 +205,7 @@ class Task:
             return {"status": FAILED, "reused": False}
         data, error, trace = plain_config(cfg)
         if multirun and not error and data.get("tune"):
-            return _trial(hc, out_dir, overrides, data, sweep_dir)
+            return _trial(out_dir, overrides, data, sweep_dir)
         outcome = run_job(data, out_dir, overrides, reuse=multirun, hydra_record=hydra_files(cfg),
                           error=error, trace=trace)
         if multirun:
@@ -220,6 +220,8 @@ class Task:
 
     def run_plain(self, job: PlainJob) -> dict:
         """One job of a multirun from its plain config (``cfg`` None comes with ``error``)."""
+        if job.cfg is not None and job.cfg.get("tune"):
+            return _trial(job.out_dir, job.overrides, job.cfg, job.sweep_dir)
         t0 = time.perf_counter()
         outcome = run_job(job.cfg if job.cfg is not None else {}, job.out_dir, job.overrides, reuse=True,
                           hydra_record=job.hydra_files,
@@ -240,13 +242,13 @@ def _log_to_file(line: str) -> None:
                 handler.handle(record)
 
 
-def _trial(hc, out_dir: Path, overrides: list[str], data: dict, sweep_dir: Path) -> float:
+def _trial(out_dir: Path, overrides: list[str], data: dict, sweep_dir: Path) -> float:
     """One Optuna trial of a tuning study: its training runs, each its own run folder below
-    ``out_dir``; the return value (the objective) goes to Hydra's Optuna sweeper."""
+    ``out_dir``; the return value (the objective) goes to the study (hydra_plugins/wmr_exp_tuner)."""
     from .tune.trial import run_trial
 
     t0 = time.perf_counter()
-    value, rec = run_trial(out_dir, overrides, data, int(hc.job.num))
+    value, rec = run_trial(out_dir, overrides, data, data["tune"].get("trial"))
     try:
         journal.record(sweep_dir, f"{out_dir.name}: objective {value:.6g}", rec["status"],
                        time.perf_counter() - t0, rec["reused"] == rec["n_runs"])

@@ -62,7 +62,7 @@ def protocol(records: list[dict]) -> dict:
             "scenarios": [(n, " ".join(o)) for n, o in first["train"]["scenarios"].items()],
             "code": sorted({r["code"].get("git_commit", "?")[:12] + (" (dirty)" if r["code"].get("git_dirty") == "true" else "")
                             for r in records}),
-            "tools": f"optuna {first['code'].get('optuna')}, hydra-optuna-sweeper {first['code'].get('hydra-optuna-sweeper')}"}
+            "tools": f"optuna {first['code'].get('optuna')} (ask and tell, hydra/sweeper=wmr_exp_tune)"}
 
 
 def gains_table(rec: dict) -> list[dict]:

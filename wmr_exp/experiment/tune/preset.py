@@ -27,20 +27,22 @@ from .protocol import tune_config
 from .space import search_space, value_at
 from .trial import run_trial
 
+STORAGE = "study.log"  # the study's Optuna journal (hydra_plugins/wmr_exp_tuner)
+
 TUNED_SUFFIX = "_tuned"     # controller.name of a tuned preset
 DEFAULT_DIR = "default"     # in the study folder: the default gains on the training runs
 HISTORY = ".trials.parquet"
 RECORD = ".json"
 
 
-def trials(study_dir: Path, n_trials: int) -> list[dict]:
-    """The records of this study's trials (``trial_<n>/trial.json`` for n < n_trials)."""
+def trials(study_dir: Path) -> list[dict]:
+    """The records of this study's finished trials (``trial_<n>/trial.json``), by number."""
     out = []
-    for n in range(n_trials):
-        path = Path(study_dir) / f"trial_{n}" / TRIAL
-        if path.is_file():
-            out.append(json.loads(path.read_text()))
-    return out
+    for path in Path(study_dir).glob(f"trial_*/{TRIAL}"):
+        rec = json.loads(path.read_text())
+        if isinstance(rec, dict) and isinstance(rec.get("trial"), int):
+            out.append(rec)
+    return sorted(out, key=lambda r: r["trial"])
 
 
 def history(records: list[dict]) -> pd.DataFrame:
@@ -65,7 +67,7 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     command line's task overrides, from which the default gains are run on the training set."""
     tc = tune_config(cfg)
     space = search_space(cfg)
-    recs = trials(study_dir, tc.n_trials)
+    recs = trials(study_dir)
     if not recs:
         raise FileNotFoundError(f"{study_dir}: no trial records ({TRIAL})")
     hist = history(recs)
@@ -85,9 +87,11 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     out.mkdir(parents=True, exist_ok=True)
     which = "the default gains: no trial beat them" if best["trial"] == DEFAULT_DIR else f"trial {best['trial']}"
     head = (f"# {name}, tuned: python -m wmr_exp +tune={name} (do not edit; re-tune instead).\n"
+            f"# Searched ({', '.join(tc.parts)} loop): {', '.join(space)}; the other keys are the preset's.\n"
             f"# Best of {len(recs)} trials and the default gains ({which}): training objective "
             f"{best['objective']:.6g}, default gains {default_value:.6g}.\n"
-            f"# Trials: {name}{HISTORY}; protocol, seeds and code version: {name}{RECORD}.\n")
+            f"# Trials: {name}{HISTORY}; protocol, seeds and code version: {name}{RECORD}; "
+            f"the study: optuna-dashboard {Path(study_dir) / STORAGE}\n")
     atomic_write_bytes(out / f"{name}.yaml", (head + yaml.safe_dump(ctrl, sort_keys=False)).encode())
     tmp = out / f"{name}{HISTORY}.tmp"
     hist.to_parquet(tmp, index=False)
@@ -95,7 +99,9 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     record = {
         "controller": name, "preset": f"controller=tuned/{name}", "study_dir": str(study_dir),
         "budget": {"n_trials": tc.n_trials, "completed": len(recs), "batch": tc.batch},
-        "sampler": {"name": "TPE (optuna, via hydra-optuna-sweeper)", "seed": tc.seed},
+        "sampler": {"name": "TPE (optuna, ask and tell: hydra/sweeper=wmr_exp_tune)", "seed": tc.seed,
+                    "storage": str(Path(study_dir) / STORAGE)},
+        "searched": {"parts": tc.parts, "keys": list(space)},
         "objective": {"terms": tc.objective.terms, "penalty": tc.objective.penalty,
                       "formula": "mean over training runs of sum(weight * metric) (ok runs), "
                                  "penalty (diverged, lost, failed runs)"},
@@ -106,7 +112,7 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
         "default": {k: v for k, v in default_rec.items() if k != "runs"},
         "best": {k: v for k, v in best.items() if k != "runs"},
         "code": {**code_version(), "code_hash": code_hash(),
-                 "optuna": environment_version("optuna"), "hydra-optuna-sweeper": environment_version("hydra-optuna-sweeper")},
+                 "optuna": environment_version("optuna")},
         "environment": environment(),
     }
     write_json(out / f"{name}{RECORD}", record)

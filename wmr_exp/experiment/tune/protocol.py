@@ -17,7 +17,7 @@ from ...core.fields import num
 
 TRAIN_SEED_MIN = 1000  # training seeds are >= this; evaluation seeds (conf/sweep, seed=...) below
 RESERVED = ("disturbance", "seed", "scenario")  # set by the training set; not on a tune command line
-SWEEPER = "hydra/sweeper=optuna"    # Hydra's Optuna sweeper (conf/tune/protocol.yaml says why an override)
+SWEEPER = "hydra/sweeper=wmr_exp_tune"  # the Optuna study (conf/tune/protocol.yaml says why an override)
 
 
 @dataclass
@@ -33,6 +33,8 @@ class TuneConfig:
     n_trials: int = num(100, ge=1, integer=True)
     seed: int = num(0, ge=0, integer=True)
     batch: int = num(2, ge=1, integer=True)
+    trial: int | None = num(None, ge=0, integer=True, optional=True)
+    parts: list = field(default_factory=lambda: ["inner"])
     fixed: list = field(default_factory=list)
     scenarios: dict = field(default_factory=dict)
     seeds: list = field(default_factory=list)
@@ -90,11 +92,14 @@ def tune_config(cfg: dict) -> TuneConfig:
     fixed = data.get("fixed") or []
     if not isinstance(fixed, list):
         raise ConfigError("tune.fixed", fixed, "must be a list of controller keys")
-    rest = {k: v for k, v in data.items() if k not in ("train", "objective", "fixed")}
+    parts = data.get("parts") or ["inner"]
+    if not isinstance(parts, list) or not parts or set(parts) - {"outer", "inner"}:
+        raise ConfigError("tune.parts", parts, "must be a list of outer, inner")
+    rest = {k: v for k, v in data.items() if k not in ("train", "objective", "fixed", "parts")}
     for key in ("scenarios", "seeds"):
         if key in rest:
             raise ConfigError(f"tune.{key}", rest[key], f"belongs under tune.train.{key}")
     tc = check_dataclass(TuneConfig, rest, "tune")
-    tc.fixed, tc.scenarios, tc.seeds = list(fixed), scen, list(seeds)
+    tc.fixed, tc.parts, tc.scenarios, tc.seeds = list(fixed), list(parts), scen, list(seeds)
     tc.objective = _objective(data.get("objective"))
     return tc

@@ -44,32 +44,28 @@ def loop_gains(part: str, kind: str, module: str | None = None) -> list[Gain]:
 
 
 def search_space(cfg: dict) -> dict[str, Gain]:
-    """The gains tuned for the composed config ``cfg``: its outer and inner loops' searchable
-    gains minus ``tune.fixed`` (structural choices a preset keeps, e.g. no boundary layer)."""
-    ctrl = cfg.get("controller") or {}
+    """The gains tuned for the composed config ``cfg``: the searchable gains of the loops
+    ``tune.parts`` names (the inner loop by default: every preset built on (15) keeps the
+    paper's outer gains; a preset whose outer loop is its own says ``[outer, inner]``), minus
+    ``tune.fixed`` (structural choices a preset keeps, e.g. no boundary layer)."""
+    ctrl, tune = cfg.get("controller") or {}, cfg.get("tune") or {}
+    parts = tune.get("parts") or ["inner"]
+    if not isinstance(parts, list) or not parts or set(parts) - {"outer", "inner"}:
+        raise ConfigError("tune.parts", parts, "must be a list of outer, inner")
     gains = {}
-    for part in ("outer", "inner"):
+    for part in parts:
         node = ctrl.get(part) or {}
         gains.update({g.key: g for g in loop_gains(part, node.get("kind"), node.get("module"))})
-    fixed = ((cfg.get("tune") or {}).get("fixed")) or []
+    fixed = tune.get("fixed") or []
     for key in fixed:
         if key not in gains:
-            raise ConfigError("tune.fixed", key, f"not a tunable gain of this controller; allowed: "
-                                                 f"{', '.join(gains) or '(none)'}")
+            raise ConfigError("tune.fixed", key, f"not a tuned gain of this controller (tune.parts {parts}); "
+                                                 f"allowed: {', '.join(gains) or '(none)'}")
         del gains[key]
     if not gains:
-        raise ConfigError("tune.fixed", list(fixed), "leaves nothing to tune")
+        raise ConfigError("tune.parts", parts, f"leaves nothing to tune (tune.fixed {list(fixed)}); the "
+                                               "loops declare their gains with num(..., search=(low, high, scale))")
     return gains
-
-
-def suggest(config, trial) -> None:
-    """Hydra's Optuna sweeper hook (``hydra.sweeper.custom_search_space``): suggest every
-    declared gain of the controller being tuned, within its range and on its scale."""
-    from omegaconf import OmegaConf
-
-    part = {k: OmegaConf.to_container(config[k], resolve=True) for k in ("controller", "tune") if k in config}
-    for key, g in search_space(part).items():
-        trial.suggest_float(key, g.low, g.high, log=g.scale == "log")
 
 
 def value_at(cfg: dict, key: str):

@@ -1,4 +1,5 @@
-"""A tuning command before and after Hydra runs it: its validation, and ``+tune=all``."""
+"""A tuning command before Hydra runs it: ``+tune=NAME`` for any controller preset, its
+check, and ``+tune=all``."""
 
 from __future__ import annotations
 
@@ -9,12 +10,13 @@ from .space import check_inside, search_space
 from .trial import train_overrides
 
 ALL = "all"
-NOT_A_CONTROLLER = ("protocol", ALL)
+PROTOCOL = "protocol"
 
 
 def tune_names() -> list[str]:
-    """The controllers ``+tune=all`` tunes: every file of conf/tune/ but protocol and all."""
-    return sorted(p.stem for p in (CONF_DIR / "tune").glob("*.yaml") if p.stem not in NOT_A_CONTROLLER)
+    """The controllers ``+tune=all`` tunes: every controller preset Hydra finds (conf/'s, an
+    installed loop package's), not the tuned ones."""
+    return [n for n in conf_composer().source.group_options("controller") if not n.startswith("tuned/")]
 
 
 def tune_choice(argv: list[str]) -> str | None:
@@ -26,11 +28,25 @@ def tune_choice(argv: list[str]) -> str | None:
     return None
 
 
-def with_sweeper(argv: list[str]) -> list[str]:
-    """``argv`` with Hydra's Optuna sweeper selected (unless the command selects a sweeper)."""
-    if any(a.partition("=")[0].lstrip("+~") == "hydra/sweeper" for a in argv):
-        return list(argv)
-    return [*argv, SWEEPER]
+def study_argv(argv: list[str]) -> list[str]:
+    """``argv`` of ``+tune=NAME`` as Hydra runs it: conf/tune/NAME.yaml where there is one (it
+    includes the protocol and selects the preset), else the protocol and ``controller=NAME``;
+    the study's sweeper unless the command selects one. ConfigError for a NAME that is not a
+    controller preset."""
+    name = tune_choice(argv)
+    rest = [a for a in argv if tune_choice([a]) is None]
+    if name in (None, PROTOCOL):
+        head = [] if name is None else [f"+tune={PROTOCOL}"]
+    elif (CONF_DIR / "tune" / f"{name}.yaml").is_file():
+        head = [f"+tune={name}"]
+    else:
+        presets = conf_composer().source.group_options("controller")
+        if name not in presets:
+            raise ConfigError("tune", name, f"not a controller preset; allowed: all, {', '.join(presets)}")
+        head = [f"+tune={PROTOCOL}", f"controller={name}"]
+    if not any(a.partition("=")[0].lstrip("+~") == "hydra/sweeper" for a in rest):
+        rest.append(SWEEPER)
+    return [*head, *rest]
 
 
 def for_each(argv: list[str], name: str) -> list[str]:
@@ -39,17 +55,17 @@ def for_each(argv: list[str], name: str) -> list[str]:
 
 
 def validate_study(overrides: list[str]) -> int:
-    """Check a ``+tune=NAME`` command before it starts; return the number of trials.
+    """Check a tuning command before it starts; return the number of trials.
 
     Every training run's config is validated, with every gain at its default and at both ends
-    of its range, and the controller's engine compiled; the command line may not sweep (the sampler chooses the gains) nor set a key
-    that the training set fixes."""
+    of its range, and the controller's engine compiled; the command line may not sweep (the
+    sampler chooses the gains) nor set a key that the training set fixes."""
     for o in conf_composer().parse(list(overrides)):
         key = o.key_or_group.lstrip("+~")
         if o.is_sweep_override():
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "a tuning study sweeps the gains its loops declare; no other sweep here")
-        if key.startswith(("hydra.sweeper.params", "hydra.sweeper.search_space", "hydra.sweeper.custom_search_space")):
+        if key.startswith("hydra.sweeper.params"):
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "the search space is declared by the loops' parameter dataclasses (search=...)")
         if key in RESERVED or key.startswith(tuple(f"{k}." for k in RESERVED)):
