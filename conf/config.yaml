@@ -31,6 +31,7 @@ cache:
 
 limits:
   run_memory_gb: 4.0      # a run needing more (sim.duration / sim.dt samples, ~600 B each) is refused before it starts
+  max_jobs: 100000        # a multirun with more jobs is refused before its grid is made
 
 hydra:
   # tuned presets (python -m wmr_exp +tune=NAME) as controller=tuned/NAME: the folder

@@ -348,7 +348,11 @@ def _csv(folder: Path) -> dict[str, Path]:
     wide.write_text("t,x,y\n" + "1" * 140_000 + ",0,0\n")
     header = folder / "header.csv"
     header.write_text("t," + "SECRETSECRET" * 2000 + "\n1,2\n")
-    return {"wide": wide, "header": header}
+    underscore = folder / "underscore.csv"
+    underscore.write_text("t,x,y\n" + "".join(f"{i},{'1_0' if i == 2 else i},0\n" for i in range(8)))
+    huge = folder / "huge.csv"
+    huge.write_text("t,x,y\n" + "".join(f"{i},{i}e300,0\n" for i in range(8)))
+    return {"wide": wide, "header": header, "underscore": underscore, "huge": huge}
 
 
 ONE_LINE = {
@@ -360,12 +364,34 @@ ONE_LINE = {
     "long_csv_header": (["trajectory=csv", "trajectory.path={header}"], "a field of 24000 characters (at most 256)"),
     "unresolved_interpolation": (["controller.name=${oc.env:WMR_EXP_NOPE_UNSET}"], "cannot resolve this interpolation"),
     "seed_beyond_int64": (["seed=1" + "0" * 30], "must be <= 2^63 - 1"),
+    # issue 19, point 4 and 5: values and overrides that gave tracebacks or were accepted
+    "integer_beyond_digit_limit": (["plant.m=" + "9" * 5000], "plant.m = '9999"),
+    "range_step_zero": (["-m", "seed=range(0,10,0)"], "needs a step other than 0"),
+    "empty_range": (["-m", "seed=range(10,0)"], "an empty range: no job"),
+    "too_many_jobs": (["-m", "seed=range(100000000)"], "limits.max_jobs = 100000: this multirun has 100,000,000 jobs"),
+    "more_jobs_than_allowed": (["-m", "seed=range(20)", "limits.max_jobs=10"], "has 20 jobs (seed 20)"),
+    "deleted_required_group": (["~controller"], "controller.outer = None: must select a loop"),
+    "override_without_value": (["plant.m"], "plant.m = None: an override needs a value"),
+    "n_jobs_zero": (["-m", "seed=0,1", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs = 0: must be -1"),
+    "n_jobs_negative": (["-m", "seed=0,1", "hydra.launcher.n_jobs=-5"], "hydra.launcher.n_jobs = -5"),
+    "batch_size_zero": (["-m", "seed=0,1", "hydra.launcher.batch_size=0"], "hydra.launcher.batch_size = 0"),
+    "cache_force_not_boolean": (["cache.force=maybe"], "cache.force = 'maybe': must be true or false"),
+    "report_not_boolean": (["-m", "seed=0,1", "sweep.report=sometimes"], "sweep.report = 'sometimes'"),
+    "part_chosen_twice": (["disturbance=[step,step]"], "an option chosen twice"),
+    "run_folder_name_too_long": (["controller.name=" + "x" * 300], "a folder name of"),
+    "csv_number_with_underscore": (["trajectory=csv", "trajectory.path={underscore}"], "'1_0' is not a number"),
+    "csv_reference_not_finite": (["trajectory=csv", "trajectory.path={huge}"], "the smoothed reference is not finite"),
+    "reference_too_fast": (["trajectory.v_r=1e5"], "the reference's speed reaches 1e+05"),
 }
 
 
 def _args(case: str, files: dict) -> list[str]:
-    return [a.replace("{wide}", str(files["wide"])).replace("{header}", str(files["header"]))
-            for a in ONE_LINE[case][0]]
+    out = []
+    for a in ONE_LINE[case][0]:
+        for name, path in files.items():
+            a = a.replace("{" + name + "}", str(path))
+        out.append(a)
+    return out
 
 
 @pytest.mark.parametrize("case", sorted(ONE_LINE))
@@ -382,12 +408,13 @@ def test_bad_input_through_the_command_line_leaves_no_run_folder(tmp_path):
     def run(case):
         cwd = tmp_path / case
         cwd.mkdir()
-        return case, cwd, subprocess.run([PY, "-m", "wmr_exp", *_args(case, {"wide": "", "header": ""})], cwd=cwd,
+        return case, cwd, subprocess.run([PY, "-m", "wmr_exp", *_args(case, {})], cwd=cwd,
                                          capture_output=True, text=True, timeout=300,
                                          env={**os.environ, "PYTHONPATH": str(ROOT)})
 
     with ThreadPoolExecutor(2) as ex:
-        results = list(ex.map(run, ["non_ascii_value", "unresolved_interpolation"]))
+        results = list(ex.map(run, ["non_ascii_value", "unresolved_interpolation", "deleted_required_group",
+                                    "override_without_value", "range_step_zero", "empty_range"]))
     for case, cwd, proc in results:
         assert proc.returncode == 2, (case, proc.stderr[-2000:])
         _no_traceback(proc)

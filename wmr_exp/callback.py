@@ -95,7 +95,7 @@ class SweepCallback(Callback):
         return {"sweep": self.sweep, "progress": None, "_handlers": {}, "tune": self.tune}
 
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        from .experiment.compose import Parser
+        from .experiment.compose import conf_composer
         from .experiment.resolvers import as_lines
         from .experiment.sweep.plan import axes, sweep_params
 
@@ -105,7 +105,7 @@ class SweepCallback(Callback):
             total = int(config.tune.n_trials)
         else:
             total = 1
-            for a in axes(sweep_params(config), as_lines(config.hydra.overrides.task), Parser()):
+            for a in axes(sweep_params(config), as_lines(config.hydra.overrides.task), conf_composer().parse):
                 total *= len(a)
         name, report = sweep_settings(config, sweep_dir)
         self.sweep = (sweep_dir, name, report)

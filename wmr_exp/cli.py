@@ -19,6 +19,7 @@ from pathlib import Path
 
 import hydra
 from hydra.types import RunMode
+from omegaconf import OmegaConf
 
 from .callback import finish, sweep_settings
 from .experiment.compose import CONF_DIR, conf_composer
@@ -27,16 +28,50 @@ from .experiment.identity import run_id
 from .experiment.io.run_files import finished_record, temp_path
 from .experiment.job import Task, one_line
 from .experiment.lifecycle import LAUNCHER_HOST, LAUNCHER_PID, sigterm_raises, signal_number, workers_end_with_me
-from .experiment.sweep.plan import (check_job_folders, check_jobs, check_run_folder, job_config_overrides, plan_jobs,
-                                    validation_jobs)
+from .experiment.sweep.plan import (NAME_MAX, check_job_folders, check_jobs, check_run_folder, job_config_overrides,
+                                    plan_jobs, validation_jobs)
 from .names import METRICS, SUMMARY
 
 HYDRA_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--version",
                     "--shell-completion", "-sc", "--resolve", "-p", "--package")
 
 
+# Hydra's command-line flags that take the next word as their value
+FLAGS_WITH_VALUE = ("--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--experimental-rerun",
+                    "--package", "-p", "--info", "-i", "--shell-completion", "-sc")
+
+
 def _overrides(argv: list[str]) -> list[str]:
-    return [a for a in argv if not a.startswith("-") and "=" in a]
+    return [a for a in argv if not a.startswith("-") and ("=" in a or a.startswith("~"))]
+
+
+def check_words(argv: list[str]) -> None:
+    """Every word of the command is a flag, a flag's value or an override: ConfigError for a
+    word Hydra would take for an override without ``=`` (``plant.m`` alone)."""
+    after_flag = False
+    for a in argv:
+        if a.startswith("-"):
+            after_flag = a in FLAGS_WITH_VALUE
+            continue
+        if not after_flag and "=" not in a and not a.startswith("~"):
+            raise ConfigError(a, None, "an override needs a value: key=value (or ~key to delete it)")
+        after_flag = False
+
+
+LAUNCHER_COUNTS = {"n_jobs": "-1 (one a CPU) or a whole number >= 1", "n_workers": "a whole number >= 1"}
+
+
+def check_launcher(hcfg) -> None:
+    """The launcher's worker counts and batch size, before it starts (hydra.launcher.*)."""
+    node = OmegaConf.to_container(hcfg.hydra.launcher, resolve=True) if hcfg.hydra.get("launcher") else {}
+    for key, allowed in LAUNCHER_COUNTS.items():
+        value = node.get(key)
+        if key in node and value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                                  or value == 0 or value < -1 or (key == "n_workers" and value < 1)):
+            raise ConfigError(f"hydra.launcher.{key}", value, f"must be {allowed}")
+    size = node.get("batch_size", "auto")
+    if size not in (None, "auto") and (isinstance(size, bool) or not isinstance(size, int) or size < 1):
+        raise ConfigError("hydra.launcher.batch_size", size, "must be auto or a whole number >= 1")
 
 
 def _is_multirun(argv: list[str], hcfg) -> bool:
@@ -53,11 +88,14 @@ def prevalidate(argv: list[str]) -> tuple[int, tuple | None]:
     overrides = _overrides(argv)
     composer = conf_composer()
     try:
+        check_words(argv)
         all_jobs, hcfg = plan_jobs(overrides, composer)
         multirun = _is_multirun(argv, hcfg)
         if multirun:
+            check_launcher(hcfg)
             check_job_folders(all_jobs, hcfg, composer.parse)
         else:
+            all_jobs = [overrides]  # a single run's overrides as given (a sweeper's grid rewrites ~key as ~key=)
             _check_run_dir(hcfg)
         check_jobs(validation_jobs(all_jobs), composer, tolerate_interpolation=multirun, compile_loops=True)
     except ConfigError as exc:
@@ -73,6 +111,10 @@ def _check_run_dir(hcfg) -> None:
         run_dir = Path(str(hcfg.hydra.run.dir))
     except Exception:  # noqa: BLE001
         return
+    longest = max(run_dir.parts, key=lambda part: len(part.encode()), default="")
+    if len(longest.encode()) > NAME_MAX:
+        raise ConfigError("hydra.run.dir", str(run_dir), f"a folder name of {len(longest.encode())} bytes, more than a "
+                                                         f"file system allows ({NAME_MAX}): shorten it (controller.name?)")
     check_run_folder(run_dir, "hydra.run.dir", str(run_dir))
 
 

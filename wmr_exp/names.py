@@ -44,8 +44,8 @@ def is_non_run_key(key: str) -> bool:
 
 def non_run_override_keys() -> list[str]:
     """Hydra's ``override_dirname.exclude_keys`` (conf/config.yaml reads it via a resolver)."""
-    return ["sweep", "sweep.report", "sweep.name", "cache.force", "limits.run_memory_gb", "hydra.sweep.dir",
-            "controllers"]
+    return ["sweep", "sweep.report", "sweep.name", "cache.force", "limits.run_memory_gb", "limits.max_jobs",
+            "hydra.sweep.dir", "controllers"]
 
 
 # config keys whose values name input files (an archive carries a copy of each)

@@ -16,6 +16,11 @@ from .initial import initial_offsets, initial_state, shift_reference
 from .metrics import diverged_metrics, run_metrics
 from .status import DIVERGED, LOST, OK
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+RECORDED = [COLUMNS.index(c) for c in ("x", "y", "theta", "v", "omega", "tau_1", "tau_2")]
+#: the metrics that are +inf in a run that ran well ("never": converged, reached, recovered, failed)
+MAY_BE_INFINITE = frozenset({"conv_time", "reach_time", "recovery_time", "t_diverge"})
+
 
 @dataclass
 class SimConfig:
@@ -146,6 +151,10 @@ def simulate(run, traj) -> SimResult:
     largs = loop_args(ctrl)
     n_done, status = engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
                                        _engine_args(run, ref, sc, out, largs, state0), largs)
+    if not status:  # a state or torque too large for timeseries.parquet's float32 is exploding too
+        big = np.flatnonzero(np.nanmax(np.abs(out[RECORDED, :n]), axis=0) > FLOAT32_MAX)
+        if big.size:
+            n_done, status = int(big[0]), 1
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
     fill_input_columns(out, keep, dt, ref[::stride], sc.d_ext, sc.friction)
     fill_absent_columns(out, keep, ctrl.inner_loop)
@@ -159,4 +168,8 @@ def simulate(run, traj) -> SimResult:
     metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s,
                           t_transient=mcfg.t_transient, onset_window=mcfg.onset_window,
                           hf_cutoff_hz=mcfg.hf_cutoff_hz, lost_pos=mcfg.lost_pos, onsets=sc.onsets)
+    overflow = [k for k, v in metrics.items() if math.isinf(v) and k not in MAY_BE_INFINITE]
+    if overflow:  # e.g. the effort of torques whose squares overflow: never an ok run
+        info["non_finite"] = ",".join(overflow)
+        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info)
     return SimResult(series, LOST if math.isfinite(metrics["t_diverge"]) else OK, metrics, drawn, n, info)

@@ -89,18 +89,24 @@ class ConfSource:
 
     def __init__(self, conf_dir: Path = CONF_DIR, config_name: str = "config"):
         self.conf_dir, self.config_name = Path(conf_dir), config_name
+        self._loader = None
 
     def load(self, lines: list[str]) -> DictConfig:
         with _hydra_on(self.conf_dir):
             return compose(self.config_name, overrides=list(lines), return_hydra_config=True)
 
+    def config_loader(self):
+        """Hydra's config loader of the folder (listing groups and options, glob() sweeps)."""
+        if self._loader is None:
+            with _hydra_on(self.conf_dir) as loader:
+                self._loader = loader
+        return self._loader
+
     def list_groups(self, parent: str) -> list[str]:
-        with _hydra_on(self.conf_dir) as loader:
-            return list(loader.list_groups(parent))
+        return list(self.config_loader().list_groups(parent))
 
     def group_options(self, group: str) -> list[str]:
-        with _hydra_on(self.conf_dir) as loader:
-            return sorted(set(loader.get_group_options(group)))
+        return sorted(set(self.config_loader().get_group_options(group)))
 
 
 class LaunchSource:
@@ -108,6 +114,9 @@ class LaunchSource:
 
     def __init__(self, config_loader, master: DictConfig):
         self.loader, self.master = config_loader, master
+
+    def config_loader(self):
+        return self.loader
 
     def load(self, lines: list[str]) -> DictConfig:
         return self.loader.load_sweep_config(self.master, list(lines))
@@ -134,6 +143,10 @@ class Parser:
         for line in todo:
             try:
                 self._memo[line] = self._parser.parse_overrides([line])[0]
+            except ValueError as exc:  # e.g. an integer of more digits than Python converts
+                key, _, value = line.partition("=")
+                raise ConfigError(key, value[:40] + ("…" if len(value) > 40 else ""),
+                                  f"cannot read this value ({shorten(exc, 100)})") from None
             except HydraException as exc:
                 key, sep, value = line.partition("=")
                 first = str(exc).split("See https://")[0].split("\n")[0]
@@ -173,7 +186,7 @@ class Composer:
 
     def __init__(self, source, size: int = 256, parser: Parser | None = None):
         self.source, self.size = source, size
-        self.parse = parser or Parser()
+        self.parse = parser or Parser(source.config_loader())
         self._combinations: OrderedDict[tuple, Combination] = OrderedDict()
         self._groups: dict[str, frozenset] = {}
 
@@ -195,7 +208,18 @@ class Composer:
         return "." not in key and self.is_group(key) and not isinstance(override.value(), dict)
 
     def choices(self, parsed) -> tuple[str, ...]:
-        return tuple(o.input_line for o in parsed if self.is_choice(o))
+        """The group-choice lines of ``parsed``; ConfigError for an option chosen twice in a list
+        (``disturbance=[step,step]`` would merge into one part)."""
+        out = []
+        for o in parsed:
+            if self.is_choice(o):
+                value = o.value()
+                if isinstance(value, list) and len(set(map(str, value))) < len(value):
+                    raise ConfigError(o.key_or_group, o.input_line.split("=", 1)[-1],
+                                      "an option chosen twice (its two copies would merge into one); choose each "
+                                      "once, or add a second part under another name: +disturbance.NAME={kind: ...}")
+                out.append(o.input_line)
+        return tuple(out)
 
     def compose(self, lines) -> DictConfig:
         """Hydra's composition of ``lines`` (hydra node included), uncached."""

@@ -45,9 +45,18 @@ class OutputConfig:
 
 @dataclass
 class LimitsConfig:
-    """Resources one run may use (checked before it starts; not part of a run's identity)."""
+    """Resources a run and a sweep may use (checked before anything starts; not part of a
+    run's identity)."""
 
     run_memory_gb: float = num(4.0, gt=0.0, unit="GB")
+    max_jobs: int = num(100_000, ge=1, integer=True)  # a multirun's jobs, counted before the grid is made
+
+
+@dataclass
+class CacheConfig:
+    """Reuse of finished runs in a sweep."""
+
+    force: bool = field(default=False, metadata=dict(boolean=True))
 
 
 @dataclass
@@ -232,6 +241,7 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     if not isinstance(traj_data, dict):
         raise ConfigError("trajectory", traj_data, f"must select a trajectory; allowed: {', '.join(TRAJECTORIES)}")
     traj_kind, traj_params, traj = _check_trajectory(traj_data)
+    _check_reference(traj, sim)
     dist = cfg.get("disturbance") or {}
     if not isinstance(dist, dict):
         raise ConfigError("disturbance", dist, "must be a mapping name -> part")
@@ -251,10 +261,44 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     output = check_dataclass(OutputConfig, cfg.get("output"), "output")
     scenario = check_dataclass(ScenarioConfig, cfg.get("scenario"), "scenario")
     metrics = _check_metrics(check_dataclass(MetricsConfig, cfg.get("metrics"), "metrics"), sim)
+    check_dataclass(CacheConfig, cfg.get("cache"), "cache")
+    _check_sweep_node(cfg.get("sweep"))
     extra = {k: cfg[k] for k in ("sweep", "run", "cache", "limits") if k in cfg}
     run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, scenario=scenario,
                     metrics=metrics, extra=extra)
     return run, traj
+
+
+def _check_reference(traj, sim: SimConfig, samples: int = 2001) -> None:
+    """The reference must be finite over the run's horizon (checked on a grid of ``samples``)."""
+    import numpy as np
+
+    t = np.linspace(0.0, sim.duration, samples)
+    with np.errstate(all="ignore"):
+        r = traj.evaluate(t)
+        rows = np.array([r.x_r, r.y_r, r.theta_r, r.v_r, r.dv_r, r.ddv_r, r.omega_r, r.domega_r])
+    bad = ~np.isfinite(rows).all(axis=0)
+    if bad.any():
+        raise ConfigError("trajectory", type(traj).__name__, f"the reference is not finite at t = "
+                                                             f"{t[np.argmax(bad)]:.6g} s: check its parameters")
+    speed = np.abs(rows[[3, 6]]).max(axis=0)  # v_r, omega_r: the divergence guard bounds the velocities
+    if (speed >= sim.divergence_limit).any():
+        raise ConfigError("trajectory", type(traj).__name__, f"the reference's speed reaches {speed.max():.3g} at t = "
+                                                             f"{t[np.argmax(speed >= sim.divergence_limit)]:.6g} s, "
+                                                             f"beyond sim.divergence_limit = {sim.divergence_limit:g}: "
+                                                             "no run could be judged on it")
+
+
+def _check_sweep_node(node) -> None:
+    """``sweep``: what a sweep file names (``name``, a string) and whether a report is made."""
+    if node is None:
+        return
+    if not isinstance(node, dict):
+        raise ConfigError("sweep", node, "must be a mapping (name, report, presets, ...)")
+    if not isinstance(node.get("report", True), bool):
+        raise ConfigError("sweep.report", node["report"], "must be true or false")
+    if node.get("name") is not None and not isinstance(node["name"], str):
+        raise ConfigError("sweep.name", node["name"], "must be a name (text)")
 
 
 def _check_metrics(m: MetricsConfig, sim: SimConfig) -> MetricsConfig:

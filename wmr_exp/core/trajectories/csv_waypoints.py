@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ MAX_BYTES = 16 * 2**20  # a waypoint file's size
 MAX_ROWS = 100_000  # data rows
 MAX_FIELD = 256  # characters of one field
 MAX_QUOTE = 40  # characters of the file an error message quotes
+NUMBER = re.compile(r"\s*[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?\s*")  # decimal notation only: no 1_0, inf, nan
 
 
 class CsvWaypoints(Trajectory):
@@ -92,6 +94,13 @@ class CsvWaypoints(Trajectory):
                 f"at t = {t_slow:.6g} s (must stay > {floor:.3g} m/s; do the waypoints stand still?)"
             )
         self._heading = np.unwrap(np.arctan2(dy, dx))
+        with np.errstate(all="ignore"):
+            ref = self.evaluate(self._grid)
+        bad = ~np.all(np.isfinite([ref.x_r, ref.y_r, ref.theta_r, ref.v_r, ref.dv_r, ref.ddv_r, ref.omega_r,
+                                   ref.domega_r]), axis=0)
+        if bad.any():
+            raise ValueError(f"CsvWaypoints: {self.path}: the smoothed reference is not finite at t = "
+                             f"{self._grid[np.argmax(bad)]:.6g} s (waypoints too large or times too close?)")
 
     def evaluate(self, t: np.ndarray) -> Reference:
         """Evaluate the smoothed reference at times ``t`` (s); see the module docstring."""
@@ -170,10 +179,11 @@ def _read_waypoints(path: Path, time_column: str):
             values = []
             for name in names:
                 cell = row[columns[name]]
-                try:
-                    values.append(float(cell))
-                except ValueError:
-                    fail(f"line {reader.line_num}: {name} = {_quote(cell)} is not a number")
+                if not NUMBER.fullmatch(cell):
+                    what = "not finite" if cell.strip().lower().lstrip("+-") in ("nan", "inf", "infinity") else \
+                        "not a number in decimal notation"
+                    fail(f"line {reader.line_num}: {name} = {_quote(cell)} is {what}")
+                values.append(float(cell))
             data.append(values)
     except csv.Error as exc:
         if "field larger than field limit" in str(exc):

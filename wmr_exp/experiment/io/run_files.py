@@ -109,8 +109,9 @@ def write_json(path: Path, obj) -> None:
 def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
     """Full-rate series as parquet (LZ4, byte-stream-split: read by pandas, polars and DuckDB);
     ``t`` always float64."""
-    table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
-                      for k, v in series.items()})
+    with np.errstate(over="ignore"):  # a diverged run's last sample may exceed float32: inf, as it diverged
+        table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
+                          for k, v in series.items()})
     with atomic_target(Path(path)) as tmp:
         pq.write_table(table, tmp, compression="lz4", use_byte_stream_split=True,
                        use_dictionary=False)

@@ -9,38 +9,68 @@ import re
 from collections import OrderedDict
 from pathlib import Path
 
+from hydra.errors import HydraException
 from omegaconf import OmegaConf, open_dict, read_write
 
 from ...names import is_non_run_key
 from ..compose import Composer, Parser, conf_composer
-from ..config import ConfigError, compile_check, validate
+from ..config import ConfigError, compile_check, shorten, validate
 from ..values import InterpolationError
 
 NAME_MAX = 255  # bytes of one file name (Linux, macOS, Windows)
 VALIDATE_ALL = 64  # a sweep of up to this many jobs has each of them checked up front
 
 
-def axes(params: dict, arguments: list[str], parse: Parser) -> list[list[str]]:
+def axis_length(o, key: str) -> int:
+    """How many jobs a sweep override makes, counted without making them (a range is not
+    expanded); ConfigError for a range that is empty or whose step is 0."""
+    from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
+
+    v, text = o.value(), o.input_line.split("=", 1)[-1]
+    if isinstance(v, ChoiceSweep):
+        return len(v.list)
+    if isinstance(v, RangeSweep):
+        if v.step == 0:
+            raise ConfigError(key, text, "range(start, stop, step) needs a step other than 0")
+        n = max(0, math.ceil((v.stop - v.start) / v.step))
+        if n == 0:
+            raise ConfigError(key, text, "an empty range: no job (range(start, stop) counts from start up to "
+                                         "stop - 1; give start < stop, or a negative step to count down)")
+        return n
+    try:
+        return len(list(o.sweep_string_iterator()))  # glob(): the group's options
+    except HydraException as exc:
+        raise ConfigError(key, text, f"cannot list the options ({shorten(exc, 100)})") from None
+
+
+def axes(params: dict, arguments: list[str], parse: Parser, max_jobs: int | None = None) -> list[list[str]]:
     """One list of job lines per key, in the order of Hydra's ``BasicSweeper.split_arguments``:
     the sweeper's ``params`` then the command line (a key given twice keeps its first place and
-    its last value; a non-sweep keeps one line)."""
+    its last value; a non-sweep keeps one line). ConfigError, before any list is made, when
+    the grid would have more than ``max_jobs`` jobs."""
     lines = [f"{k}={v}" for k, v in (params or {}).items()] + list(arguments)
-    final: OrderedDict[str, list[str]] = OrderedDict()
+    final: OrderedDict[str, object] = OrderedDict()
     for o in parse(lines):
         key = o.get_key_element()
         if not o.is_sweep_override():
             final[key] = [f"{key}={o.get_value_element_as_str()}"]
         elif o.is_discrete_sweep():
-            final[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+            final[key] = o
         else:
             raise ConfigError(key, o.input_line.split("=", 1)[-1],
                               "the basic sweeper sweeps discrete values only (a list, range() or glob())")
-    return list(final.values())
+    sizes = {k: (axis_length(v, k) if not isinstance(v, list) else 1) for k, v in final.items()}
+    total = math.prod(sizes.values())
+    if max_jobs is not None and total > max_jobs:
+        shown = " x ".join(f"{k} {n}" for k, n in sizes.items() if n > 1)
+        raise ConfigError("limits.max_jobs", max_jobs, f"this multirun has {total:,} jobs ({shown}); "
+                                                       "sweep fewer values or raise limits.max_jobs")
+    return [v if isinstance(v, list) else [f"{k}={x}" for x in v.sweep_string_iterator()] for k, v in final.items()]
 
 
-def expand(params: dict, arguments: list[str], parse: Parser) -> list[list[str]]:
+def expand(params: dict, arguments: list[str], parse: Parser, max_jobs: int | None = None) -> list[list[str]]:
     """Every job's override lines: the cartesian product of :func:`axes`."""
-    return [list(job) for job in itertools.product(*axes(params, arguments, parse))]
+    return [list(job) for job in itertools.product(*axes(params, arguments, parse, max_jobs))]
 
 
 def sweep_params(hcfg) -> dict:
@@ -55,7 +85,8 @@ def plan_jobs(overrides: list[str], composer: Composer | None = None) -> tuple[l
     hcfg = composer.compose([o.input_line for o in parsed if not o.is_sweep_override()])
     with read_write(hcfg.hydra), open_dict(hcfg.hydra):  # as Hydra's launcher sees them (the sweep folder's name)
         hcfg.hydra.overrides.task = [o.input_line for o in parsed if not o.is_hydra_override()]
-    return expand(sweep_params(hcfg), overrides, composer.parse), hcfg
+    max_jobs = (hcfg.get("limits") or {}).get("max_jobs")
+    return expand(sweep_params(hcfg), overrides, composer.parse, max_jobs if isinstance(max_jobs, int) else None), hcfg
 
 
 def validation_jobs(jobs: list[list[str]], limit: int = VALIDATE_ALL) -> list[list[str]]:
