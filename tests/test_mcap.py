@@ -14,7 +14,6 @@ import pandas as pd
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
-from wmr_exp.experiment.io import mcap_records
 from wmr_exp.experiment.io import mcap_writer as mw
 from wmr_exp.experiment.io.mcap_writer import FOXGLOVE_SCHEMA_DIR, TOPICS, foxglove_layout, write_run_mcap
 
@@ -326,15 +325,16 @@ def test_layout_refers_to_written_topics_and_fields():
     assert foxglove_layout()["configById"]
 
 
-def test_fast_path_is_byte_identical_to_writer_add_message(tmp_path, monkeypatch):
+def test_a_long_recording_spans_chunks_and_reads_back_whole(tmp_path):
     df = circle_run(t_final=5.0)  # every row logged: ~45,000 messages, several 1 MiB chunks
-    fast, slow = tmp_path / "fast.mcap", tmp_path / "slow.mcap"
-    write_run_mcap(fast, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=None)
-    monkeypatch.setattr(mcap_records, "FAST_ADD", False)
-    write_run_mcap(slow, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=None)
-    assert fast.read_bytes() == slow.read_bytes()
-    summary, _m, _a, _meta = read_all(fast)
+    path = tmp_path / "long.mcap"
+    write_run_mcap(path, df, config_yaml=CONFIG_YAML, provenance=PROVENANCE, log_rate_hz=None)
+    summary, messages, _a, _meta = read_all(path)
     assert summary.statistics.chunk_count >= 3
+    per_topic = Counter(topic for topic, _s, _m in messages)
+    assert per_topic["/robot/pose"] == per_topic["/torque"] == len(df)  # every row, on each topic
+    seq = [m.sequence for topic, _s, m in messages if topic == "/torque"]
+    assert seq == list(range(len(df)))  # in row order, sequence = the row
 
 
 def test_atomic_write(tmp_path, monkeypatch):

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from wmr_exp import run
 from wmr_exp.experiment.config import ConfigError
