@@ -40,7 +40,7 @@ def change(rng: random.Random, base: dict, where: list[tuple]) -> dict:
     return new
 
 
-@pytest.mark.parametrize("seed", range(40))
+@pytest.mark.parametrize("seed", range(60))
 def test_jobs_dumped_from_shared_blocks_are_what_omegaconf_writes(seed):
     rng = random.Random(seed)
     base = tree(rng)

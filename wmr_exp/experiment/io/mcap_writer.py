@@ -74,7 +74,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from mcap.writer import Writer
+from mcap.writer import CompressionType, Writer
 
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
 from .run_files import temp_path
@@ -407,7 +407,7 @@ def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_y
                    provenance: Mapping[str, str], info: dict[str, str]) -> None:
     """Schemas, channels, the messages in time order (sequence = logged row), the config and
     layout attachments and the metadata records, into the open file ``fh``."""
-    writer = Writer(fh)
+    writer = Writer(fh, compression=CompressionType.LZ4)  # ZSTD costs ~60 % more a message; Foxglove reads both
     writer.start(profile="", library=_library_string())
 
     def schema(name: str, data: bytes) -> int:
