@@ -1,6 +1,6 @@
 """One Optuna trial: the training runs of one set of gains, each its own run folder.
 
-Hydra's Optuna sweeper launches a trial as one Hydra job (folder ``trial_<n>``) with the
+The study's sweeper (hydra_plugins/wmr_exp_tuner) launches a trial as one job (folder ``trial_<n>``) with the
 sampled gains as overrides. Inside that job every training scenario x seed runs as an
 ordinary run folder below the trial's folder (``<scenario>,seed=<s>/``), reused when a
 finished run with the same identity is there: re-running a study with the same sampler seed
@@ -29,7 +29,7 @@ from ...names import TRIAL
 
 def train_overrides(job: list[str], extra: list[str], seed: int) -> list[str]:
     """A training run's overrides: the job's (without hydra.* and the reserved keys), the
-    scenario's, its seed, and the Optuna sweeper (whose keys conf/tune/protocol.yaml sets)."""
+    scenario's, its seed, and the study's sweeper (whose keys conf/tune/protocol.yaml sets)."""
     keep = [o for o in job_config_overrides(job) if o.lstrip("+~").partition("=")[0] not in RESERVED]
     return [*keep, *extra, f"seed={seed}", SWEEPER]
 
