@@ -71,7 +71,7 @@ def test_a_step_runs_as_plain_python_too():
     asmc = find("inner", "asmc")
     p = asmc.param_tuple(*param_values(asmc.params()))
     z = asmc.state_tuple(*asmc.initial_state(asmc.params()))
-    u = InnerIn(x=0.0, y=0.0, theta=0.0, v=1.0, omega=0.5, v_c=1.0, omega_c=0.5, dv_c=0.2, domega_c=-0.1,
+    u = InnerIn(x=0.0, y=0.0, theta=0.0, v=1.0, omega=0.5, x_e=0.0, y_e=0.0, theta_e=0.0, v_c=1.0, omega_c=0.5, dv_c=0.2, domega_c=-0.1,
                 v_e=0.0, omega_e=0.0, m=4.0, I=2.5, b=0.25, r=0.05, k=0, dt=1e-3)
     tau_1, tau_2, z_next, (s1, s2, xi0, xi1, xi2, d_hat) = asmc.step(p, z, u)
     assert (s1, s2, d_hat) == (0.0, 0.0, 0.0)

@@ -69,7 +69,7 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
             else:
                 dv_c, dw_c = (v_c - v_c_prev) / dt, (w_c - w_c_prev) / dt
         v_c_prev, w_c_prev = v_c, w_c
-        u_i = InnerIn(xm, ym, thm, vm, wm, v_c, w_c, dv_c, dw_c, v_c - vm, w_c - wm,
+        u_i = InnerIn(xm, ym, thm, vm, wm, x_e, y_e, th_e, v_c, w_c, dv_c, dw_c, v_c - vm, w_c - wm,
                       m_n, i_n, b_n, r_n, k, dt)
         tau1, tau2, z_i_next, rec = inner_step(p_i, z_i, u_i)
         if tau1 > tau_max:

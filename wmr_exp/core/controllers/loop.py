@@ -40,6 +40,7 @@ OuterIn = namedtuple("OuterIn", (
     "k", "dt"))                             # sample index (t_k = k dt) and control period (s)
 InnerIn = namedtuple("InnerIn", (
     "x", "y", "theta", "v", "omega",        # measured posture and velocities
+    "x_e", "y_e", "theta_e",                # tracking error (6) of the measured posture, as in OuterIn
     "v_c", "omega_c", "dv_c", "domega_c",   # mu_c of the outer loop and mu_c' (SPEC §2)
     "v_e", "omega_e",                       # mu_e = mu_c - mu
     "m", "I", "b", "r",                     # the controller's nominal model (kg, kg m^2, m, m)
