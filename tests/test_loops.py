@@ -19,7 +19,9 @@ BUILTIN = [lp for lp in all_loops() if is_builtin(lp)]
 def test_the_builtin_loops():
     names = {(lp.part, lp.name) for lp in BUILTIN}
     assert names == {("outer", "paper"), ("outer", "kanayama"), ("inner", "asmc"), ("inner", "smc"),
-                     ("inner", "super_twisting"), ("inner", "velocity"), ("inner", "ideal")}
+                     ("inner", "super_twisting"), ("inner", "velocity"), ("inner", "ideal"),
+                     ("inner", "asmc_sigma"), ("inner", "asmc_emod"), ("inner", "asmc_proj"), ("inner", "asmc_qe"),
+                     ("inner", "asmc_bl")}
     for lp in BUILTIN:
         assert set(lp.columns) <= set(LOOP_COLUMNS) <= set(COLUMNS)
 
