@@ -20,8 +20,9 @@ from wmr_exp.experiment.sweep.plan import Parsed, job_config_overrides, plan_job
 SWEEPS = sorted(p.stem for p in (CONF_DIR / "sweep").glob("*.yaml"))
 HYDRA = ("hydra.sweep.dir=outputs/derive-test",)
 # sweep file: (combinations of group choices, how many of them Hydra composes)
-EXPECTED = {"ablation": (3, 3), "disturbance": (49, 7), "factorial": (40, 1), "offset": (14, 7), "paper": (4, 2),
-            "stress": (77, 7), "timestep": (4, 4), "trajectory": (35, 7), "uncertainty": (7, 7)}  # a hydra line first, as a multirun's steps have
+EXPECTED = {"ablation": (3, 3), "disturbance": (49, 7), "factorial": (80, 1), "offset": (14, 7), "paper": (4, 2),
+            "stress": (77, 7), "timestep": (4, 4), "trajectory": (35, 7), "uncertainty": (7, 7),
+            "repair": (56, 8), "repair_setup": (16, 8), "deadzone": (1, 1)}  # a hydra line first, as a multirun's steps have
 
 
 def nodes(cfg, path="<root>"):

@@ -105,6 +105,30 @@ def test_shipped_pipelines_are_valid():
     assert sorted(s.sweep for s in full.steps if s.kind == "sweep") == shipped
 
 
+def test_grids_of_other_shapes_fill_one_folder_and_are_reused(tmp_path, capfd):
+    """A sweep step with grids: one multirun a grid into its one folder, whose metrics.parquet
+    holds their union (4 + 1 runs); the step is reused on the second run."""
+    import pandas as pd
+
+    spec = tmp_path / "union.yaml"
+    spec.write_text("name: union\nsteps:\n  - sweep: paper\n    overrides: [sim.duration=0.5, output.mcap=false, "
+                    "sweep.report=false]\n    grids: [[], [controller=no_adapt, disturbance=step]]\n")
+    out = tmp_path / "o"
+    assert main(["--file", str(spec), "--outputs", str(out)]) == 0
+    first = capfd.readouterr().out
+    assert _steps(first) == {"sweep paper": "ran"} and first.count("$ python -m wmr_exp +sweep=paper") == 2
+    df = pd.read_parquet(out / "sweeps/paper/metrics.parquet")
+    assert sorted(zip(df["controller_name"], df["disturbance"])) == [
+        ("no_adapt", "step"), ("paper", "none"), ("paper", "sinusoidal"), ("paper_deadzone", "none"),
+        ("paper_deadzone", "sinusoidal")]
+    assert main(["--file", str(spec), "--outputs", str(out)]) == 0
+    assert _steps(capfd.readouterr().out) == {"sweep paper": "reused"}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps: [{sweep: paper, grids: [[hydra.sweep.dir=/x]]}]")
+    with pytest.raises(PipelineError, match=r"grids\[0\]: the pipeline sets hydra.sweep.dir"):
+        load(bad)
+
+
 @pytest.mark.parametrize("text, message", [
     ("steps: [{sweep: nosuch}]", "no sweep 'nosuch'"),
     ("steps: [{sweep: paper}, {report: [other]}]", "no earlier sweep step"),

@@ -7,6 +7,7 @@ A pipeline file names its sweeps (with overrides), its reports and its archive::
       - sweep: paper                 # python -m wmr_exp +sweep=paper [overrides] hydra.sweep.dir=OUT/sweeps/paper
         overrides: []                # optional; `name: ID` puts it in OUT/sweeps/ID instead
       - sweep: disturbance
+        grids: [[], [trajectory=line]]  # optional: one multirun a grid, all in its one folder (their union)
       - report: [paper, disturbance] # render each sweep's report.html/.pdf
       - archive: {sweeps: [paper, disturbance], output: archives/paper.zip, mcap: false}
 
@@ -14,11 +15,14 @@ Every step stores a fingerprint of its inputs in ``OUT/pipelines/NAME/state.json
 fingerprint is unchanged and whose products are still there, unmodified (size and time), is
 skipped ("reused"), so a second run starts no process and writes no file.
 
-- sweep: the whole ``conf/`` tree, the overrides, the folder, and the code that composes,
+- sweep: the whole ``conf/`` tree, the overrides and grids, the folder, and the code that composes,
   computes and collects runs (the package without ``archive``, ``report``, ``pipeline``);
   skipped only if its ``metrics.parquet`` is there with no failed or missing run. Otherwise the
   sweep command runs, and the sweep's own cache reuses every finished run. When the pipeline has
   a report step for the sweep, the sweep runs with ``sweep.report=false`` and the step renders it.
+  ``grids`` makes one folder of several grids of other shapes (Hydra's grid is one cartesian
+  product): a multirun each, with the step's overrides and its own, into the same folder, whose
+  ``metrics.parquet`` (and report) then covers their union.
 - report: the content of the sweep's ``metrics.parquet`` and the report code and templates.
 - archive: every file it would pack (path, size, time), the source tree and the environment.
 
@@ -63,6 +67,7 @@ class Step:
     sweep: str = ""                # sweep: conf/sweep/<sweep>.yaml
     sweep_id: str = ""             # sweep/report: folder name under OUT/sweeps/
     overrides: list = field(default_factory=list)
+    grids: list = field(default_factory=list)    # sweep: one multirun a grid (its overrides), one folder
     sweeps: list = field(default_factory=list)   # archive
     output: str = ""               # archive
     mcap: bool = True
@@ -111,24 +116,24 @@ def load(path: Path) -> Pipeline:
             raise PipelineError(f"{where}: give exactly one of sweep, report, archive (got {sorted(raw)})")
         kind = kinds[0]
         if kind == "sweep":
-            extra = set(raw) - {"sweep", "name", "overrides"}
+            extra = set(raw) - {"sweep", "name", "overrides", "grids"}
             if extra:
-                raise PipelineError(f"{where}: unknown keys {sorted(extra)}; a sweep step takes sweep, name, overrides")
+                raise PipelineError(f"{where}: unknown keys {sorted(extra)}; a sweep step takes sweep, name, overrides, "
+                                    "grids")
             sweep = str(raw["sweep"])
             if sweep not in sweep_files:
                 raise PipelineError(f"{where}: no sweep {sweep!r} (conf/sweep/{sweep}.yaml); known: {', '.join(sweep_files)}")
-            ov = raw.get("overrides") or []
-            if not isinstance(ov, list) or not all(isinstance(o, (str, int, float)) for o in ov):
-                raise PipelineError(f"{where}: overrides must be a list of key=value strings")
-            ov = [str(o) for o in ov]
-            if any(o.split("=", 1)[0].lstrip("+~") in ("hydra.sweep.dir", "sweep") for o in ov):
-                raise PipelineError(f"{where}: the pipeline sets hydra.sweep.dir and +sweep itself; "
-                                    "use 'name:' to choose the folder")
+            ov = _override_list(raw.get("overrides"), f"{where}: overrides")
+            grids = raw.get("grids") or []
+            if not isinstance(grids, list):
+                raise PipelineError(f"{where}: grids must be a list of override lists, one a multirun")
+            grids = [_override_list(g, f"{where}: grids[{i}]") for i, g in enumerate(grids)]
             sid = str(raw.get("name") or sweep)
             if sid in sweep_ids:
                 raise PipelineError(f"{where}: a second sweep step named {sid!r}; give it another 'name:'")
             sweep_ids.append(sid)
-            steps.append(Step("sweep", f"sweep:{sid}", f"sweep {sid}", sweep=sweep, sweep_id=sid, overrides=ov))
+            steps.append(Step("sweep", f"sweep:{sid}", f"sweep {sid}", sweep=sweep, sweep_id=sid, overrides=ov,
+                              grids=grids))
         elif kind == "report":
             ids = raw["report"] if isinstance(raw["report"], list) else [raw["report"]]
             for sid in map(str, ids):
@@ -152,6 +157,17 @@ def load(path: Path) -> Pipeline:
                               output=output, mcap=bool(spec.get("mcap", True)),
                               summary_only=bool(spec.get("summary_only", False))))
     return Pipeline(name, path, str(doc.get("description", "")), steps)
+
+
+def _override_list(ov, where: str) -> list[str]:
+    ov = ov or []
+    if not isinstance(ov, list) or not all(isinstance(o, (str, int, float)) for o in ov):
+        raise PipelineError(f"{where} must be a list of key=value strings")
+    ov = [str(o) for o in ov]
+    if any(o.split("=", 1)[0].lstrip("+~") in ("hydra.sweep.dir", "sweep") for o in ov):
+        raise PipelineError(f"{where}: the pipeline sets hydra.sweep.dir and +sweep itself; "
+                            "use 'name:' to choose the folder")
+    return ov
 
 
 # ---------------------------------------------------------------- fingerprints
@@ -213,7 +229,7 @@ class Runner:
             self._conf = _hash_tree([CONF_DIR], REPO)
             self._sweep_code = _hash_tree(sorted(p for p in PACKAGE_DIR.iterdir() if p.name not in NOT_SWEEP_CODE),
                                           PACKAGE_DIR)
-        return _sha({"kind": "sweep", "sweep": step.sweep, "overrides": step.overrides,
+        return _sha({"kind": "sweep", "sweep": step.sweep, "overrides": step.overrides, "grids": step.grids,
                      "dir": str(self.sweep_dir(step.sweep_id)), "conf": self._conf, "run_code": code_hash(),
                      "loops_code": installed_loops_hash(), "sweep_code": self._sweep_code})
 
@@ -253,15 +269,19 @@ class Runner:
         prev = self.state["steps"].get(step.key, {})
         if self.reusable(step, fp):
             return "reused", f"{d} ({prev.get('n_runs', '?')} runs)"
-        cmd = [sys.executable, "-m", "wmr_exp", f"+sweep={step.sweep}", *step.overrides, f"hydra.sweep.dir={d}"]
-        if step.sweep_id in self.reported:
-            cmd.insert(4, "sweep.report=false")  # the pipeline's report step renders it
+        # one multirun a grid, all into the one folder: its metrics.parquet and report cover their union
+        cmds = [[sys.executable, "-m", "wmr_exp", f"+sweep={step.sweep}", *step.overrides, *grid, f"hydra.sweep.dir={d}"]
+                for grid in (step.grids or [[]])]
+        for i, cmd in enumerate(cmds):
+            if step.sweep_id in self.reported or i < len(cmds) - 1:
+                cmd.insert(4, "sweep.report=false")  # the pipeline's report step (or the last grid) renders it
         if self.dry_run:
-            return "would run", shlex.join(["python", *cmd[1:]])
-        self.say(f"    $ {shlex.join(['python', *cmd[1:]])}")
-        proc = subprocess.run(cmd, cwd=str(REPO))
-        if proc.returncode != 0:
-            raise StepFailed(f"the sweep command exited with status {proc.returncode}")
+            return "would run", " && ".join(shlex.join(["python", *cmd[1:]]) for cmd in cmds)
+        for cmd in cmds:
+            self.say(f"    $ {shlex.join(['python', *cmd[1:]])}")
+            proc = subprocess.run(cmd, cwd=str(REPO))
+            if proc.returncode != 0:
+                raise StepFailed(f"the sweep command exited with status {proc.returncode}")
         import pandas as pd
 
         from .experiment.sweep.plan import plan_jobs
@@ -271,7 +291,7 @@ class Runner:
         except Exception as exc:  # noqa: BLE001
             raise StepFailed(f"no readable {d / SUMMARY} after the sweep: {exc}") from None
         try:
-            expected = len(plan_jobs(cmd[3:])[0])
+            expected = sum(len(plan_jobs(cmd[3:])[0]) for cmd in cmds)
         except Exception:  # noqa: BLE001 - the sweep ran, so its plan is valid; be safe anyway
             expected = 0
         counts = df["status"].value_counts().to_dict()
