@@ -32,7 +32,9 @@ layer. On the paper's setup (60 s, dt = 1 ms) without noise every width holds, a
 does (chatter_rms 1.9e-4 N m). With the default noise every width up to 1 diverges, only
 later (24.7 s at 0.001, 28.6 s at 0.1 on 5 seeds, 53.6 s at 1): the layer stops the
 chattering, not the drift of (22). Widths of 2 and 5 hold 60 s with layers as wide as the
-reference speed; 3 diverges at 77 s over 240 s.
+reference speed; 3 diverges at 77 s over 240 s. Under the main job's scenarios it diverges
+on 14 of 14 seeds with measurement noise, 10 with a step, 12 with a sinusoid, 8 with the
+combination.
 """
 
 from dataclasses import dataclass

@@ -13,7 +13,9 @@ What it guarantees. Where ||s|| = 0 nothing leaks (the estimate is kept, unlike
 sigma-modification); where ||s|| > 0 each xi_hat_i moves towards phi_i / sigma_e, so
 xi_hat_i(t) <= max(xi_hat_i(0), max_t phi_i / sigma_e) whatever ||s|| is (the Euler
 recursion too while dt ||s|| sigma_e <= 1), and with a constant phi the fixed point is
-xi_hat_i = phi_i / sigma_e. As for sigma-modification, s is only shown to reach a residual
+xi_hat_i = phi_i / sigma_e. Sampled, the leakage is a stiff term: the Euler step multiplies
+xi_hat_i - phi_i / sigma_e by 1 - dt ||s|| sigma_e, so xi_hat oscillates in sign and grows
+once dt ||s|| sigma_e > 2. As for sigma-modification, s is only shown to reach a residual
 set, not 0 in finite time (Theorem 1). The bound follows phi: xi_hat_1 tends to
 ||q|| / sigma_e, so d_hat = xi0 + xi1 ||q|| + ... grows like ||q||^2 / sigma_e with the
 distance from the world origin and the unwrapped heading.
@@ -28,7 +30,10 @@ torque that falls as 1 / sigma_e from 1.7 kN m (chatter_rms 690 N m) at 1; 100 i
 smallest value whose post-transient peak torque stays below the start-up transient's
 14.3 N m (13.5 N m with noise, 13.2 without; chatter_rms 6.8 N m; the same on 5 seeds). The
 bound grows as ||q||^2 / sigma_e: over 240 s the same preset needs 205 N m (chatter_rms
-101 N m), so it holds at a torque that keeps rising with time.
+101 N m), so it holds at a torque that keeps rising with time. Where the torque cannot
+follow (the main job's saturation scenario, tau_max 1.5-4 N m) ||s|| reaches 20-100 and
+dt ||s|| sigma_e passes 2: 10 of 14 seeds diverge within 1.2-4.4 s, where no_adapt is lost
+but finite. Moved 100 m from the origin it holds 60 s at 48 N m.
 """
 
 from dataclasses import dataclass

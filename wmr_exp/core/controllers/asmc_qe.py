@@ -30,7 +30,9 @@ Without noise it holds (chatter_rms 0.037 N m; also over 240 s). With noise it h
 (peak torque 16.1 N m, chatter_rms 9.0 N m, on 5 seeds) and up to 8 times the noise (204 N m),
 but xi_hat still drifts (d_hat 45 at 60 s, mostly xi2 ||q'||^2) and over 240 s the run
 diverges at 194 s. With the dead zone (``adaptation=deadzone``, ``iota=0.1``) it holds
-240 s under the default noise.
+240 s under the default noise. Under the main job's scenarios (``+sweep=repair``) no run
+diverges; under torque saturation 12 of 14 are lost, as with paper. paper itself diverges at
+33.0, 30.2, 14.7 and 1.5 s at offsets 0, 10, 30 and 100 m (no noise).
 """
 
 from dataclasses import dataclass

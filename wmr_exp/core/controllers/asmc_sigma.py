@@ -30,7 +30,9 @@ chatter_rms 3.2 N m, iae_pos_post 0.0145 m s; the same on 5 seeds). Without nois
 (165 N m) and 2 and above hold as no_adapt does. Its leakage time constant, 0.2 s, is far
 shorter than the 5 s transient: xi_hat forgets almost as fast as it learns. It delays the
 divergence, no more: over 240 s sigma_a = 5 diverges at 89.6 s with noise and 101 s without,
-as phi_1 = ||q|| and d_hat grow with the unwrapped heading.
+as phi_1 = ||q|| and d_hat grow with the unwrapped heading; moved 100 m from the origin it
+diverges at 5.1 s (2.4 s with noise). Under the main job's scenarios (``+sweep=repair``, 14
+seeds, 60 s) no run diverges; under torque saturation 10 of 14 are lost.
 """
 
 from dataclasses import dataclass
