@@ -112,7 +112,9 @@ def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, ow
         compose.compose_step.cache_clear()
         compose.compose_steps(keys)
         compose.collect_steps()
-        assert any(k in compose._DERIVED for k in keys) == (name not in ("ablation", "timestep", "uncertainty")), name
+        # derived siblings in every sweep but those whose group choices are all composed by Hydra
+        assert any(k in compose._DERIVED for k in keys) == (
+            name not in ("ablation", "timestep", "uncertainty", "deadzone")), name
     for idx, job in enumerate(jobs):
         parsed = parse(job)
         step = tuple(o.input_line for o in parsed if is_config_step(o, m.spec.groups))

@@ -211,18 +211,26 @@ def test_tune_all_writes_a_preset_per_controller_with_its_record(tuned):
         assert len(runs) == 7 and all((r.parent / "timeseries.parquet").is_file() for r in runs)
 
 
+def main_job_presets() -> list[str]:
+    """The presets the main job compares (sweep.presets), sorted; a subset of tune_names()."""
+    presets = sorted(str(compose_plain([])["sweep"]["presets"]).split(","))
+    assert set(presets) <= set(tune_names())
+    return presets
+
+
 def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
     cwd, _, _ = tuned
     train = pd.read_parquet(cwd / "outputs/tune/classic_smc/metrics.parquet")
     evaluation = pd.read_parquet(cwd / "outputs/sweeps/disturbance/metrics.parquet")
     assert set(train["seed"]) == {1000} and set(evaluation["seed"]) == {0}
-    assert set(evaluation["controller"]) == {f"{p}{n}" for n in tune_names() for p in ("", "tuned/")}
+    # the disturbance sweep evaluates sweep.presets (every preset has a tune file; not every one is in the main job)
+    assert set(evaluation["controller"]) == {f"{p}{n}" for n in main_job_presets() for p in ("", "tuned/")}
 
 
 def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
     cwd, _, e = tuned
     sweep = cwd / "outputs/sweeps/disturbance"
-    assert sorted(p.name for p in (sweep / "tuning").glob("*.json")) == [f"{n}.json" for n in tune_names()]
+    assert sorted(p.name for p in (sweep / "tuning").glob("*.json")) == [f"{n}.json" for n in main_job_presets()]
     html = (sweep / "report.html").read_text()
     for text in ("Tuning: protocol", "2 trials per controller", "seed 0", "disjoint from", "1000",
                  "Pareto fronts: tracking against control effort", "Pareto fronts: tracking against chattering",
