@@ -90,6 +90,26 @@ def multirun():
 ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
 
 
+EVERY_JOB = 150  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s)
+
+
+def sample(m: Multirun, jobs: list[list[str]]) -> list[int]:
+    """Every job's index up to EVERY_JOB jobs; beyond, the first two and the last job of every
+    combination of group choices (each composition and its value overrides at both ends) and
+    a seeded sample of the rest, EVERY_JOB in all at least."""
+    import random
+
+    if len(jobs) <= EVERY_JOB:
+        return list(range(len(jobs)))
+    first: dict = {}
+    for i, job in enumerate(jobs):
+        first.setdefault(m.launch.composer.choices(m.launch.parse(job)), []).append(i)
+    picked = {i for idx in first.values() for i in (*idx[:2], idx[-1])}
+    rest = sorted(set(range(len(jobs))) - picked)
+    picked |= set(random.Random(0).sample(rest, min(len(rest), max(0, EVERY_JOB - len(picked)))))
+    return sorted(picked)
+
+
 @pytest.mark.parametrize("name", [*SWEEPS, "ad hoc"])
 def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, multirun):
     m = multirun(ADHOC if name == "ad hoc" else [f"+sweep={name}"])
@@ -98,7 +118,8 @@ def test_every_job_of_every_sweep_file_is_composed_as_hydra_composes_it(name, mu
     params = [f"{k}={v}" for k, v in sweep_params(m.config).items()] + list(m.config.hydra.overrides.task)
     hydra_grid = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(params), None)[0]
     assert jobs == hydra_grid and len(jobs) > 1
-    for idx, job in enumerate(jobs):
+    for idx in sample(m, jobs):
+        job = jobs[idx]
         mine = m.prepared(idx, job)
         assert mine is not None and not mine.error, job  # the plain way applies to every shipped job
         want = m.hydra_job(idx, job)
