@@ -223,6 +223,23 @@ def test_control_effort_and_peak():
 
 
 # ------------------------------------------------------------ post-transient (§6.1)
+def test_peak_torque_after_the_transient_ignores_the_start_up():
+    t = np.arange(0.0, 10.0, 0.01)
+    tau = np.column_stack([np.where(t < 1.0, 50.0, 2.0 * np.sin(t)), np.where(t < 1.0, -40.0, -3.0)])
+    assert m.peak_torque(tau) == 50.0
+    assert m.peak_torque_post(t, tau, 5.0) == 3.0  # |tau_2| = 3 on W = [5, 10); the 50 N m start-up left out
+    assert math.isnan(m.peak_torque_post(t, tau, 20.0))  # a run no longer than T_tr has no W
+
+
+def test_a_metric_is_one_registered_function():
+    from wmr_exp.core.metrics import HEADLINE, METRIC_NAMES, METRIC_UNITS, METRICS
+
+    assert METRICS["peak_torque_post"].unit == METRIC_UNITS["peak_torque_post"] == "N·m"
+    assert "peak_torque_post" in METRIC_NAMES and "peak_torque_post" not in HEADLINE
+    assert METRIC_NAMES[:len(HEADLINE)] == HEADLINE  # the headline set first (metrics.parquet's columns)
+    assert all(METRICS[k].title and METRICS[k].help for k in METRIC_NAMES)
+
+
 def test_iae_and_peak_after_the_transient():
     n, k_tr = 10000, 5000  # T_tr = 5 s at dt = 1 ms
     t = grid(n)

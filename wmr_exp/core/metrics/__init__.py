@@ -41,7 +41,7 @@ from ._window import check_dt, vec
 from .adaptation import ls_slope, xi_drift, xi_rates
 from .registry import METRICS, Metric, Signals, metric
 from .sliding import s_band_frac, s_max_post
-from .torque import (chatter_rms, chattering_hf, chattering_tv, control_effort, highpass, peak_torque,
+from .torque import (chatter_rms, chattering_hf, chattering_tv, control_effort, highpass, peak_torque, peak_torque_post,
                      switch_rate)
 from .tracking import (LOST_FRACTION, conv_time, iae, iae_post, ise, itae, lost_time, onset_response, peak_post,
                        reach_time, rmse, settle_time, ss_err)
@@ -52,6 +52,7 @@ __all__ = [
     "iae", "ise", "itae", "rmse", "settle_time", "conv_time", "reach_time", "ss_err",
     "iae_post", "peak_post", "onset_response", "lost_time",
     "chattering_tv", "chattering_hf", "chatter_rms", "switch_rate", "highpass", "control_effort", "peak_torque",
+    "peak_torque_post",
     "s_max_post", "s_band_frac", "ls_slope", "xi_rates", "xi_drift", "run_metrics", "diverged_metrics",
 ]
 

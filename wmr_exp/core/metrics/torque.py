@@ -219,6 +219,15 @@ def peak_torque(tau) -> float:
     return float(np.max(np.abs(torque(tau))))
 
 
+def peak_torque_post(t, tau, t_transient: float) -> float:
+    """Largest absolute torque over the post-transient window ``W = [t_0 + T_tr, T)``: what a
+    controller needs once the shared start-up is over (``nan`` for a run no longer than T_tr)."""
+    t, tau = vec(t, "t"), torque(tau)
+    same_length(t, tau.shape[0], "tau")
+    w = tau[post_window(t, t_transient)]
+    return float(np.max(np.abs(w))) if w.size else math.nan
+
+
 # ------------------------------------------------------------------ registered (SPEC §6, §6.1)
 @metric("chatter_rms", unit="N·m", title="chatter RMS", headline=True,
         help="RMS over W of the torque above the cut-off (zero-phase Butterworth high-pass, order 4)")
@@ -250,3 +259,8 @@ def _chattering_hf(s: Signals) -> float:
 @metric("peak_torque", unit="N·m", title="peak torque", help="max |tau_i|")
 def _peak_torque(s: Signals) -> float:
     return peak_torque(s.tau)
+
+
+@metric("peak_torque_post", unit="N·m", title="peak torque after T_tr", help="max |tau_i| over W")
+def _peak_torque_post(s: Signals) -> float:
+    return peak_torque_post(s.t, s.tau, s.t_transient)
