@@ -161,15 +161,61 @@ def step_return(p, z, u):
 @inner_loop("bad_helper", Gains)
 def step_helper(p, z, u):
     return not_compiled(p.k_p * u.v_e), 0.0, z, ()
+
+
+@inner_loop("bad_fstring", Gains)
+def step_fstring(p, z, u):
+    label = f"{p.k_p:.3f}"
+    return p.k_p * u.v_e, p.k_p * u.omega_e, z, ()
+
+
+@inner_loop("bad_state", Gains, state=("a", "b"))
+def step_state(p, z, u):
+    return p.k_p * u.v_e, p.k_p * u.omega_e, (z.a + 1.0,), ()
+
+
+@inner_loop("bad_columns", Gains, columns=("s_1", "s_2"))
+def step_columns(p, z, u):
+    return p.k_p * u.v_e, p.k_p * u.omega_e, z, (1.0,)
+
+
+@inner_loop("bad_torques", Gains)
+def step_torques(p, z, u):
+    return p.k_p * u.v_e, z, ()
+
+
+@inner_loop("bad_try", Gains)
+def step_try(p, z, u):
+    try:
+        x = p.k_p * u.v_e
+    except ValueError:
+        x = 0.0
+    return x, x, z, ()
+
+
+@inner_loop("bad_class", Gains)
+def step_class(p, z, u):
+    class A:
+        pass
+    return p.k_p, p.k_p, z, ()
 '''
 
 
-@pytest.mark.parametrize("name, function, reason", [
+BROKEN = [
     ("bad_attr", "bad_loops.step_attr", "Unknown attribute 'k_q'"),
-    ("bad_return", "bad_loops.step_return", "it returns (float64, float64, ()); an inner loop with 0 state "
-                                            "values and 0 columns returns (tau_1, tau_2, z_next, "),
+    ("bad_return", "bad_loops.step_return", "it returns (float64, float64, ()): 3 values, where an inner loop "
+                                            "returns 4: (tau_1, tau_2, z_next, "),
     ("bad_helper", "bad_loops.step_helper", "Untyped global name 'not_compiled'"),
-])
+    ("bad_fstring", "bad_loops.step_fstring", "an f-string with a format spec ({x:.3f}) is not supported"),
+    ("bad_state", "bad_loops.step_state", "a state z_next of 1 value, where the loop declares 2 state names (a, b)"),
+    ("bad_columns", "bad_loops.step_columns", "1 column value, where the loop declares 2 columns (s_1, s_2)"),
+    ("bad_torques", "bad_loops.step_torques", "it returns (float64, (), ()): 3 values, where an inner loop returns 4"),
+    ("bad_try", "bad_loops.step_try", "try/except is not supported in a compiled step"),
+    ("bad_class", "bad_loops.step_class", "a class defined in a compiled step is not supported"),
+]
+
+
+@pytest.mark.parametrize("name, function, reason", BROKEN[:3])
 def test_a_loop_numba_cannot_compile_stops_the_command_in_one_line(outside, name, function, reason):
     """Not installed: the module is named in the loop's YAML (``module:``) and found on PYTHONPATH."""
     (outside / "bad_loops.py").write_text(BAD_LOOPS)
@@ -188,6 +234,26 @@ def test_a_loop_numba_cannot_compile_stops_the_command_in_one_line(outside, name
                                    f"{function}: "), lines[0]
         assert reason in lines[0]
         assert not (outside / "run").exists() and not sweep.exists()  # nothing ran
+
+
+@pytest.mark.parametrize("name, function, reason", BROKEN)
+def test_every_compile_mistake_is_one_line_naming_the_function(tmp_path, monkeypatch, capsys, name, function, reason):
+    """The up-front check of ``python -m wmr_exp`` in process (the command's path, fast): exit 2,
+    one line naming the loop, its function and what Numba or the declaration says."""
+    from wmr_exp.cli import prevalidate
+
+    (tmp_path / "bad_loops.py").write_text(BAD_LOOPS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    conf = tmp_path / "conf" / "controller" / "inner"
+    conf.mkdir(parents=True)
+    (conf / f"{name}.yaml").write_text(f"kind: {name}\nmodule: bad_loops\n")
+    code, _ = prevalidate([f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"controller/inner={name}",
+                           "+controller.inner.k_p=5", "sim.duration=0.01"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, lines
+    assert lines[0].startswith(f"wmr_exp: config error: controller.inner = '{name}': Numba cannot compile "
+                               f"{function}: "), lines[0]
+    assert reason in lines[0], lines[0]
 
 
 def test_a_module_that_does_not_import_is_named_in_one_line(outside):

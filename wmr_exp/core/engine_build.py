@@ -119,16 +119,29 @@ def engine_for(outer, inner):
     return getattr(module, TEMPLATES[kind][1])
 
 
+def compile_errors() -> tuple[type, ...]:
+    """What Numba raises for code it cannot compile: its typing and lowering errors, Python
+    features it does not support (f-string format specs, classes, ...: not NumbaErrors), and
+    a TypeError where a returned tuple does not fit the loop's state type."""
+    from numba.core.errors import NumbaError, UnsupportedBytecodeError
+
+    return NumbaError, UnsupportedBytecodeError, TypeError
+
+
 def call(outer, inner, args: tuple, loop_args: tuple):
     """Run the pair's engine on ``args``; a compile failure becomes a LoopCompileError.
     ``loop_args`` = (op, oz0, ip, iz0), the loops' parameter and state tuples."""
-    from numba.core.errors import NumbaError
-
     kernel = engine_for(outer, inner)
     try:
         return kernel(*args)
-    except NumbaError as exc:
+    except compile_errors() as exc:
         raise diagnose(outer, inner, loop_args, exc) from None
+
+
+# Numba's words for Python it does not compile, said plainly (the original follows)
+PLAIN = {"exception_match": "try/except is not supported in a compiled step",
+         "LOAD_BUILD_CLASS": "a class defined in a compiled step is not supported",
+         "format spec in f-strings": "an f-string with a format spec ({x:.3f}) is not supported in a compiled step"}
 
 
 def _one_line(exc: Exception) -> str:
@@ -139,6 +152,9 @@ def _one_line(exc: Exception) -> str:
             "File ", "^", "<source", "raised from")
     lines = [ln for ln in lines if not ln.startswith(skip)]
     reason = lines[0] if lines else type(exc).__name__
+    plain = next((v for k, v in PLAIN.items() if k in text), None)
+    if plain:
+        reason = f"{plain}: {reason}"
     where = re.findall(r'File "([^"]+)", line (\d+)', text)
     if where:
         reason += f" (at {Path(where[0][0]).name}:{where[0][1]})"
@@ -152,22 +168,34 @@ def _sample_in(part: str):
 
 
 def _check_returns(loop, rt) -> str:
-    """'' when ``rt`` (a Numba type) is what a step of ``loop.part`` must return, else why not."""
+    """'' when ``rt`` (a Numba type) is what a step of ``loop.part`` must return, else why not,
+    naming the part that does not fit: the number of values, the state's length, the columns'."""
     from numba.core import types
 
-    def is_tuple(t, n):
-        return isinstance(t, types.BaseTuple) and len(t) == n
+    def size(t):
+        return len(t) if isinstance(t, types.BaseTuple) else None
 
-    if loop.part == "outer":
-        ok = is_tuple(rt, 5) and all(isinstance(t, types.Number) for t in rt[:4]) and is_tuple(rt[4], len(loop.state))
+    def numbers(t):
+        return isinstance(t, types.BaseTuple) and all(isinstance(x, types.Number) for x in t)
+
+    n_top = 5 if loop.part == "outer" else 4
+    state_at, n_num = (4, 4) if loop.part == "outer" else (2, 2)
+    described = f"it returns {_describe(rt)}"
+    if size(rt) != n_top or not all(isinstance(t, types.Number) for t in rt[:n_num]):
+        why = f"{_n(size(rt) or 1, 'value')}, where an {loop.part} loop returns {n_top}: {RETURNS[loop.part]}"
+    elif size(rt[state_at]) != len(loop.state) or not numbers(rt[state_at]):
+        why = (f"a state z_next of {_n(size(rt[state_at]), 'value')}, where the loop declares "
+               f"{_n(len(loop.state), 'state name')} ({', '.join(loop.state) or 'none'})")
+    elif loop.part == "inner" and (size(rt[3]) != len(loop.columns) or not numbers(rt[3])):
+        why = (f"{_n(size(rt[3]), 'column value')}, where the loop declares {_n(len(loop.columns), 'column')} "
+               f"({', '.join(loop.columns) or 'none'})")
     else:
-        ok = (is_tuple(rt, 4) and all(isinstance(t, types.Number) for t in rt[:2])
-              and is_tuple(rt[2], len(loop.state)) and is_tuple(rt[3], len(loop.columns))
-              and all(isinstance(t, types.Number) for t in rt[2]) and all(isinstance(t, types.Number) for t in rt[3]))
-    if ok:
         return ""
-    return (f"it returns {_describe(rt)}; an {loop.part} loop with {len(loop.state)} state values and "
-            f"{len(loop.columns)} columns returns {RETURNS[loop.part]}")
+    return f"{described}: {why}"
+
+
+def _n(count, noun: str) -> str:
+    return f"{count} {noun}{'' if count == 1 else 's'}"
 
 
 def _describe(t) -> str:
@@ -182,7 +210,6 @@ def _describe(t) -> str:
 def diagnose(outer, inner, loop_args: tuple, exc: Exception) -> LoopCompileError:
     """Find which loop's step does not compile (each compiled alone), and why, in one line."""
     from numba import njit, typeof
-    from numba.core.errors import NumbaError
 
     op, oz, ip, iz = loop_args
     for loop, p, z in ((outer, op, oz), (inner, ip, iz)):
@@ -194,7 +221,7 @@ def diagnose(outer, inner, loop_args: tuple, exc: Exception) -> LoopCompileError
         disp = njit(**OPTIONS)(py_func)
         try:
             disp.compile(sig)
-        except NumbaError as inner_exc:
+        except compile_errors() as inner_exc:
             return LoopCompileError(loop.part, loop.name, function, _one_line(inner_exc))
         why = _check_returns(loop, disp.overloads[sig].signature.return_type)
         if why:
