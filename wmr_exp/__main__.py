@@ -1,4 +1,4 @@
-"""Entry point: ``python -m wmr_exp``."""
+"""Entry point: ``python -m wmr_exp`` and the ``wmr-exp`` command."""
 
 import gc
 import glob
@@ -9,10 +9,6 @@ from pathlib import Path
 
 from .cli import main
 
-# The imported stack (~150,000 tracked objects) lives as long as the process: keep it out of
-# the collector's full passes (one in the up-front check of the default sweep: 0.10-0.15 s,
-# with this 0.01-0.02 s).
-gc.freeze()
 
 
 def _no_child_left() -> bool:
@@ -24,12 +20,22 @@ def _no_child_left() -> bool:
         return False
 
 
-code = main()
-# Everything a command writes has been written and renamed into place by now. With no child
-# process left, skip the interpreter's teardown of the numerical stack (~0.3 s at every exit).
-if isinstance(code, int) and _no_child_left():
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-sys.exit(code)
+def run() -> None:
+    """Run the command line and exit with its code."""
+    # The imported stack (~150,000 tracked objects) lives as long as the process: keep it out of
+    # the collector's full passes (one in the up-front check of the default sweep: 0.10-0.15 s,
+    # with this 0.01-0.02 s).
+    gc.freeze()
+    code = main()
+    # Everything a command writes has been written and renamed into place by now. With no child
+    # process left, skip the interpreter's teardown of the numerical stack (~0.3 s at every exit).
+    if isinstance(code, int) and _no_child_left():
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    run()

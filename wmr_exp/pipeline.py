@@ -46,11 +46,9 @@ import yaml
 
 from .hashing import digest_files, digest_text, tree_files
 from .experiment.identity import PACKAGE_DIR, code_hash, installed_loops_hash
-from .experiment.provenance import REPO
+from .paths import CONF_DIR, PIPELINES_DIR, TEMPLATES_DIR
 from .names import METRICS, SUMMARY
 
-PIPELINES_DIR = REPO / "pipelines"
-CONF_DIR = REPO / "conf"
 NOT_SWEEP_CODE = ("archive", "pipeline.py", "report", "__pycache__")  # modules that do not shape a sweep
 STATE_VERSION = 1
 
@@ -226,7 +224,7 @@ class Runner:
     # -------------------------------------------- fingerprints of each kind
     def sweep_fingerprint(self, step: Step) -> str:
         if self._conf is None:
-            self._conf = _hash_tree([CONF_DIR], REPO)
+            self._conf = _hash_tree([CONF_DIR], CONF_DIR.parent)
             self._sweep_code = _hash_tree(sorted(p for p in PACKAGE_DIR.iterdir() if p.name not in NOT_SWEEP_CODE),
                                           PACKAGE_DIR)
         return _sha({"kind": "sweep", "sweep": step.sweep, "overrides": step.overrides, "grids": step.grids,
@@ -235,7 +233,7 @@ class Runner:
 
     def report_fingerprint(self, step: Step) -> str:
         if self._report_code is None:
-            self._report_code = _hash_tree([PACKAGE_DIR / "report", REPO / "report_templates"], REPO)
+            self._report_code = _hash_tree([PACKAGE_DIR / "report", TEMPLATES_DIR], PACKAGE_DIR.parent)
         summary = self.sweep_dir(step.sweep_id) / SUMMARY
         summary_hash = digest_files([(SUMMARY, summary)]) if summary.is_file() else "missing"
         return _sha({"kind": "report", "summary": summary_hash, "code": self._report_code})
@@ -279,7 +277,7 @@ class Runner:
             return "would run", " && ".join(shlex.join(["python", *cmd[1:]]) for cmd in cmds)
         for cmd in cmds:
             self.say(f"    $ {shlex.join(['python', *cmd[1:]])}")
-            proc = subprocess.run(cmd, cwd=str(REPO))
+            proc = subprocess.run(cmd)  # in this folder, like every command's outputs/
             if proc.returncode != 0:
                 raise StepFailed(f"the sweep command exited with status {proc.returncode}")
         import pandas as pd
@@ -426,7 +424,7 @@ def main(argv=None) -> int:
     except PipelineError as exc:
         print(f"wmr_exp.pipeline: {exc}", file=sys.stderr)
         return 2
-    outputs = args.outputs if args.outputs is not None else REPO / "outputs"
+    outputs = args.outputs if args.outputs is not None else Path("outputs")
     return Runner(pipe, outputs, force=args.force, dry_run=args.dry_run).run()
 
 

@@ -14,7 +14,7 @@ import zlib
 from importlib import metadata
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from ..paths import REPO_DIR as REPO  # None for a wheel: no git commit to record
 # packages whose version can change the numbers a run computes
 NUMERIC_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pandas", "pyarrow")
 # recorded too, for the record only
@@ -23,6 +23,8 @@ OTHER_PACKAGES = ("wmr_exp", "hydra-core", "omegaconf", "mcap", "rocrate", "matp
 
 def git(*args: str, timeout: float = 30) -> tuple[int, str]:
     """(return code, stdout) of ``git -C REPO args``; (1, "") where git is unavailable."""
+    if REPO is None:
+        return 1, ""
     try:
         out = subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, timeout=timeout)
         return out.returncode, out.stdout.decode("utf-8", "replace")

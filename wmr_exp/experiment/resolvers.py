@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import json
 import re
-from pathlib import Path
-
 from omegaconf import ListConfig, OmegaConf
 
 from ..hashing import digest_text
 from ..names import is_non_run_key, non_run_override_keys
+from ..paths import CONF_DIR
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 ADHOC_NAME_CHARS = 80  # readable part of a default sweep folder's name
 
 

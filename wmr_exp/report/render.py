@@ -345,7 +345,9 @@ def wbr(text) -> markupsafe.Markup:
 
 def template_dir() -> Path:
     env = os.environ.get(TEMPLATE_DIR_ENV)
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "report_templates"
+    from ..paths import TEMPLATES_DIR
+
+    return Path(env) if env else TEMPLATES_DIR
 
 
 def environment() -> jinja2.Environment:

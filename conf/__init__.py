@@ -1,0 +1,1 @@
+"""Data of wmr_exp, shipped inside the package as wmr_exp.conf (pyproject.toml maps it)."""
