@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e '.[dev,dask,tune]'
+	$(PY) -m pip install -q -c constraints.txt -e '.[dev,dask,tune,docs,mlflow]'
 	touch $(STAMP)
 
 # constraints.txt: the versions the tests passed with (run after `make test` on upgraded packages)
