@@ -254,7 +254,7 @@ class Composer:
         data = None
         if base.task is not None:
             data = apply_values(copy_tree(base.task), [o for o in parsed if not self.is_choice(o)])
-        if data is None:  # the plain step could differ from Hydra's: Hydra composes the whole job
+        if data is None:  # plain containers could differ from Hydra here: Hydra composes the whole job
             cfg = self.compose(overrides)
             data = OmegaConf.to_container(cfg, resolve=False)
             data.pop("hydra", None)

@@ -74,7 +74,7 @@ def run_code_hash(cfg: dict, base: str | None = None) -> str:
 
 def installed_loops_hash() -> str:
     """sha256 over the sources of every loop installed from outside wmr_exp (entry points), for
-    fingerprints that cannot tell which loops a step selects ("" when there are none)."""
+    fingerprints that cannot tell which loops a combination selects ("" when there are none)."""
     from ..core.controllers.registry import all_loops, is_builtin, loop_source_hash
 
     loops = [lp for lp in all_loops() if not is_builtin(lp)]

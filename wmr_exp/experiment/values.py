@@ -55,7 +55,7 @@ def _allowed(node: dict) -> str:
 
 def apply_values(task: dict, overrides: Iterable) -> dict | None:
     """Apply parsed value overrides to ``task`` (in place; returned) as Hydra would; None where
-    the plain step could differ from Hydra's (see the module docstring)."""
+    applying them to plain containers could differ from Hydra (see the module docstring)."""
     for o in overrides:
         key, value = o.key_or_group, o.value()
         if isinstance(value, dict):
