@@ -25,17 +25,14 @@ RUN = "controller=paper,seed=0,sim.duration=1"
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory) -> Path:
-    """A real two-run sweep made by the CLI (basic launcher, 1 s horizon). The report is a stand-in
-    (rendering a real one is the report tests' job, and the pipeline test's)."""
+    """A real two-run sweep made by the CLI (basic launcher, 1 s horizon), no report (a verify
+    re-renders a report to check it: :func:`test_the_report_is_re_rendered_and_compared`)."""
     d = tmp_path_factory.mktemp("sweep") / "tiny"
     cmd = [sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt", "seed=0", "sim.duration=1",
            f"hydra.sweep.dir={d}", "hydra/launcher=basic", "sweep.report=false"]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (d / "metrics.parquet").is_file() and (d / RUN / "config.yaml").is_file()
-    (d / "report.html").write_text("<html><body>report</body></html>\n")
-    (d / "report_figures").mkdir()
-    (d / "report_figures" / "fig3.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'/>\n")
     return d
 
 
@@ -79,7 +76,7 @@ def test_archive_layout(archive):
                      "commands.txt", "environment/environment.json", "environment/pip-freeze.txt",
                      "code/version.json", "code/src/wmr_exp/experiment/runner.py", "sweeps/tiny/metrics.parquet",
                      f"sweeps/tiny/{RUN}/config.yaml", f"sweeps/tiny/{RUN}/timeseries.parquet",
-                     f"sweeps/tiny/{RUN}/run.mcap", "sweeps/tiny/report.html", "sweeps/tiny/report_figures/fig3.svg"):
+                     f"sweeps/tiny/{RUN}/run.mcap"):
         assert required in names, required
     manifest = zipfile.ZipFile(archive).read("MANIFEST.sha256").decode().splitlines()
     assert {line.split("  ", 1)[1] for line in manifest} == set(names) - {"MANIFEST.sha256"}
@@ -161,24 +158,27 @@ def test_changed_config_value_is_caught_by_the_rerun(archive, tmp_path):
     assert "metric " in out and "series " in out
 
 
-def test_environment_difference_is_reported_not_hidden(archive, tmp_path):
-    root = _unpack(archive, tmp_path / "otherenv")
-    name = "environment/environment.json"
-    env = json.loads((root / name).read_text())
-    env["cpu"] = "some-other-cpu"
-    (root / name).write_text(json.dumps(env, indent=2, sort_keys=True) + "\n")
-    _fix_manifest(root, name)
-    code, out = _verify(root)
+def test_environment_difference_is_reported_not_hidden(archive, monkeypatch):
+    """Verified on another CPU (this process made to report one): reported, compared within
+    tolerance; with --exact identical all the same. (Editing environment.json instead is a forgery:
+    archive.json's sizes and the RO-Crate say so, test_archive_hostile.)"""
+    from wmr_exp.archive import envinfo
+
+    real = envinfo.environment
+    monkeypatch.setattr(envinfo, "environment", lambda: {**real(), "cpu": "some-other-cpu"})
+    code, out = _verify(archive)
     assert code == 0, out  # same numbers, compared within tolerance
-    assert "cpu: some-other-cpu ->" in out and "[numeric: tolerances apply]" in out
-    assert "tol: cpu" in out
-    code, out = _verify(root, {"exact": True})
+    assert "-> some-other-cpu  [numeric: tolerances apply]" in out and "tol: cpu" in out
+    code, out = _verify(archive, {"exact": True})
     assert code == 0 and "tol: cpu" not in out  # identical all the same
 
 
 def test_sample_reruns_a_seeded_subset(archive):
+    """A sample checks what it re-runs and names the rest: not "OK", exit 3."""
     code, out = _verify(archive, {"sample": 1, "seed": 3})
-    assert code == 0 and "1 of 2 runs re-run and matched" in out
+    assert code == 3 and "1 of 2 runs re-run and matched" in out, out
+    assert "verify: OK" not in out and "verify: NOT VERIFIED IN FULL" in out
+    assert "not re-run (--sample 1, seed 3): verify without --sample" in out
 
 
 def test_summary_only_and_no_mcap(sweep, tmp_path):
@@ -230,7 +230,9 @@ def test_cli(sweep, tmp_path, capsys):
     out = tmp_path / "cli.zip"
     assert archive_main([str(sweep), "-o", str(out), "--no-mcap"]) == 0
     assert "sha256" in capsys.readouterr().out
-    assert archive_main(["--verify", str(out), "--sample", "1", "--jobs", "1"]) == 0
+    assert archive_main(["--verify", str(out), "--jobs", "1"]) == 0
     assert "verify: OK" in capsys.readouterr().out
+    assert archive_main(["--verify", str(out), "--sample", "1", "--jobs", "1"]) == 3
+    assert "NOT VERIFIED IN FULL" in capsys.readouterr().out
     assert archive_main([str(tmp_path / "nowhere"), "-o", str(tmp_path / "x.zip")]) == 2
     assert "no such folder" in capsys.readouterr().err

@@ -20,6 +20,8 @@ import pandas as pd
 import pytest
 import yaml
 
+from archive_forge import files as _files, index as _index, reseal as _reseal, set_index as _set_index
+from archive_forge import unpack as _unpack
 from wmr_exp.archive import Limits, pack, verify
 from wmr_exp.archive import unpack as unpack_mod
 from wmr_exp.archive.zipio import deflate, payload_problems, write_zip
@@ -51,43 +53,6 @@ def _verify(target, **kwargs) -> tuple[int, str]:
     buf = io.StringIO()
     code = verify(target, out=buf, err=io.StringIO(), jobs=1, **kwargs)
     return code, buf.getvalue()
-
-
-def _unpack(archive: Path, dest: Path) -> Path:
-    with zipfile.ZipFile(archive) as zf:
-        zf.extractall(dest)
-    return dest
-
-
-def _files(root: Path) -> dict[str, Path]:
-    return {p.relative_to(root).as_posix(): p for p in sorted(root.rglob("*")) if p.is_file() and not p.is_symlink()}
-
-
-def _reseal(root: Path, out: Path | None = None, sizes: bool = True) -> Path:
-    """Rewrite archive.json's sizes and MANIFEST.sha256 for the (tampered) tree, as a forger would;
-    repack it when ``out``."""
-    try:
-        index = json.loads((root / "archive.json").read_text())
-    except ValueError:
-        index = None
-    if sizes and isinstance(index, dict) and isinstance(index.get("sizes"), dict):
-        index["sizes"] = {k: p.stat().st_size for k, p in _files(root).items() if k in index["sizes"]}
-        _set_index(root, index)
-    files = {k: p for k, p in _files(root).items() if k != "MANIFEST.sha256"}
-    lines = "".join(f"{hashlib.sha256(p.read_bytes()).hexdigest()}  {k}\n" for k, p in sorted(files.items()))
-    (root / "MANIFEST.sha256").write_text(lines)
-    if out is None:
-        return root
-    write_zip(out, {k: p for k, p in _files(root).items()})
-    return out
-
-
-def _index(root: Path) -> dict:
-    return json.loads((root / "archive.json").read_text())
-
-
-def _set_index(root: Path, index: dict) -> None:
-    (root / "archive.json").write_text(json.dumps(index, indent=2, sort_keys=True))
 
 
 def _snapshot(folder: Path) -> dict:
@@ -145,7 +110,8 @@ def test_version_json_claims_are_checked(archive, tmp_path):
     version["snapshot_code_hash"] = "0" * 64
     (root / "code/version.json").write_text(json.dumps(version))
     code, out = _verify(_reseal(root))
-    assert code == 1 and "code/version.json: states the source's code hash 0000000000000000" in out
+    assert code == 1, out
+    assert "FAIL code/version.json: snapshot_code_hash is '0000000000000000" in out and "the archive gives" in out
 
 
 # ---------------------------------------------------------------- 2. paths outside the tree

@@ -15,8 +15,8 @@ _LIMITS = Limits()
 USAGE = """
   python -m wmr_exp.archive DIR [DIR ...] [-o FILE] [--no-mcap | --summary-only]
   python -m wmr_exp.archive --verify FILE_OR_FOLDER [--sample N] [--seed S] [--jobs J] [--exact]
-                            [--rtol R] [--atol A] [--max-size GB] [--max-ratio R] [--keep DIR]
-                            [--run-archived-code]"""
+                            [--rtol R] [--atol A] [--max-size GB] [--max-ratio R] [--max-run-samples N]
+                            [--max-total N] [--keep DIR] [--run-archived-code]"""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -25,11 +25,14 @@ def parser() -> argparse.ArgumentParser:
         description="Pack sweep folders into one reproducibility archive (an RO-Crate ZIP with checksums, "
                     "configs, commands, environment, code version, data and report), or verify one: check "
                     "every checksum, re-run the runs from their configs and compare.",
-        epilog="Exit status: 0 all matched (or packed); 1 a mismatch (a checksum, the ZIP container, a re-run), "
-               "an archive refused for its size, or an archive that cannot be written; 2 a usage error or no such "
-               "file; 130/143 interrupted. An archive may come from anyone: --verify uses its own tolerances and "
-               "limits, never the archive's, hashes the archived source itself, reads only files inside the "
-               "archive and resolves no interpolation in its configs.")
+        epilog="Exit status: 0 every file checked and matched (or packed); 1 a mismatch (a checksum, the ZIP "
+               "container, a re-derived file, a re-run), an archive refused for its size or its cost, or an archive "
+               "that cannot be written; 2 a usage error or no such file; 3 nothing failed, but some files could not "
+               "be checked (each is named, with how to check it: e.g. --sample, a report rendered by other code); "
+               "130/143 interrupted. An archive may come from anyone: --verify uses its own tolerances and budget, "
+               "never the archive's, re-derives every file it can (metrics.parquet, the report, the generated "
+               "files, each run's config from its overrides) and compares the source with the commit the runs "
+               "name, reads only regular files inside the archive, bounded, and resolves no interpolation.")
     ap.add_argument("dirs", nargs="*", type=Path, metavar="DIR", help="sweep folders to pack (each holds metrics.parquet)")
     ap.add_argument("-o", "--output", type=Path, help="archive to write (default: DIR.zip beside the one sweep folder)")
     ap.add_argument("--no-mcap", action="store_true", help="leave out run.mcap and foxglove_layout.json")
@@ -50,6 +53,12 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--max-ratio", type=float, default=_LIMITS.max_ratio, metavar="R",
                     help="refuse a ZIP whose members (from 1 MiB) or whole expand more than R times "
                          "(default %(default)g)")
+    ap.add_argument("--max-run-samples", type=int, default=_LIMITS.max_run_samples, metavar="N",
+                    help="refuse, before re-running anything, a run of more than N samples (sim.duration / sim.dt; "
+                         "default %(default)g)")
+    ap.add_argument("--max-total", type=int, default=_LIMITS.max_total, metavar="N",
+                    help="refuse, before re-running anything, re-runs of more than N samples in all "
+                         "(default %(default)g; or re-run a --sample)")
     ap.add_argument("--keep", type=Path, metavar="DIR", help="write the re-runs here instead of a temporary folder")
     ap.add_argument("--run-archived-code", action="store_true",
                     help="also re-run runs whose loops come from outside wmr_exp, importing the archive's "
@@ -71,7 +80,10 @@ def main(argv=None) -> int:
                 ap.error(f"{flag} must be a finite number >= 0")
         if not (args.max_size > 0 and args.max_ratio >= 1):
             ap.error("--max-size must be > 0 and --max-ratio >= 1")
-        limits = Limits(max_bytes=int(min(args.max_size, 1e6) * 2**30), max_ratio=args.max_ratio)
+        if args.max_run_samples < 1 or args.max_total < 1:
+            ap.error("--max-run-samples and --max-total must be >= 1")
+        limits = Limits(max_bytes=int(min(args.max_size, 1e6) * 2**30), max_ratio=args.max_ratio,
+                        max_run_samples=args.max_run_samples, max_total=args.max_total)
         return verify(args.verify, sample=args.sample, seed=args.seed, jobs=args.jobs, exact=args.exact,
                       rtol=args.rtol, atol=args.atol, keep=args.keep, limits=limits,
                       trust_code=args.run_archived_code)

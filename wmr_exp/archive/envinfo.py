@@ -52,12 +52,16 @@ def code_state() -> dict:
     """Commit, dirty flag, code hash and, when dirty, the diff and the untracked files."""
     cv = code_version()
     rc, describe = git("describe", "--always", "--dirty", "--tags")
-    paths = [p for p in CODE_PATHS if (REPO / p).exists()]
+    paths = [p for p in (*CODE_PATHS, "README.md") if (REPO / p).exists()]
     diff = untracked = ""
-    if cv["git_dirty"] == "true":
+    _, status = git("status", "--porcelain", "--", *paths)  # every path the snapshot holds, not only the run's
+    dirty = bool(status.strip()) and cv["git_commit"] != "unknown"
+    if dirty:
         _, diff = git("diff", "HEAD", "--binary", "--", *paths)
-        _, untracked = git("ls-files", "--others", "--exclude-standard", "--", *paths)
-    return {"git_commit": cv["git_commit"], "git_dirty": cv["git_dirty"] == "true",
+    listed, tracked = git("ls-files", "-z", "--", *paths)  # what the snapshot holds beyond the commit, ignored too
+    if listed == 0 and cv["git_commit"] != "unknown":
+        untracked = "".join(f"{rel}\n" for rel in sorted(set(source_files()) - set(tracked.split("\0"))))
+    return {"git_commit": cv["git_commit"], "git_dirty": dirty,
             "git_describe": describe.strip() if rc == 0 else "unknown",
             "code_hash": code_hash(), "package_version": package_version("wmr_exp"),
             "diff": diff, "untracked": untracked}

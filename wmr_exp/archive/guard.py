@@ -1,19 +1,22 @@
-"""What ``--verify`` trusts: its own tolerances and limits, never the archive's.
+"""What ``--verify`` trusts: its own tolerances and budget, never the archive's.
 
 An archive may come from a stranger, so everything in it is data to check, not an instruction:
-the tolerances and limits are the verifier's (command-line flags, defaults here), every path
-read from the archive must name a regular file or folder inside the unpacked tree (no absolute
-path, no ``..``, no symbolic link on the way), every file is read with a size cap, and any text
-from the archive is printed on one line, cut short, with control characters escaped.
+the tolerances and limits are the verifier's (command-line flags, defaults here). Every file is
+read through :mod:`wmr_exp.untrusted`: a regular file inside the unpacked tree (no absolute path,
+no ``..``, no symbolic link on the way, no FIFO or device), its bytes capped before it is read and
+its structure (JSON and YAML depth, values and aliases; parquet rows, columns and decoded bytes)
+before it is parsed. The cost of the re-runs is capped too (samples a run and in all), from the
+archived configs, before anything is simulated. Any text from the archive is printed on one
+line, cut short, with control characters escaped.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import stat
 from dataclasses import dataclass
 from pathlib import Path
+
+from ..untrusted import (MiB, TooLarge, Unsafe, check_rel, inside, load_json_bounded,  # noqa: F401 - one place
+                         load_yaml_bounded, open_inside, read_bounded, read_inside, read_parquet_bounded, shown)
 
 # what a re-run is compared with when the code or the environment differs (README of the archive)
 TOLERANCES = {
@@ -21,84 +24,60 @@ TOLERANCES = {
     "series_float64": {"rtol": 1e-9, "atol": 1e-12},
     "metrics": {"rtol": 1e-6, "atol": 1e-9},
 }
-SHOWN = 120  # characters of archive text a line quotes
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Caps on what unpacking and checking an archive may use (the verifier's, see --max-size)."""
+    """The verifier's budget: caps on unpacking, on every file it parses and on the re-runs."""
 
-    max_bytes: int = 8 * 2**30       # total unpacked size
-    max_ratio: float = 100.0         # unpacked / packed size, per member of at least ratio_from bytes and in all
-    ratio_from: int = 2**20          # smaller members are not held to max_ratio
-    max_entries: int = 0xFFFF        # a plain ZIP holds no more
-    max_unlisted: int = 64 * 2**20   # a member whose size archive.json does not state (its metadata files)
-    max_text: int = 64 * 2**20       # a JSON or YAML file read into memory
-    max_rows: int = 10_000_000       # rows of a parquet file read into memory
+    max_bytes: int = 8 * 2**30         # total unpacked size (--max-size)
+    max_ratio: float = 100.0           # unpacked / packed size, per member of at least ratio_from bytes and in all
+    ratio_from: int = MiB              # smaller members are not held to max_ratio
+    max_entries: int = 0xFFFF          # a plain ZIP holds no more
+    max_unlisted: int = 64 * MiB       # a member whose size archive.json does not state (its metadata files)
+    max_text: int = 64 * MiB           # a JSON or text file read into memory (archive.json, MANIFEST.sha256, ...)
+    max_json_values: int = 1_000_000   # values (objects, arrays, items) in one JSON file
+    max_depth: int = 64                # nesting of a JSON or YAML file
+    max_config: int = MiB              # a run's config.yaml
+    max_yaml_values: int = 100_000     # values in a YAML file, every alias expanded
+    max_aliases: int = 100             # aliases in a YAML file
+    max_rows: int = 10_000_000         # rows of a parquet file
+    max_parquet_bytes: int = 512 * MiB  # uncompressed (and decoded) bytes of a parquet file
+    max_run_samples: int = 300_000     # sim.duration / sim.dt of one re-run (--max-run-samples)
+    max_total: int = 50_000_000        # samples of all re-runs together (--max-total)
 
+    def json(self, root: Path, name: str, limit: int | None = None):
+        """The JSON value of the archive's file ``name`` (bounded); Unsafe otherwise."""
+        data = read_inside(root, name, self.max_text if limit is None else limit)
+        return load_json_bounded(data, shown(name, 100), self.max_depth, self.max_json_values)
 
-class Unsafe(ValueError):
-    """A path or a file the verifier will not read; ``str()`` says why, in one line."""
+    def json_object(self, root: Path, name: str) -> dict:
+        """:meth:`json`, which must be an object; Unsafe otherwise."""
+        doc = self.json(root, name)
+        if not isinstance(doc, dict):
+            raise Unsafe(f"{shown(name, 100)}: not a JSON object")
+        return doc
 
+    def yaml(self, root: Path, name: str, limit: int | None = None):
+        """The YAML value of the archive's file ``name`` (bounded, no tags); Unsafe otherwise."""
+        data = read_inside(root, name, self.max_config if limit is None else limit)
+        return load_yaml_bounded(data, shown(name, 100), self.max_depth, self.max_aliases, self.max_yaml_values)
 
-def shown(text, limit: int = SHOWN) -> str:
-    """``text`` as one printable line of at most ``limit`` characters (escapes, no terminal codes)."""
-    text = str(text)
-    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[: limit * 2])
-    return out if len(out) <= limit and len(text) <= limit * 2 else out[: limit - 1] + "…"
+    def parquet(self, root: Path, name: str, columns=None, max_rows: int | None = None, pandas: bool = False):
+        """The archive's parquet file ``name`` as a pyarrow Table (``pandas``: a DataFrame), bounded;
+        Unsafe otherwise."""
+        return read_parquet_bounded(name, shown(name, 100), root=root, columns=columns,
+                                    max_rows=self.max_rows if max_rows is None else max_rows,
+                                    max_bytes=self.max_parquet_bytes, pandas=pandas)
 
-
-def check_rel(name) -> str:
-    """``name`` if it is a relative POSIX path with no empty, ``.`` or ``..`` part; else Unsafe."""
-    if not isinstance(name, str):
-        raise Unsafe(f"not a path: {shown(repr(name), 60)}")
-    parts = name.split("/")
-    if (not name or name.startswith("/") or "\\" in name or "\x00" in name
-            or any(p in ("", ".", "..") for p in parts)):
-        raise Unsafe(f"unsafe path {shown(repr(name), 80)} (absolute, '..', or empty parts)")
-    return name
-
-
-def inside(root: Path, name, kind: str = "any") -> Path:
-    """``root / name`` after checking that ``name`` is a safe relative path, that no part of it is
-    a symbolic link and that it exists as ``kind`` ("file", "dir" or "any"); else Unsafe."""
-    check_rel(name)
-    path = Path(root)
-    for part in name.split("/"):
-        path = path / part
-        try:
-            st = os.lstat(path)
-        except OSError:
-            raise Unsafe(f"{shown(name, 80)}: missing") from None
-        if stat.S_ISLNK(st.st_mode):
-            raise Unsafe(f"{shown(name, 80)}: a symbolic link (not followed)")
-    if kind == "file" and not stat.S_ISREG(st.st_mode):
-        raise Unsafe(f"{shown(name, 80)}: not a regular file")
-    if kind == "dir" and not stat.S_ISDIR(st.st_mode):
-        raise Unsafe(f"{shown(name, 80)}: not a folder")
-    return path
+    def text(self, root: Path, name: str) -> str:
+        """The archive's text file ``name`` (bounded, undecodable bytes replaced)."""
+        return read_inside(root, name, self.max_text).decode("utf-8", "replace")
 
 
-def read_bounded(path: Path, limit: int) -> bytes:
-    """The bytes of the regular file ``path`` (not through a symbolic link), at most ``limit``."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise Unsafe(f"{Path(path).name}: cannot be read ({exc.strerror})") from None
-    with os.fdopen(fd, "rb") as fh:
-        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
-            raise Unsafe(f"{Path(path).name}: not a regular file")
-        data = fh.read(limit + 1)
-    if len(data) > limit:
-        raise Unsafe(f"{Path(path).name}: larger than {limit / 2**20:.0f} MiB (the limit for such a file)")
-    return data
-
-
-def load_json(path: Path, limit: int):
+def load_json(root: Path, name: str, limits: Limits) -> tuple[object, str]:
     """(the JSON value, "") or (None, why it cannot be read)."""
     try:
-        return json.loads(read_bounded(path, limit)), ""
+        return limits.json(root, name), ""
     except Unsafe as exc:
         return None, str(exc)
-    except (ValueError, RecursionError) as exc:
-        return None, f"not valid JSON ({shown(exc, 80)})"

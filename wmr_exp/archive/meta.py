@@ -35,10 +35,11 @@ FORMATS = {".parquet": "application/vnd.apache.parquet", ".json": "application/j
            ".jinja": "text/plain", ".j2": "text/plain", ".css": "text/css"}
 
 
-def _authors() -> list[dict]:
-    """Software authors from pyproject.toml, else the project as a whole."""
+def _authors(pyproject: str | None = None) -> list[dict]:
+    """Software authors from pyproject.toml (this checkout's, or the text given), else the project as a whole."""
     try:
-        project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+        text = (REPO / "pyproject.toml").read_text() if pyproject is None else pyproject
+        project = tomllib.loads(text)["project"]
         authors = [{"name": a["name"], **({"email": a["email"]} if a.get("email") else {})}
                    for a in project.get("authors", []) if a.get("name")]
         if authors:
@@ -48,10 +49,11 @@ def _authors() -> list[dict]:
     return [{"name": "The wmr_exp authors"}]
 
 
-def citation_cff(version: str, commit: str, date: str) -> str:
-    """CITATION.cff (CFF 1.2.0) for the software, referencing the paper it implements."""
+def citation_cff(version: str, commit: str, date: str, pyproject: str | None = None) -> str:
+    """CITATION.cff (CFF 1.2.0) for the software, referencing the paper it implements (authors
+    from ``pyproject``, the text of a pyproject.toml; this checkout's by default)."""
     authors = []
-    for a in _authors():
+    for a in _authors(pyproject):
         parts = a["name"].split()
         if len(parts) >= 2 and a["name"] != "The wmr_exp authors":
             entry = {"family-names": parts[-1], "given-names": " ".join(parts[:-1])}
@@ -156,7 +158,7 @@ def crate_json(files: dict[str, int | None], runs: list[dict], sweeps: list[dict
         "identifier": f"code-hash:{code['code_hash']}",
         "license": {"@id": f"https://spdx.org/licenses/{LICENSE}"},
         "programmingLanguage": f"Python {env['python']}",
-        "softwareRequirements": ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v != "absent"),
+        "softwareRequirements": ", ".join(f"{k} {v}" for k, v in sorted(env["packages"].items()) if v != "absent"),
     }))
     software["citation"] = paper
     if "code/src" in entities:

@@ -115,13 +115,21 @@ def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
     return dict(sorted(files.items()))
 
 
+def command_of(multirun) -> str:
+    """The command that made a sweep, from its multirun.yaml (as loaded)."""
+    try:
+        ov = multirun["hydra"].get("overrides", {})
+        return shlex.join(["python", "-m", "wmr_exp", "-m", *map(str, ov.get("hydra", [])),
+                           *map(str, ov.get("task", []))])
+    except (KeyError, TypeError, AttributeError):
+        return "(unknown: no multirun.yaml)"
+
+
 def sweep_command(sweep_dir: Path) -> str:
     """The command that made the sweep, from Hydra's multirun.yaml."""
     try:
-        hydra = yaml.safe_load((Path(sweep_dir) / MULTIRUN).read_text())["hydra"]
-        ov = hydra.get("overrides", {})
-        return shlex.join(["python", "-m", "wmr_exp", "-m", *ov.get("hydra", []), *ov.get("task", [])])
-    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return command_of(yaml.safe_load((Path(sweep_dir) / MULTIRUN).read_text()))
+    except (OSError, yaml.YAMLError):
         return "(unknown: no multirun.yaml)"
 
 
@@ -254,8 +262,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     entries["code/version.json"] = json.dumps(version, indent=2, sort_keys=True).encode() + b"\n"
     if code["git_dirty"]:
         entries["code/diff.patch"] = code["diff"].encode()
-        if code["untracked"]:
-            entries["code/untracked.txt"] = code["untracked"].encode()
+    if code["untracked"]:  # the files of code/src/ the commit does not hold (untracked or ignored)
+        entries["code/untracked.txt"] = code["untracked"].encode()
     entries["environment/environment.json"] = json.dumps(env, indent=2, sort_keys=True).encode() + b"\n"
     entries["environment/pip-freeze.txt"] = envinfo.pip_freeze().encode()
 
@@ -272,7 +280,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
              "tolerances": TOLERANCES, "numeric_keys": list(envinfo.NUMERIC_KEYS),
              "sweeps": sweep_info, "runs": runs, "n_runs": len(runs), "sizes": dict(sorted(sizes.items()))}
     entries[INDEX] = json.dumps(index, indent=2, sort_keys=True).encode() + b"\n"
-    entries["commands.txt"] = _commands(sweep_info, runs, code).encode()
+    entries["commands.txt"] = commands_text(sweep_info, runs, code).encode()
     entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat()).encode()
     entries[README] = meta.readme({**index, "code": code, "n_runs": len(runs)}).encode()
 
@@ -314,7 +322,7 @@ def _external_loops(run_dir: Path) -> list:
     return external_loops(cfg)
 
 
-def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:
+def commands_text(sweeps: list[dict], runs: list[dict], code: dict) -> str:
     lines = ["# The commands that made the sweeps of this archive (as Hydra recorded them in each sweep's",
              f"# multirun.yaml), to run from the repository root at commit {code['git_commit']}"
              f"{' plus code/diff.patch' if code['git_dirty'] else ''}.", ""]

@@ -11,12 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.identity import run_code_hash, run_id
-from ..names import CONFIG, HYDRA_DIR, INPUT_KEYS, METRICS, TIMESERIES
-from .guard import Unsafe, inside, load_json, read_bounded, shown
+from ..names import CONFIG, HYDRA_DIR, INPUT_KEYS, MCAP, METRICS, TIMESERIES
+from .guard import Limits, TooLarge, Unsafe, inside, read_inside, shown
 
 NOT_COMPARED = {"wall_time", "run_id"}  # a re-run takes its own time; run_id carries the code hash
-MAX_CONFIG = 2**20  # bytes of a run's config.yaml the verifier reads
-MAX_NODES = 100_000  # values in it, YAML aliases counted each time they are used
 WMR_CONF = "${wmr_conf:}"  # the one interpolation a re-run resolves: the archived code/src/conf/
 
 
@@ -81,18 +79,18 @@ def compare_series(archived: dict, rerun: dict, exact: bool, tolerances: dict) -
     return {"ok": not bad, "within": within and not bad, "max_diff": worst, "column": worst_col, "problems": bad}
 
 
-def read_series(path: Path, rows: int | None = None, limits: dict | None = None) -> dict:
-    """The archived series; its size is checked first (``rows``: the re-run's length, which it
-    must have), so a hostile parquet cannot make the verifier read more than a run holds."""
-    import pyarrow.parquet as pq
-
-    meta = pq.read_metadata(path)
-    if rows is not None and meta.num_rows != rows:
-        raise Unsafe(f"{meta.num_rows} samples archived, {rows} re-run (not read)")
-    if meta.num_columns > 1000 or meta.num_rows > (limits or {}).get("max_rows", 10**8):
-        raise Unsafe(f"{meta.num_rows} rows, {meta.num_columns} columns: more than a run writes (not read)")
-    table = pq.read_table(path)
-    return {name: table.column(name).to_numpy() for name in table.column_names}
+def read_series(root: Path, name: str, rows: int, limits: Limits) -> dict:
+    """The archived series ``name``, bounded (:meth:`.guard.Limits.parquet`): at most ``rows``
+    samples (the re-run's length, which it must have), its bytes decoded within the verifier's cap."""
+    try:
+        table = limits.parquet(root, name, max_rows=rows)
+    except TooLarge as exc:
+        if exc.key == "rows":
+            raise Unsafe(f"{exc.value} samples archived, {rows} re-run (not read)") from None
+        raise
+    if table.num_rows != rows:
+        raise Unsafe(f"{table.num_rows} samples archived, {rows} re-run")
+    return {c: table.column(c).to_numpy() for c in table.column_names}
 
 
 class NotReRun(Exception):
@@ -108,20 +106,6 @@ def _walk_strings(node, path=""):
             yield from _walk_strings(v, f"{path}[{i}]")
     elif isinstance(node, str):
         yield path, node
-
-
-def _size(node, budget: int) -> int:
-    """Nodes in ``node`` counted with repeats (a YAML alias counts each time), up to ``budget``."""
-    stack, n = [node], 0
-    while stack and n <= budget:
-        item = stack.pop()
-        n += 1
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list):
-            stack.extend(item)
-    return n
 
 
 def _get(cfg: dict, key: str):
@@ -141,33 +125,28 @@ def _set(cfg: dict, key: str, value) -> None:
     node[leaf] = value
 
 
-def archived_config(root: Path, run: dict, conf_dir: str, limits: dict,
+def archived_config(root: Path, run: dict, conf_dir: str, limits: Limits,
                     trust: bool = False) -> tuple[dict, dict, str]:
     """(the config as archived, the config a re-run runs, the file it came from).
 
     Read only from inside the archive: ``config.yaml`` (else Hydra's ``.hydra/config.yaml``),
-    bounded; no interpolation is resolved except ``${wmr_conf:}``, which names the archived
-    ``code/src/conf/``; every input file (:data:`wmr_exp.names.INPUT_KEYS`) must be one the
-    archive carries; the verifier's limits replace any ``limits`` node; a loop from outside wmr_exp
+    bounded (bytes, depth, aliases, no tags); no interpolation is resolved except ``${wmr_conf:}``,
+    which names the archived ``code/src/conf/``; every input file (:data:`wmr_exp.names.INPUT_KEYS`)
+    must be one the archive carries; the verifier's limits replace any ``limits`` node (a run may
+    simulate at most ``limits.max_run_samples``); a loop from outside wmr_exp
     (``controller.*.module``: code from the archive, or any module it names) only with ``trust``
     (``--run-archived-code``). NotReRun otherwise."""
-    import yaml
+    from ..experiment.config import RUN_BYTES_PER_SAMPLE
 
     run_dir = inside(root, run["path"], "dir")
     rel = CONFIG
     try:
-        path = inside(run_dir, CONFIG, "file")
+        inside(run_dir, CONFIG, "file")
     except Unsafe:
         rel = f"{HYDRA_DIR}/config.yaml"  # runs made before config.yaml was written
-        path = inside(run_dir, rel, "file")
-    try:
-        cfg = yaml.safe_load(read_bounded(path, MAX_CONFIG))
-    except yaml.YAMLError as exc:
-        raise NotReRun(f"{rel} is not valid YAML ({shown(exc, 80)})") from None
+    cfg = limits.yaml(root, f"{run['path']}/{rel}")
     if not isinstance(cfg, dict):
         raise NotReRun(f"{rel} is not a mapping")
-    if _size(cfg, MAX_NODES) > MAX_NODES:
-        raise NotReRun(f"{rel} holds more than {MAX_NODES} values (YAML aliases?)")
     try:
         conf = inside(root, conf_dir, "dir")
     except Unsafe:
@@ -181,7 +160,7 @@ def archived_config(root: Path, run: dict, conf_dir: str, limits: dict,
             raise NotReRun(f"{rel}: {shown(key, 40)} holds an interpolation ({shown(repr(value), 40)}), which a "
                            f"re-run does not resolve")
         _set_path(run_cfg, key, value.replace(WMR_CONF, str(conf)))
-    run_cfg.pop("limits", None)  # the verifier's limits apply (the defaults)
+    run_cfg["limits"] = {"run_memory_gb": limits.max_run_samples * RUN_BYTES_PER_SAMPLE / 1e9}  # the verifier's
     ctrl = run_cfg.get("controller") if isinstance(run_cfg.get("controller"), dict) else {}
     for part in ("outer", "inner"):
         node = ctrl.get(part)
@@ -242,8 +221,63 @@ def _fail_row(row: dict, error: str) -> dict:
             "max_diff": math.nan, "column": "", "problems": [], "seconds": 0.0}
 
 
+def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: Limits, files: dict) -> tuple[dict, list]:
+    """The series cells of the row and their problems; ``files`` gets timeseries.parquet's verdict."""
+    ts_rel = f"{task['run']['path']}/{TIMESERIES}"
+    try:
+        inside(root, ts_rel, "file")
+        present = True
+    except Unsafe:
+        present = False
+    if not present and ts_rel in task.get("bad", ()):
+        return {"series": "FAIL", "max_diff": math.nan, "column": ""}, \
+            [f"series not compared: the archived {TIMESERIES} is damaged"]
+    if not present:
+        return {"series": "not archived", "max_diff": math.nan, "column": ""}, []
+    if series is None:
+        files[ts_rel] = ("fail", "no series re-run (the run failed)")
+        return {"series": "FAIL", "max_diff": math.nan, "column": ""}, ["no series re-run (the run failed)"]
+    try:
+        s = compare_series(read_series(root, ts_rel, len(series["t"]), limits), series, exact, tol)
+    except Exception as exc:  # noqa: BLE001 - an unreadable parquet is a mismatch, not a crash
+        s = {"ok": False, "within": False, "max_diff": math.nan, "column": "",
+             "problems": [f"cannot read {TIMESERIES}: {shown(exc, 160)}"]}
+    files[ts_rel] = ("ok", "every column re-run and compared") if s["ok"] else ("fail", "differs from the re-run")
+    problems = [f"series {p}" for p in s["problems"][:8]]
+    if len(s["problems"]) > 8:
+        problems.append(f"... and {len(s['problems']) - 8} more columns")
+    return {"series": "same" if s["ok"] and not s["within"] else "within tol" if s["ok"] else "FAIL",
+            "max_diff": s["max_diff"], "column": s["column"]}, problems
+
+
+def _mcap(root: Path, task: dict, cfg_name: str, series, run_cfg, limits: Limits, identical: bool) -> tuple[str, str]:
+    """The verdict on the run's archived run.mcap: written again from an identical re-run with the
+    same writer (run code and mcap version) and compared byte for byte, else not verified."""
+    from importlib.metadata import version
+
+    from .mcapcheck import check_mcap
+
+    run = task["run"]
+    try:
+        prov = limits.json_object(root, f"{run['path']}/provenance.json")
+    except Unsafe as exc:
+        return "fail", f"cannot be compared ({shown(exc, 120)})"
+    if series is None or not identical:
+        return "skip", ("not written again: the re-run is not identical (within tolerance, or failed), so its "
+                        "MCAP cannot be compared byte for byte")
+    if "code hash" in task.get("mode", ()) or prov.get("version_mcap") != version("mcap"):
+        return "skip", (f"written by other code (run code or mcap {shown(prov.get('version_mcap'), 20)}, here "
+                        f"{version('mcap')}): not compared byte for byte")
+    try:
+        text = read_inside(root, cfg_name, limits.max_config).decode("utf-8")
+    except (Unsafe, UnicodeDecodeError) as exc:
+        return "fail", f"cannot be compared ({shown(exc, 120)})"
+    return check_mcap(root, run["path"], series, text, prov, run_cfg.output.log_rate_hz)
+
+
 def rerun_one(task: dict) -> dict:
-    """Re-run one archived run from its config.yaml (in a worker process) and compare."""
+    """Re-run one archived run from its config.yaml (in a worker process) and compare. The row's
+    ``files`` says, per file of the run, ("ok" | "fail" | "skip", how) for what the re-run checked."""
     import yaml
 
     from ..experiment.runner import execute, failed_record, metrics_record
@@ -251,19 +285,20 @@ def rerun_one(task: dict) -> dict:
     from .pack import LOOPS_DIR
 
     root, run = Path(task["root"]), task["run"]
-    limits = task.get("limits") or {}
+    limits = Limits(**task.get("limits", {}))
     trust = bool(task.get("trust_code"))
     if trust:  # --run-archived-code: the archived sources of loops from outside wmr_exp are imported
         loops_dir = root / LOOPS_DIR
         if loops_dir.is_dir() and not loops_dir.is_symlink() and str(loops_dir) not in sys.path:
             sys.path.insert(0, str(loops_dir))
-    row = {"path": run["path"], "error": "", "config": "ok", "config_note": ""}
+    row = {"path": run["path"], "error": "", "config": "ok", "config_note": "", "files": {}}
+    files = row["files"]
     t0 = time.perf_counter()
     try:
-        cfg, run_cfg_in, _ = archived_config(root, run, task.get("conf_dir", "code/src/conf"), limits, trust)
-        archived, why = load_json(inside(root, f"{run['path']}/{METRICS}", "file"), limits.get("max_text", MAX_CONFIG))
+        cfg, run_cfg_in, cfg_rel = archived_config(root, run, task.get("conf_dir", "code/src/conf"), limits, trust)
+        archived = limits.json(root, f"{run['path']}/{METRICS}")
         if not isinstance(archived, dict):
-            raise NotReRun(f"{METRICS}: {why or 'not a JSON object'}")
+            raise NotReRun(f"{METRICS}: not a JSON object")
     except (Unsafe, NotReRun) as exc:
         return _fail_row(row, shown(exc, 200))
     except Exception as exc:  # noqa: BLE001 - anything else unreadable: the run cannot be checked
@@ -278,20 +313,24 @@ def rerun_one(task: dict) -> dict:
     if code and claimed is not None and claimed != code:
         row["code_note"] = (f"made with code hash {shown(claimed, 80)[:16] or '?'} (its provenance.json), but the "
                             f"archived source hashes to {code[:16]} here: the archive does not hold this run's code")
-    if code and archived.get("run_id") and run_id(cfg, code) != archived["run_id"]:
+    cfg_name = f"{run['path']}/{cfg_rel}"
+    if code and run_id(cfg, code) != archived.get("run_id"):
         row["config"] = "FAIL"
-        row["config_note"] = (f"{CONFIG} is not the config this run was made from with the archived code "
+        row["config_note"] = (f"{cfg_rel} is not the config this run was made from with the archived code "
                               "(its run_id does not match)")
+        files[cfg_name] = ("fail", row["config_note"])
+    elif code:
+        files[cfg_name] = ("ok", "its run_id is the run's (this config with the archived code); re-run")
     quiet_cfg = copy.deepcopy(run_cfg_in)
     if not isinstance(quiet_cfg.get("output", {}), dict):
         quiet_cfg["output"] = {}
-    quiet_cfg.setdefault("output", {})["mcap"] = False  # the re-run's files are for comparison only
+    quiet_cfg.setdefault("output", {})["mcap"] = False  # the re-run's MCAP, when compared, is written below
     out_root = Path(task["out"]).resolve()
     out_dir = (out_root / run["path"]).resolve()
     if not out_dir.is_relative_to(out_root):  # run["path"] is checked already; a second line of defence
         return _fail_row(row, "the run's path leaves the re-run folder")
     out_dir.mkdir(parents=True, exist_ok=True)
-    series = None
+    series = run_cfg = None
     try:
         run_cfg, sim = execute(quiet_cfg)
         rec = metrics_record(run_cfg, sim, 0.0)
@@ -317,30 +356,17 @@ def rerun_one(task: dict) -> dict:
     else:
         exact_m = not compare_metrics(archived, rec, True, tol["metrics"])
         row["metrics"] = "same" if exact_m else "within tol"
-    ts_rel = f"{run['path']}/{TIMESERIES}"
-    try:
-        ts = inside(root, ts_rel, "file")
-    except Unsafe:
-        ts = None
-    if ts is None and ts_rel in task.get("bad", ()):
-        row.update(series="FAIL", max_diff=math.nan, column="")
-        problems.append(f"series not compared: the archived {TIMESERIES} is damaged")
-    elif ts is None:
-        row.update(series="not archived", max_diff=math.nan, column="")
-    elif series is None:
-        row.update(series="FAIL", max_diff=math.nan, column="")
-        problems.append("no series re-run (the run failed)")
-    else:
-        try:
-            s = compare_series(read_series(ts, len(series["t"]), limits), series, exact, tol)
-        except Exception as exc:  # noqa: BLE001 - an unreadable parquet is a mismatch, not a crash
-            s = {"ok": False, "within": False, "max_diff": math.nan, "column": "",
-                 "problems": [f"cannot read {TIMESERIES}: {type(exc).__name__}: {shown(exc, 120)}"]}
-        row.update(series="same" if s["ok"] and not s["within"] else "within tol" if s["ok"] else "FAIL",
-                   max_diff=s["max_diff"], column=s["column"])
-        problems += [f"series {p}" for p in s["problems"][:8]]
-        if len(s["problems"]) > 8:
-            problems.append(f"... and {len(s['problems']) - 8} more columns")
+    files[f"{run['path']}/{METRICS}"] = ("fail", "differs from the re-run") if mdiff or not status_ok else \
+        ("ok", "every value re-run and compared (wall_time: a record of the machine)")
+    cells, series_problems = _series_row(root, task, series, exact, tol, limits, files)
+    row.update(cells)
+    problems += series_problems
+    mcap_rel = f"{run['path']}/{MCAP}"
+    if mcap_rel in task.get("listed", ()):
+        files[mcap_rel] = _mcap(root, task, cfg_name, series, run_cfg, limits,
+                                identical=cells["series"] == "same" and row["metrics"] == "same" and status_ok)
+        if files[mcap_rel][0] == "fail":
+            problems.append(f"{MCAP}: {files[mcap_rel][1]}")
     if row["config_note"]:
         problems.insert(0, row["config_note"])
     if row.get("code_note"):

@@ -4,7 +4,8 @@ Before anything is written, the ZIP's central directory is checked against the v
 :class:`~.guard.Limits` (number of members, total unpacked size, the ratio of unpacked to packed
 size per member and in all, the free space of the temporary folder) and against the sizes
 ``archive.json`` states for its data files; an archive that fails is refused in one line.
-``MANIFEST.sha256`` and ``archive.json`` are read first (bounded); then each member the manifest
+``MANIFEST.sha256`` and ``archive.json`` are read next (bounded in bytes, and ``archive.json`` in
+depth and values before it is parsed); then each member the manifest
 lists is streamed to disk in blocks, hashed on the way, and never allowed past its stated size
 (zipfile stops at the central directory's size; a CRC mismatch removes the file). A member whose
 name is unsafe, clashes with a folder or a file of the same name, or is not in the manifest is
@@ -14,7 +15,6 @@ not written, and is reported.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import re
 import shutil
@@ -23,7 +23,7 @@ import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .guard import Limits, Unsafe, check_rel, shown
+from .guard import Limits, Unsafe, check_rel, load_json_bounded, shown
 
 CHUNK = 1 << 20
 MANIFEST_LINE = re.compile(r"^([0-9a-f]{64})  (.+)$")
@@ -70,8 +70,9 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, limit: int) -> byte
         return fh.read(limit + 1)[:limit]
 
 
-def refusal(path: Path, infos: list[zipfile.ZipInfo], sizes: dict, limits: Limits, dest: Path) -> str:
-    """Why the archive is not unpacked at all ("" when it may be), from the central directory."""
+def refusal(path: Path, infos: list[zipfile.ZipInfo], limits: Limits, dest: Path) -> str:
+    """Why the archive is not unpacked at all ("" when it may be), from the central directory
+    alone: no member, ``archive.json`` included, is read before this has passed."""
     if len(infos) > limits.max_entries:
         return f"{len(infos)} members, more than {limits.max_entries}"
     total = sum(i.file_size for i in infos)
@@ -142,19 +143,20 @@ def unpack(path: Path, dest: Path, limits: Limits, manifest: str, index: str) ->
         by_name = {i.filename: i for i in infos}
         if manifest not in by_name:
             raise Refused(f"no {manifest}: nothing in it can be checked")
+        why = refusal(path, infos, limits, dest)  # from the central directory: before any member is read
+        if why:
+            raise Refused(why)
         text = _read_member(zf, by_name[manifest], limits.max_text)
         res.listed, res.manifest_problems = parse_manifest(text.decode("utf-8", "replace"))
         sizes = {}
         if index in by_name:
             try:
-                doc = json.loads(_read_member(zf, by_name[index], limits.max_text))
+                doc = load_json_bounded(_read_member(zf, by_name[index], limits.max_text), index,
+                                        limits.max_depth, limits.max_json_values)
                 stated = doc.get("sizes") if isinstance(doc, dict) else None
                 sizes = {k: v for k, v in stated.items() if isinstance(k, str)} if isinstance(stated, dict) else {}
-            except ValueError:
+            except Unsafe:
                 sizes = {}  # archive.json itself is checked (and reported) after unpacking
-        why = refusal(path, infos, sizes, limits, dest)
-        if why:
-            raise Refused(why)
         written = 0
         for info in infos:
             name = info.filename
