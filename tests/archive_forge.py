@@ -51,7 +51,7 @@ def reseal(root: Path, out: Path | None = None, sizes: bool = True, crate: bool 
     forger would; repack it with write_zip when ``out``."""
     try:
         doc = index(root)
-    except ValueError:
+    except (ValueError, RecursionError):
         doc = None
     if sizes and isinstance(doc, dict) and isinstance(doc.get("sizes"), dict):
         doc["sizes"] = {k: p.stat().st_size for k, p in files(root).items() if k in doc["sizes"]}
@@ -84,3 +84,42 @@ def dictionary_bomb(path: Path, rows: int, columns: dict | None = None, size: in
     arr = pa.DictionaryArray.from_arrays(pa.array([0] * rows, pa.int32()), pa.array(["x" * size]))
     table = pa.table({"run_dir": arr, **(columns or {})})
     pq.write_table(table, path, compression="zstd", store_schema=False)
+
+
+# ---------------------------------------------------------------- hostile archives (issue 19, points 2-4)
+
+def series_dictionary_bomb(root: Path, run: str, size: int = 2**20) -> None:
+    """The run's timeseries.parquet with its rows and columns, plus a dictionary-encoded string
+    column of one ``size``-byte string: a few KB more on disk, rows x size decoded."""
+    path = root / run / "timeseries.parquet"
+    table = pq.read_table(path)
+    arr = pa.DictionaryArray.from_arrays(pa.array([0] * table.num_rows, pa.int32()), pa.array(["x" * size]))
+    pq.write_table(table.append_column("note", arr), path, compression="zstd", store_schema=False)
+
+
+def nested_json(depth: int) -> bytes:
+    return b'{"a":' * depth + b"1" + b"}" * depth
+
+
+def empty_objects(nbytes: int) -> bytes:
+    """A JSON list of empty objects, ``nbytes`` long (json.loads: ~25 bytes of memory a byte)."""
+    return b"[" + b"{}," * (nbytes // 3) + b"{}]"
+
+
+def stored_zip(out: Path, root: Path, replace: dict[str, bytes]) -> Path:
+    """The tree as a plain stored ZIP (not canonical), with ``replace``'s members instead: what a
+    forger who does not use write_zip writes, to get a member past the ratio check."""
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED) as zf:
+        for name, p in files(root).items():
+            zf.writestr(name, replace.get(name, p.read_bytes()))
+    return out
+
+
+def set_config(root: Path, run: str, **sim) -> None:
+    """Set ``sim.KEY = VALUE`` in the run's config.yaml."""
+    import yaml
+
+    path = root / run / "config.yaml"
+    cfg = yaml.safe_load(path.read_text())
+    cfg["sim"].update(sim)
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))

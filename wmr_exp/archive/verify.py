@@ -192,8 +192,10 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
     # ------------------------------------------------ files
     print("", file=out)
     print("ZIP container: " + ("n/a (a folder)" if unpacked is None else "FAIL" if container else "canonical"), file=out)
-    for c in container:
+    for c in container[:20]:
         print(f"    FAIL {shown(c, 200)}", file=out)
+    if len(container) > 20:
+        print(f"    ... and {len(container) - 20} more", file=out)
     if zip_note:
         print(f"    note: {zip_note}", file=out)
     print(f"checksums: {f'{len(bad_files)} of {len(listed)} files FAIL' if bad_files else f'all {len(listed)} files match MANIFEST.sha256'}",
