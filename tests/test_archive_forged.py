@@ -225,6 +225,9 @@ SECOND = {
                    "FAIL code/src/conf/evil.yaml: not in commit"),
     "removed_conf": (lambda root: (root / "code/src/conf/plant/paper.yaml").unlink(),
                      "FAIL code/src/conf/plant/paper.yaml: in commit"),
+    "checksums": (_edit_json(f"sweeps/tiny/{RUNS[0]}/checksums.json",
+                             lambda d: d["timeseries.parquet"].update(sha256="0" * 64)),
+                  "checksums.json: timeseries.parquet: {'bytes'"),
     "unused_input": (lambda root: (root / "inputs/0000000000000000").mkdir(parents=True)
                      or (root / "inputs/0000000000000000/x.csv").write_text("t,x,y\n"),
                      "FAIL inputs/0000000000000000/x.csv: not named"),

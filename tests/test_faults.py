@@ -529,3 +529,91 @@ def test_a_command_exits_with_its_code_and_its_output_complete(tmp_path):
     assert read_json(tmp_path / "run" / "metrics.json")["status"] == "ok"
     res = cli("sim.duration=-1")
     assert res.returncode == 2 and "sim.duration" in res.stderr
+
+
+# ---------------------------------------------------------------- issue 19: faults
+
+COLLECT = "import sys\nfrom wmr_exp.experiment.sweep.collect import main\n"
+
+
+def _full_disk_collect(d: Path, patch: str) -> subprocess.CompletedProcess:
+    """``python -m wmr_exp.experiment.sweep.collect d --full`` after ``patch`` made a write fail (ENOSPC)."""
+    code = "import errno, sys\n" + textwrap.dedent(patch) + COLLECT + "sys.exit(main(sys.argv[1:]))\n"
+    return subprocess.run([PY, "-c", code, str(d), "--full"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("where", ["metrics.parquet", "journal"])
+def test_collect_on_a_full_disk_is_one_line_and_leaves_no_temporary_file(tmp_path, where):
+    d = tmp_path / "s"
+    cli("-m", "controller=paper,no_adapt", "sim.duration=0.5", f"hydra.sweep.dir={d}", *BASIC, check=True)
+    (d / "metrics.parquet").unlink()
+    patch = {
+        "metrics.parquet": """
+            import pandas as pd
+            def full(self, path, **kw):
+                open(path, "wb").write(b"PAR1 half")
+                raise OSError(errno.ENOSPC, "No space left on device")
+            pd.DataFrame.to_parquet = full
+        """,
+        "journal": """
+            import wmr_exp.experiment.io.run_files as rf
+            def full(path, data):
+                with rf.atomic_target(path) as tmp:
+                    open(tmp, "wb").write(data[:10])
+                    raise OSError(errno.ENOSPC, "No space left on device")
+            rf.atomic_write_bytes = full
+        """}[where]
+    proc = _full_disk_collect(d, patch)
+    assert proc.returncode == 1, proc.stderr
+    _no_traceback(proc)
+    assert proc.stderr.strip() == (f"wmr_exp.experiment.sweep.collect: cannot write in {d} (No space left on "
+                                   "device); no file is left half-written")
+    assert not [p for p in d.rglob("*") if p.name.endswith(".tmp")]
+    assert (d / "metrics.parquet").exists() == (where == "journal")
+
+
+@pytest.mark.slow
+@needs_unshare
+def test_collect_on_a_real_full_disk(tmp_path):
+    d = tmp_path / "s"
+    cli("-m", "controller=paper,no_adapt", "sim.duration=0.5", f"hydra.sweep.dir={d}", *BASIC, check=True)
+    (d / "metrics.parquet").unlink()
+    script = (f"mkdir -p {tmp_path}/full && mount -t tmpfs -o size=2m tmpfs {tmp_path}/full && cp -a {d} "
+              f"{tmp_path}/full/s && (head -c 3m /dev/zero > {tmp_path}/full/filler || true) && cd {ROOT} && "
+              f"{PY} -m wmr_exp.experiment.sweep.collect {tmp_path}/full/s --full; echo rc=$?; "
+              f"find {tmp_path}/full -name '*.tmp' | wc -l")
+    proc = subprocess.run(["unshare", "-rm", "sh", "-c", script], capture_output=True, text=True, timeout=120)
+    _no_traceback(proc)
+    assert "No space left on device" in proc.stderr and "rc=1" in proc.stdout, proc.stdout + proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "0"  # no temporary file left behind
+
+
+def _flip(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # the footer (the last bytes) stays valid
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("damage", ["flipped series", "truncated mcap", "edited provenance", "no checksums"])
+def test_a_reused_run_is_checked_against_the_checksums_written_with_it(tmp_path, damage):
+    """issue 19: a timeseries.parquet with flipped bytes but a valid footer was reused."""
+    d = tmp_path / "s"
+    args = ["-m", "controller=paper,no_adapt", "sim.duration=1", f"hydra.sweep.dir={d}", "hydra/launcher=basic",
+            "sweep.report=false"]
+    cli(*args, check=True)
+    rd = d / "controller=paper,sim.duration=1"
+    original = (rd / "timeseries.parquet").read_bytes()
+    assert set(read_json(rd / "checksums.json")) == {"timeseries.parquet", "run.mcap", "foxglove_layout.json",
+                                                     "provenance.json", "config.yaml"}
+    if damage == "flipped series":
+        _flip(rd / "timeseries.parquet")
+        assert (rd / "timeseries.parquet").read_bytes()[-4:] == b"PAR1"
+    elif damage == "truncated mcap":
+        (rd / "run.mcap").write_bytes((rd / "run.mcap").read_bytes()[:-100])
+    elif damage == "edited provenance":
+        (rd / "provenance.json").write_text((rd / "provenance.json").read_text().replace('"seed": "0"', '"seed": "1"'))
+    else:
+        (rd / "checksums.json").unlink()
+    again = cli(*args, check=True)
+    assert "1 reused" in again.stdout, again.stdout
+    assert (rd / "timeseries.parquet").read_bytes() == original  # redone, bit for bit

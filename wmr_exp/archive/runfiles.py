@@ -15,11 +15,34 @@ import re
 from pathlib import Path
 
 from ..names import CONFIG, ERROR, HYDRA_DIR, INPUT_KEYS, LAYOUT, PROVENANCE
-from .guard import Limits, Unsafe, read_inside, shown
+from ..experiment.io.run_files import CHECKSUMS, file_digest
+from .guard import Limits, Unsafe, check_rel, inside, read_inside, shown
 from .index import HYDRA_CONFIG, OVERRIDES, RunView
 from .ledger import Ledger
 
 HYDRA_RECORD = f"{HYDRA_DIR}/hydra.yaml"
+
+
+def _check_checksums(root: Path, p: str, limits: Limits, left_out: set[str], ledger: Ledger) -> None:
+    """The run's checksums.json (written with it, checked when it is reused) against its files
+    (``left_out``: names the packing options leave out, e.g. the series of a summary-only archive)."""
+    name = f"{p}/{CHECKSUMS}"
+    try:
+        sums = limits.json_object(root, name)
+    except Unsafe as exc:
+        ledger.fail(name, str(exc))
+        return
+    for rel, want in sums.items():
+        if rel in left_out and f"{p}/{rel}" not in ledger.files:
+            continue
+        try:
+            got = file_digest(inside(root, f"{p}/{check_rel(str(rel))}", "file"))
+        except (Unsafe, OSError) as exc:
+            got = str(exc)
+        if got != want:
+            ledger.fail(name, f"{shown(rel, 40)}: {shown(repr(want), 60)} recorded, the archived file is "
+                              f"{shown(repr(got), 60)}")
+    ledger.ok(name, "every file it names has the SHA-256 and size it records")
 
 
 def _leaves(node, path=""):
@@ -81,9 +104,10 @@ def composed_differences(overrides: list[str], cfg: dict) -> list[str]:
     return out
 
 
-def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledger: Ledger) -> None:
+def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledger: Ledger,
+                    left_out: set[str] = frozenset()) -> None:
     """The checks of the module docstring for run ``v``; ``conf_same``: "" when the archived
-    conf/ is this checkout's, else why not."""
+    conf/ is this checkout's, else why not; ``left_out``: the run files the packing options leave out."""
     p = v.path
     rec, prov, cfg = v.rec or {}, v.prov, v.cfg
     for name, why in v.why.items():
@@ -138,5 +162,7 @@ def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledg
         else:
             (ledger.ok if same else ledger.fail)(f"{p}/{LAYOUT}", "what the writer writes" if same
                                                  else "not what the writer writes")
+    if f"{p}/{CHECKSUMS}" in ledger.files:
+        _check_checksums(root, p, limits, left_out, ledger)
     if f"{p}/{ERROR}" in ledger.files:
         ledger.record(f"{p}/{ERROR}", "the traceback of the failed run (its error line is checked in metrics.json)")

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..experiment.identity import code_hash
 from ..experiment.lifecycle import sigterm_raises, signal_number, signals_ignored
-from ..names import METRICS
+from ..names import LAYOUT, MCAP, METRICS, TIMESERIES
 from . import derived, envinfo, snapshot, zipio
 from .guard import TOLERANCES, Limits, Unsafe, inside, shown
 from .index import check_files, check_index, read_index, read_runs, walk_files
@@ -214,8 +214,11 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
     for s in index["sweeps"]:
         check_summary(root, s, views, limits, ledger)
     conf_same = _conf_same(src)
+    opts = doc.get("options") if isinstance(doc.get("options"), dict) else {}
+    left_out = ({TIMESERIES, MCAP, LAYOUT} if opts.get("summary_only") is True else set()) | \
+        ({MCAP, LAYOUT} if opts.get("mcap") is False else set())
     for v in views.values():
-        check_run_files(root, v, limits, conf_same, ledger)
+        check_run_files(root, v, limits, conf_same, ledger, left_out)
     try:
         files, _ = walk_files(inside(root, "sweeps", "dir"))
         found = {f"sweeps/{rel.rsplit('/', 1)[0]}" for rel in files if rel.endswith("/" + METRICS) and "/.hydra/" not in rel}

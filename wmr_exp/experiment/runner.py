@@ -26,7 +26,7 @@ from ..core.simulate import SimResult, simulate
 from .identity import external_loop_provenance, run_code_hash, run_id
 from ..core.status import FAILED
 from ..names import CONFIG, ERROR, HYDRA_DIR, LAYOUT, MCAP, METRICS, PROVENANCE, TIMESERIES
-from .io.run_files import (atomic_write_bytes, json_bytes,
+from .io.run_files import (atomic_write_bytes, json_bytes, write_checksums,
                            write_json, write_timeseries)
 from .provenance import provenance
 
@@ -92,6 +92,7 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
                        log_rate_hz=run_cfg.output.log_rate_hz)
         atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())
     write_json(out_dir / PROVENANCE, prov)
+    write_checksums(out_dir, (TIMESERIES, MCAP, LAYOUT, PROVENANCE, CONFIG))  # checked when the run is reused
     rec = {**metrics_record(run_cfg, sim, wall_time), "run_id": rid}
     write_json(out_dir / METRICS, rec)
     return rec

@@ -6,8 +6,9 @@ metrics.json, written last, marks the run complete. Temporary names are unique p
 write that fails removes its temporary file. :func:`run_lock` serialises the processes that
 compute one run (two identical sweeps into one folder: the second waits, then reuses). Files are not fsynced, which would cost
 milliseconds a file on local disks and far more on cluster file systems; after a power cut,
-:func:`finished_record` also checks the time series' parquet footer, so a run whose data did
-not reach the disk is redone rather than reused.
+:func:`finished_record` also checks the time series' parquet footer and every file against the
+checksums recorded when the run was written, so a run whose data did not reach the disk, or
+changed since, is redone rather than reused.
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import secrets
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +29,8 @@ import pyarrow.parquet as pq
 
 from ...core.status import FINISHED
 from ...names import HYDRA_DIR, METRICS, RUN_LOCK, TIMESERIES, TMP_SUFFIX
+
+CHECKSUMS = "checksums.json"  # a run's files' SHA-256 and sizes, as written (before metrics.json)
 
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
@@ -125,14 +130,57 @@ def _has_parquet_footer(path: Path) -> bool:
         return False
 
 
-def finished_record(run_dir: Path) -> dict | None:
-    """A run folder's metrics.json when the run is complete (a finished status: ok, diverged
-    or lost, and its timeseries.parquet ends in a parquet footer), else None."""
+def file_digest(path: Path) -> dict:
+    """``{"sha256": ..., "bytes": ...}`` of a regular file (no link followed), streamed."""
+    h, n = hashlib.sha256(), 0
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", str(path))
+        while block := fh.read(1 << 20):
+            h.update(block)
+            n += len(block)
+    return {"sha256": h.hexdigest(), "bytes": n}
+
+
+def write_checksums(run_dir: Path, names) -> None:
+    """Record the SHA-256 and size of the run's files ``names`` (those that exist) in
+    ``checksums.json``: written before metrics.json, checked when the run is reused."""
+    run_dir = Path(run_dir)
+    write_json(run_dir / CHECKSUMS, {n: file_digest(run_dir / n) for n in names if (run_dir / n).is_file()})
+
+
+def checksums_match(run_dir: Path) -> bool:
+    """Whether every file ``checksums.json`` names (timeseries.parquet among them) still has the
+    size and SHA-256 recorded when the run was written."""
+    from ...untrusted import Unsafe, read_json
+
     try:
-        rec = json.loads((Path(run_dir) / METRICS).read_text())
-    except (OSError, ValueError):
+        sums = read_json(Path(run_dir) / CHECKSUMS, 2**20)
+        if not isinstance(sums, dict) or TIMESERIES not in sums:
+            return False
+        for name, want in sums.items():
+            path = Path(run_dir) / str(name)
+            if not isinstance(want, dict) or "/" in str(name) or path.lstat().st_size != want.get("bytes") \
+                    or file_digest(path) != want:
+                return False
+    except (OSError, Unsafe):
+        return False
+    return True
+
+
+def finished_record(run_dir: Path) -> dict | None:
+    """A run folder's metrics.json when the run is complete: a finished status (ok, diverged or
+    lost), its timeseries.parquet ends in a parquet footer, and its files have the checksums
+    recorded when it was written (``checksums.json``: flipped bytes, a truncated or replaced
+    file make it be redone); else None."""
+    from ...untrusted import Unsafe, read_json
+
+    try:
+        rec = read_json(Path(run_dir) / METRICS, 2**24)
+    except Unsafe:
         return None
     if not isinstance(rec, dict) or rec.get("status") not in FINISHED \
-            or not _has_parquet_footer(Path(run_dir) / TIMESERIES):
+            or not _has_parquet_footer(Path(run_dir) / TIMESERIES) or not checksums_match(run_dir):
         return None
     return rec

@@ -10,19 +10,18 @@ launcher and for sweeps that were interrupted; ``--full`` reads every folder.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import math
 import sys
 from pathlib import Path
 
 import pandas as pd
-import yaml
 from pyarrow import ArrowException as ArrowError
 
 from ...core.metrics import METRIC_NAMES
 from ...core.status import INFO_KEYS, STATUSES
 from ...names import HYDRA_DIR, METRICS, SUMMARY, is_non_run_key
+from ...untrusted import Unsafe, load_json_bounded, load_yaml_bounded, read_parquet_bounded, read_run_file
 from ..config import shorten
 from ..io.run_files import atomic_target
 from . import journal
@@ -43,7 +42,7 @@ def override_columns_of(overrides) -> dict:
     return cols
 
 
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+MAX_RECORD = 16 * 2**20  # bytes of a run's metrics.json or overrides.yaml read
 
 
 def _warn(message: str) -> None:
@@ -51,22 +50,22 @@ def _warn(message: str) -> None:
 
 
 def read_run(sweep_dir: Path, rel: str, warn=_warn) -> tuple[dict, list]:
-    """A run folder's metrics record and override lines (an unreadable record is named
-    through ``warn`` and counts as failed)."""
-    rd = Path(sweep_dir) / rel
+    """A run folder's metrics record and override lines, read bounded (regular files inside the
+    sweep folder, size, depth and aliases capped: :mod:`wmr_exp.untrusted`); an unreadable
+    record is named through ``warn`` and counts as failed."""
     try:
-        rec = json.loads((rd / METRICS).read_text())
+        rec = load_json_bounded(read_run_file(sweep_dir, rel, METRICS, MAX_RECORD), METRICS)
         if not isinstance(rec, dict):
-            raise ValueError("not a JSON object")
-    except (OSError, ValueError) as exc:
+            raise Unsafe("not a JSON object")
+    except Unsafe as exc:
         rec = {"status": "failed", "error": f"unreadable metrics.json: {exc}"}
         warn(f"{rel}/{METRICS}: unreadable ({shorten(exc, 80)}): recorded as failed")
-    path = rd / HYDRA_DIR / "overrides.yaml"
     try:
-        overrides = yaml.load(path.read_text(), Loader=_Loader) or []
-    except (OSError, yaml.YAMLError):
+        overrides = load_yaml_bounded(read_run_file(sweep_dir, rel, f"{HYDRA_DIR}/overrides.yaml", MAX_RECORD),
+                                      "overrides.yaml") or []
+    except Unsafe:
         overrides = []
-    return rec, [str(o) for o in overrides]
+    return rec, [str(o) for o in overrides] if isinstance(overrides, list) else []
 
 
 def run_folders(sweep_dir: Path) -> dict[str, int]:
@@ -160,11 +159,13 @@ def collect(sweep_dir: Path, write: bool = True, full: bool = False, warn=_warn)
 
 
 def _same_as_on_disk(df: pd.DataFrame, path: Path) -> bool:
-    """True when ``path`` already holds exactly ``df`` (then it is left untouched)."""
+    """True when ``path`` already holds exactly ``df`` (then it is left untouched); read bounded
+    (a file that is damaged or too big to be this table is simply replaced)."""
     try:
-        pd.testing.assert_frame_equal(pd.read_parquet(path), df)
+        old = read_parquet_bounded(path, SUMMARY, max_rows=len(df), pandas=True)
+        pd.testing.assert_frame_equal(old, df)
         return True
-    except (OSError, ValueError, AssertionError, ArrowError):
+    except (OSError, ValueError, AssertionError, ArrowError):  # Unsafe is a ValueError
         return False
 
 
@@ -184,6 +185,10 @@ def main(argv=None) -> int:
     except FileNotFoundError as exc:
         print(f"wmr_exp.experiment.sweep.collect: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a full disk, a read-only folder: nothing half-written is left
+        print(f"wmr_exp.experiment.sweep.collect: cannot write in {args.sweep_dir} "
+              f"({exc.strerror or exc}); no file is left half-written", file=sys.stderr)
+        return 1
     print(summary_line(df, str(args.sweep_dir)))
     print(f"wrote {args.sweep_dir / SUMMARY}")
     return 0

@@ -23,6 +23,8 @@ from typing import Iterator
 from ...names import JOURNAL
 
 COMPACT = "rows.jsonl"
+MAX_READ = 64 * 2**20  # bytes of a journal file read a call
+MAX_LINE = 2**20  # a longer line is damage (a run's line is a few KB): skipped
 LAUNCHER_PID = "WMR_EXP_LAUNCHER_PID"  # the launching process's id, set by wmr_exp.cli.main for its jobs
 LAUNCHER_HOST = "WMR_EXP_LAUNCHER_HOST"  # and the machine it runs on
 
@@ -92,22 +94,26 @@ class Tail:
             return []
 
     def __call__(self) -> Iterator[dict]:
+        from ...untrusted import Unsafe, open_inside
+
         for name in self._names():
             offset = self._offsets.get(name, 0)
-            try:
-                with open(self.folder / name, "rb") as fh:
+            try:  # a regular file only (a FIFO here would block), at most MAX_READ bytes a call
+                with os.fdopen(open_inside(self.folder, name), "rb") as fh:
                     if os.fstat(fh.fileno()).st_size < offset:
                         offset = 0  # compacted away and begun anew
                     fh.seek(offset)
-                    chunk = fh.read()
-            except FileNotFoundError:
+                    chunk = fh.read(MAX_READ)
+            except Unsafe:
                 continue
-            end = chunk.rfind(b"\n") + 1
+            end = chunk.rfind(b"\n") + 1 or (len(chunk) if len(chunk) == MAX_READ else 0)  # a huge line: skipped
             self._offsets[name] = offset + end
             for raw in chunk[:end].splitlines():
+                if len(raw) > MAX_LINE:
+                    continue
                 try:
                     entry = json.loads(raw)
-                except ValueError:
+                except (ValueError, RecursionError):
                     continue
                 if isinstance(entry, dict) and "status" in entry and isinstance(entry.get("run"), str):
                     yield entry
@@ -130,12 +136,11 @@ def runs(sweep_dir: Path) -> tuple[dict[str, list[dict]], list[str]]:
 def compact(sweep_dir: Path, entries: list[dict], consumed: list[str]) -> None:
     """Write one line a run (``entries``) to ``rows.jsonl`` and remove the journal files read
     (``consumed``) that this command's jobs wrote (or jobs of no command)."""
+    from ..io.run_files import atomic_write_bytes
+
     folder = journal_dir(sweep_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f"{COMPACT}.{os.getpid()}.tmp"
-    with open(tmp, "wb") as fh:
-        fh.write(b"".join(entry_line(e) for e in entries))
-    os.replace(tmp, folder / COMPACT)
+    atomic_write_bytes(folder / COMPACT, b"".join(entry_line(e) for e in entries))  # no temp file left on failure
     mine = {str(os.getpid()), _launcher(), "x"} - {""}
     for name in consumed:
         parts = name[: -len(".jsonl")].rsplit("-", 2)
