@@ -163,8 +163,8 @@ def test_parquet_caps_and_damage(tmp_path):
         read_parquet_bounded("ok.parquet", root=tmp_path, max_rows=2)
     pq.write_table(pa.table({"x": np.zeros(100_000)}), tmp_path / "zeros.parquet", compression="zstd")
     assert (tmp_path / "zeros.parquet").stat().st_size < 10_000  # 800 kB of zeros
-    with pytest.raises(TooLarge, match=r"^zeros.parquet: bytes uncompressed \(at column x of row group 0, dictionary pages "
-                                           r"included\) 800000 B, more than the limit 100000 B$"):
+    with pytest.raises(TooLarge, match=r"^zeros.parquet: bytes uncompressed \(at column x of row group 0, "
+                                       r"dictionary pages included\) 800000 B, more than the limit 100000 B$"):
         read_parquet_bounded(tmp_path / "zeros.parquet", max_bytes=100_000)
     pq.write_table(pa.table({"s": [{"a": 1}]}), tmp_path / "nested.parquet")
     with pytest.raises(Unsafe, match="is nested"):
@@ -177,3 +177,102 @@ def test_parquet_caps_and_damage(tmp_path):
     (tmp_path / "damaged.parquet").write_bytes(data)
     with pytest.raises(Unsafe, match="pandas metadata"):
         read_parquet_bounded("damaged.parquet", root=tmp_path, pandas=True)
+
+
+# ---------------------------------------------------------------- a hostile sweep folder, as the report reads it
+
+def test_a_hostile_sweep_folder_through_the_report_readers(tmp_path):
+    """The report's cases of issue 19 (points 2-3), read the way wmr_exp/report/load.py is to read
+    them: a FIFO config.yaml and provenance.json, run_dir absolute or '../', a symbolic-link
+    provenance.json, an alias-bomb config.yaml, a dictionary-bomb metrics.parquet. Each is one
+    line; nothing blocks, nothing outside the sweep is read, memory stays small."""
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "provenance.json").write_text('{"secret": "H19-SECRET"}')
+    (victim / "config.yaml").write_text("secret: H19-SECRET\n")
+    sweep = tmp_path / "sweep"
+    for run in ("ok", "fifo", "linked", "bomb"):
+        (sweep / run).mkdir(parents=True)
+    (sweep / "ok" / "config.yaml").write_text("seed: 0\n")
+    (sweep / "ok" / "provenance.json").write_text('{"seed": "0"}')
+    os.mkfifo(sweep / "fifo" / "config.yaml")
+    os.mkfifo(sweep / "fifo" / "provenance.json")
+    (sweep / "linked" / "provenance.json").symlink_to(victim / "provenance.json")
+    (sweep / "linked" / "config.yaml").write_text("seed: 1\n")
+    (sweep / "bomb" / "config.yaml").write_bytes(ALIAS_BOMB)
+    (sweep / "bomb" / "provenance.json").write_text("{}")
+    run_dirs = ["ok", "fifo", "linked", "bomb", str(victim), "../victim"]
+    pq.write_table(pa.table({"run_dir": run_dirs, "status": ["ok"] * len(run_dirs)}), sweep / "metrics.parquet")
+    _bomb_parquet(tmp_path / "bomb.parquet")
+    proc, mb = run_py("""
+        import sys
+        from wmr_exp.untrusted import Unsafe, read_parquet_bounded, read_run_json, read_run_yaml
+        sweep = sys.argv[1]
+        df = read_parquet_bounded("metrics.parquet", root=sweep, pandas=True)
+        for rd in df["run_dir"]:
+            for read, name in ((read_run_yaml, "config.yaml"), (read_run_json, "provenance.json")):
+                try:
+                    print("read", rd, name, read(sweep, rd, name))
+                except Unsafe as exc:
+                    print("problem", exc)
+        try:
+            read_parquet_bounded(sys.argv[2], pandas=True)
+        except Unsafe as exc:
+            print("problem", exc)
+    """, sweep, tmp_path / "bomb.parquet", timeout=30)
+    lines = proc.stdout.splitlines()
+    assert lines[:2] == ["read ok config.yaml {'seed': 0}", "read ok provenance.json {'seed': '0'}"], proc.stderr
+    assert lines[2:] == [
+        "problem fifo/config.yaml: a FIFO (not read)",
+        "problem fifo/provenance.json: a FIFO (not read)",
+        "read linked config.yaml {'seed': 1}",
+        "problem linked/provenance.json: a symbolic link (not followed)",
+        "problem bomb/config.yaml: YAML values (aliases expanded) 141,170, more than the limit 100,000",
+        "read bomb provenance.json {}",
+        f"problem unsafe path '{victim}' (absolute, '..', or empty parts)",
+        f"problem unsafe path '{victim}' (absolute, '..', or empty parts)",
+        "problem unsafe path '../victim' (absolute, '..', or empty parts)",
+        "problem unsafe path '../victim' (absolute, '..', or empty parts)",
+        "problem bomb.parquet: bytes of strings decoded (column run_dir, its dictionary's values repeated) "
+        "2001.0 MiB, more than the limit 256.0 MiB"]
+    assert "H19-SECRET" not in proc.stdout and mb < 200, mb
+
+
+def _lying_footer(path, values: int, size: int) -> None:
+    """``values`` distinct strings of ``size`` bytes (zstd: a few KB), then the footer's
+    uncompressed sizes rewritten to 1000 (same-length varints): a footer that lies."""
+    import struct
+
+    pq.write_table(pa.table({"s": [chr(97 + i) * size for i in range(values)]}), path, compression="zstd",
+                   use_dictionary=False, write_statistics=False, data_page_size=2**40)
+    data = bytearray(path.read_bytes())
+    flen = struct.unpack("<I", data[-8:-4])[0]
+    footer = bytes(data[-8 - flen:-8])
+    meta = pq.read_metadata(path)
+    for value in {meta.row_group(0).column(0).total_uncompressed_size, meta.row_group(0).total_byte_size}:
+        z, enc = value << 1, bytearray()
+        while True:
+            enc.append(z & 0x7F | (0x80 if z >> 7 else 0))
+            z >>= 7
+            if not z:
+                break
+        small = bytes([(2000 >> 7 * k) & 0x7F | (0x80 if k < len(enc) - 1 else 0) for k in range(len(enc))])
+        footer = footer.replace(bytes(enc), small)
+    data[-8 - flen:-8] = footer
+    path.write_bytes(bytes(data))
+
+
+def test_a_footer_that_lies_about_its_sizes_is_caught_by_the_page_headers(tmp_path):
+    """Variation: the footer says 1000 bytes, the pages decompress to 24 MiB (with 100 MB strings:
+    1 GB RSS behind a footer check alone): each page header is walked before any page is read."""
+    from wmr_exp.untrusted import check_parquet_metadata
+
+    path = tmp_path / "lie.parquet"
+    _lying_footer(path, 3, 8 * 2**20)
+    assert path.stat().st_size < 10_000
+    meta = pq.read_metadata(path)
+    assert check_parquet_metadata(meta, "lie.parquet", 10, 10, 16 * 2**20) < 2**20  # the footer alone is fooled
+    with pytest.raises(TooLarge, match=r"^lie.parquet: bytes of pages uncompressed \(their own headers, at column "
+                                       r"s\) 24.0 MiB, more than the limit 16.0 MiB$"):
+        read_parquet_bounded(path, max_bytes=16 * 2**20)
+    assert read_parquet_bounded(path, max_bytes=64 * 2**20).num_rows == 3  # within a larger cap, read as written

@@ -6,10 +6,11 @@ inside a given root with no ``..``, no absolute part and no symbolic link on the
 folder opened with ``O_NOFOLLOW`` relative to the last), and caps what it reads before it
 parses: bytes first, then JSON's nesting depth and number of values (scanned before
 ``json.loads``), YAML's depth, aliases and alias-expanded size (from its events, before any
-object is built; explicit tags refused), parquet's rows, columns and the uncompressed size of
-every column chunk from the footer, then the decoded size of every string column from its
-dictionary before one string is materialised. Every refusal is an :class:`Unsafe` whose
-``str()`` is one line; a cap exceeded is a :class:`TooLarge` with ``key``, ``value`` and ``limit``.
+object is built; explicit tags refused), parquet's rows, columns and uncompressed sizes from the
+footer and from every page's own header, then the decoded size of every string column from its
+dictionary before one string is materialised (:mod:`.parquet`). Every refusal is an
+:class:`Unsafe` whose ``str()`` is one line; a cap exceeded is a :class:`TooLarge` with ``key``,
+``value`` and ``limit``. Nothing of wmr_exp's layers is imported here.
 """
 
 from __future__ import annotations
@@ -98,8 +99,9 @@ def _kind(mode: int) -> str:
             else "not a regular file")
 
 
-def _open_file(name: str, dir_fd: int | None, shown_as: str) -> int:
-    """An fd of the regular file ``name`` (in ``dir_fd``), never following a link nor blocking."""
+def open_regular(name: str, dir_fd: int | None, shown_as: str) -> int:
+    """An fd of the regular file ``name`` (in the folder ``dir_fd``, or a path when None), never
+    following a link nor blocking; ``shown_as`` names it in the Unsafe raised otherwise."""
     try:
         st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
     except OSError as exc:
@@ -138,7 +140,7 @@ def open_inside(root: Path, name: str) -> int:
                 raise Unsafe(f"{shown('/'.join(folders[: i + 1]), 80)}: {why}") from None
             os.close(fd)
             fd = nfd
-        return _open_file(leaf, fd, shown(name, 80))
+        return open_regular(leaf, fd, shown(name, 80))
     finally:
         os.close(fd)
 
@@ -157,7 +159,7 @@ def _read_fd(fd: int, limit: int, what: str) -> bytes:
 def read_bounded(path: Path, limit: int, what: str | None = None) -> bytes:
     """The bytes of the regular file ``path`` (its last part not a symbolic link), at most ``limit``."""
     what = what or shown(Path(path).name, 80)
-    return _read_fd(_open_file(str(path), None, what), limit, what)
+    return _read_fd(open_regular(str(path), None, what), limit, what)
 
 
 def read_inside(root: Path, name: str, limit: int) -> bytes:
@@ -170,6 +172,16 @@ def read_run_file(sweep_dir: Path, run_dir, name: str, cap: int) -> bytes:
     cell) must name a folder inside the sweep: relative, no ``..``, no symbolic link on the way;
     the file must be regular (no FIFO: never blocks) and at most ``cap`` bytes. Unsafe otherwise."""
     return read_inside(sweep_dir, f"{check_rel(run_dir)}/{check_rel(name)}", cap)
+
+
+def read_run_json(sweep_dir: Path, run_dir, name: str, cap: int = MiB, **caps):
+    """A run's JSON file (:func:`read_run_file`, then :func:`load_json_bounded`), e.g. provenance.json."""
+    return load_json_bounded(read_run_file(sweep_dir, run_dir, name, cap), shown(f"{run_dir}/{name}", 100), **caps)
+
+
+def read_run_yaml(sweep_dir: Path, run_dir, name: str, cap: int = MiB, **caps):
+    """A run's YAML file (:func:`read_run_file`, then :func:`load_yaml_bounded`), e.g. config.yaml."""
+    return load_yaml_bounded(read_run_file(sweep_dir, run_dir, name, cap), shown(f"{run_dir}/{name}", 100), **caps)
 
 
 # ---------------------------------------------------------------- JSON
@@ -292,104 +304,4 @@ def load_yaml_bounded(data: bytes, what: str, max_depth: int = 64, max_aliases: 
         raise Unsafe(f"{what}: not valid YAML ({shown(' '.join(str(exc).split()), 100)})") from None
 
 
-def read_yaml(path: Path, limit: int, what: str | None = None, **caps):
-    """A regular file's YAML value (:func:`read_bounded`, then :func:`load_yaml_bounded`)."""
-    what = what or shown(Path(path).name, 80)
-    return load_yaml_bounded(read_bounded(path, limit, what), what, **caps)
-
-
-# ---------------------------------------------------------------- parquet
-
-_WIDTH = {"BOOLEAN": 1, "INT32": 4, "INT64": 8, "INT96": 12, "FLOAT": 4, "DOUBLE": 8}
-
-
-def check_parquet_metadata(meta, what: str, max_rows: int, max_columns: int, max_bytes: int,
-                           columns=None) -> int:
-    """The bytes the columns (``columns``: those only) take uncompressed, from the footer: per
-    column chunk its ``total_uncompressed_size`` (dictionary page included) or its values times
-    their width, whichever is larger. TooLarge when rows, columns or bytes pass their caps."""
-    if meta.num_rows > max_rows:
-        raise TooLarge(what, "rows", meta.num_rows, max_rows)
-    if meta.num_columns > max_columns:
-        raise TooLarge(what, "columns", meta.num_columns, max_columns)
-    schema = meta.schema
-    for j in range(meta.num_columns):
-        if schema.column(j).max_repetition_level > 0 or schema.column(j).max_definition_level > 1:
-            raise Unsafe(f"{what}: column {shown(schema.column(j).path, 60)} is nested (not read: a table of "
-                         "plain columns is expected)")
-    total = 0
-    for i in range(meta.num_row_groups):
-        rg = meta.row_group(i)
-        for j in range(rg.num_columns):
-            c = rg.column(j)
-            if columns is not None and c.path_in_schema not in columns:
-                continue
-            width = _WIDTH.get(c.physical_type, 0) or (schema.column(j).length or 0)
-            size = max(c.total_uncompressed_size, max(c.num_values, rg.num_rows) * width, 0)
-            total += size
-            if total > max_bytes:
-                raise TooLarge(what, f"bytes uncompressed (at column {shown(c.path_in_schema, 40)} of row group "
-                                     f"{i}, dictionary pages included)", total, max_bytes)
-    return total
-
-
-def _is_text(t) -> bool:
-    import pyarrow as pa
-
-    return pa.types.is_string(t) or pa.types.is_large_string(t) or pa.types.is_binary(t) \
-        or pa.types.is_large_binary(t)
-
-
-def read_parquet_bounded(path, what: str | None = None, *, root: Path | None = None, columns=None,
-                         max_rows: int = 10_000_000, max_columns: int = 10_000, max_bytes: int = 256 * MiB,
-                         pandas: bool = False):
-    """A parquet file as a ``pyarrow.Table`` (``columns``: those only; ``pandas``: as a DataFrame,
-    its pandas metadata applied, which may be damaged too), bounded: the file is a
-    regular one (``root``: ``path`` is a name inside it, :func:`open_inside`), its size, rows,
-    columns and uncompressed bytes are checked on the footer (:func:`check_parquet_metadata`),
-    its string columns are read as dictionaries and their decoded size (each row's string,
-    however often a dictionary repeats it) is checked before they are decoded. Unsafe otherwise."""
-    import pyarrow as pa
-    import pyarrow.compute as pc
-    import pyarrow.parquet as pq
-
-    what = what or shown(Path(path).name if root is None else path, 80)
-    fd = open_inside(root, path) if root is not None else _open_file(str(path), None, what)
-    with os.fdopen(fd, "rb") as fh:
-        size = os.fstat(fh.fileno()).st_size
-        if size > max_bytes:
-            raise TooLarge(what, "bytes", size, max_bytes)
-        try:
-            meta = pq.read_metadata(fh)
-            schema = meta.schema.to_arrow_schema()
-        except (pa.ArrowException, OSError, ValueError) as exc:
-            raise Unsafe(f"{what}: not a readable parquet file ({shown(exc, 100)})") from None
-        if columns is not None:
-            columns = [c for c in columns if c in schema.names]
-        budget = max_bytes - check_parquet_metadata(meta, what, max_rows, max_columns, max_bytes, columns)
-        text = [f.name for f in schema if _is_text(f.type) and (columns is None or f.name in columns)]
-        try:
-            table = pq.ParquetFile(fh, metadata=meta, read_dictionary=text).read(
-                columns=columns, use_pandas_metadata=True)
-        except (pa.ArrowException, OSError, ValueError) as exc:
-            raise Unsafe(f"{what}: not a readable parquet file ({shown(exc, 100)})") from None
-    for i, name in enumerate(table.column_names):
-        col = table.column(i)
-        if not (pa.types.is_dictionary(col.type) and _is_text(col.type.value_type)):
-            continue
-        for chunk in col.chunks:  # what decoding it would take (pandas' astype(str) of a categorical too)
-            budget -= pc.sum(pc.take(pc.binary_length(chunk.dictionary), chunk.indices)).as_py() or 0
-            if budget < 0:
-                raise TooLarge(what, f"bytes of strings decoded (column {shown(name, 40)}, its dictionary's "
-                                     "values repeated)", max_bytes - budget, max_bytes)
-        if name in text:  # read as a dictionary here only: decoded, as pyarrow would have read it
-            value_type = col.type.value_type
-            table = table.set_column(i, table.schema.field(i).with_type(value_type), pa.chunked_array(
-                [c.dictionary_decode() for c in col.chunks], type=value_type))
-    if not pandas:
-        return table
-    try:
-        return table.to_pandas()
-    except Exception as exc:  # noqa: BLE001 - damaged pandas metadata raises KeyError, TypeError, ...
-        raise Unsafe(f"{what}: not a readable parquet file (pandas metadata: {type(exc).__name__}: "
-                     f"{shown(exc, 80)})") from None
+from .parquet import check_pages, check_parquet_metadata, read_parquet_bounded  # noqa: E402,F401 - one API
