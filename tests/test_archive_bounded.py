@@ -68,7 +68,7 @@ def test_a_stored_archive_json_bomb_is_refused_by_its_values(archive, tmp_path):
     """Variation: stored, not deflated (no ratio to refuse), 24 MiB of {}: the JSON values cap."""
     root = F.unpack(archive, tmp_path / "root")
     bomb = F.stored_zip(tmp_path / "stored.zip", root, {"archive.json": F.empty_objects(24 * 2**20)})
-    code, out, mb = _verify(bomb)
+    code, out, mb = _verify(bomb, "--sample", "0")
     assert code == 1, out
     assert re.search(r"FAIL archive.json: archive.json: JSON values [\d,]{10}, more than the limit 1,000,000", out), out
     assert mb < MAX_MB, mb
@@ -79,7 +79,7 @@ def test_a_deeply_nested_archive_json_is_one_line_not_a_recursion_error(archive,
     def edit(root):
         (root / "archive.json").write_bytes(F.nested_json(5_000))
 
-    code, out, mb = _verify(_forged(archive, tmp_path, edit))
+    code, out, mb = _verify(_forged(archive, tmp_path, edit), "--sample", "0")
     assert code == 1, out
     assert "FAIL archive.json: archive.json: JSON nesting depth 5,000, more than the limit 64" in out
     assert mb < MAX_MB, mb
@@ -134,7 +134,7 @@ def test_an_alias_bomb_config_is_not_expanded(archive, tmp_path):
         levels = "".join(f"{n}: &{n} [{','.join(['*' + p] * 9)}]\n" for p, n in zip("abcdefg", "bcdefgh"))
         (root / RUN / "config.yaml").write_text("a: &a [x,x,x,x,x,x,x,x,x]\n" + levels + "sim: {duration: 1}\n")
 
-    code, out, mb = _verify(_forged(archive, tmp_path, edit))
+    code, out, mb = _verify(_forged(archive, tmp_path, edit), "--sample", "0")
     assert code == 1, out
     assert "config.yaml: YAML values (aliases expanded)" in out and "more than the limit 100,000" in out, out
     assert mb < MAX_MB, mb
@@ -150,7 +150,7 @@ def test_a_fifo_or_a_link_in_an_unpacked_archive_is_not_read(archive, tmp_path, 
     else:
         (tmp_path / "elsewhere.json").write_text('{"secret": "H19-SECRET"}')
         target.symlink_to(tmp_path / "elsewhere.json")
-    code, out, mb = _verify(root, timeout=60)
+    code, out, mb = _verify(root, "--sample", "0", timeout=60)
     assert code == 1, out
     why = "not a regular file" if kind == "fifo" else "a symbolic link (not followed)"
     assert f"FAIL {RUN}/provenance.json: {why}" in out, out

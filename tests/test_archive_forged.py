@@ -95,7 +95,8 @@ def test_labels_swapped_in_the_run_folders_too_fail(archive, tmp_path):
         F.set_index(root, doc)
         for run in RUNS:
             prov = json.loads((root / "sweeps/tiny" / run / "provenance.json").read_text())
-            prov["overrides"] = " ".join(yaml.safe_load((root / "sweeps/tiny" / run / ".hydra/overrides.yaml").read_text()))
+            overrides = yaml.safe_load((root / "sweeps/tiny" / run / ".hydra/overrides.yaml").read_text())
+            prov["overrides"] = " ".join(overrides)
             (root / "sweeps/tiny" / run / "provenance.json").write_text(json.dumps(prov))
 
     code, out = _verify(_forged(archive, tmp_path, swap), sample=0)
@@ -234,10 +235,24 @@ SECOND = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(SECOND))
-def test_second_set_of_forgeries_fails(archive, tmp_path, case):
-    edit, shown = SECOND[case]
+# forgeries of different files (or columns) go into one archive, each named by its own line;
+# those that change metrics.parquet's columns, which would name each other, go alone
+BATCHES = {
+    "cells": ["error_cell", "status_cell", "metric_cell"],
+    **{case: [case] for case in ("dropped_column", "junk_column", "reordered", "seed_as_text")},
+    "files": sorted(set(SECOND) - {"error_cell", "status_cell", "metric_cell", "dropped_column", "junk_column",
+                                   "reordered", "seed_as_text"}),
+}
+
+
+@pytest.mark.parametrize("batch", sorted(BATCHES))
+def test_second_set_of_forgeries_fails(archive, tmp_path, batch):
+    def edit(root):
+        for case in BATCHES[batch]:
+            SECOND[case][0](root)
+
     code, out = _verify(_forged(archive, tmp_path, edit), sample=0)
     assert code == 1, out
-    assert shown in out, out
+    for case in BATCHES[batch]:
+        assert SECOND[case][1] in out, (case, out)
     assert "verify: FAILED" in out and "Traceback" not in out
