@@ -12,13 +12,12 @@ from collections import Counter
 from datetime import datetime, timezone
 from pathlib import Path
 
-import yaml
-
 from ..core.controllers.registry import loop_source_hash, loop_sources
 from ..experiment.io.run_files import run_dirs
 from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTIRUN, JOURNAL, PROVENANCE, RUN_LOCK,
                      SUMMARY, TIMESERIES, TMP_SUFFIX)
 from . import envinfo, zipio
+from ..untrusted import Unsafe, load_yaml_bounded, read_bounded, read_json
 from .guard import TOLERANCES
 
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 2  # 2: sizes of the data files, runs' inputs/
@@ -48,8 +47,8 @@ def _inputs(run_dir: Path, entries: dict) -> dict[str, str]:
     from ..core.trajectories.csv_waypoints import CsvWaypoints
 
     try:
-        cfg = yaml.safe_load((run_dir / CONFIG).read_text())
-    except (OSError, yaml.YAMLError):
+        cfg = _read_yaml(run_dir / CONFIG)
+    except Unsafe:
         return {}
     out = {}
     for key in INPUT_KEYS:
@@ -128,16 +127,23 @@ def command_of(multirun) -> str:
 def sweep_command(sweep_dir: Path) -> str:
     """The command that made the sweep, from Hydra's multirun.yaml."""
     try:
-        return command_of(yaml.safe_load((Path(sweep_dir) / MULTIRUN).read_text()))
-    except (OSError, yaml.YAMLError):
+        return command_of(_read_yaml(Path(sweep_dir) / MULTIRUN, 16 * 2**20))
+    except Unsafe:
         return "(unknown: no multirun.yaml)"
 
 
 def _read_json(path: Path) -> dict:
+    """A run's small JSON file, bounded (:mod:`wmr_exp.untrusted`); {} when it cannot be read."""
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+        doc = read_json(path, 16 * 2**20)
+    except Unsafe:
         return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def _read_yaml(path: Path, cap: int = 2**20):
+    """A run's YAML file, bounded (size, depth, aliases; no tags); Unsafe when it cannot be read."""
+    return load_yaml_bounded(read_bounded(path, cap), path.name)
 
 
 def _created(paths) -> datetime:
@@ -212,8 +218,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 continue  # a run folder reached through a link, or its record is a link: not packed
             rec, prov = _read_json(rd / METRICS), _read_json(rd / PROVENANCE)
             try:
-                overrides = [str(o) for o in yaml.safe_load((rd / HYDRA_DIR / "overrides.yaml").read_text()) or []]
-            except (OSError, yaml.YAMLError):
+                overrides = [str(o) for o in _read_yaml(rd / HYDRA_DIR / "overrides.yaml") or []]
+            except (Unsafe, TypeError):
                 overrides = []
             status = str(rec.get("status", "unknown"))
             statuses[status] += 1
@@ -316,8 +322,8 @@ def _external_loops(run_dir: Path) -> list:
 
     cfg_path = run_dir / CONFIG if (run_dir / CONFIG).exists() else run_dir / HYDRA_CONFIG
     try:
-        cfg = yaml.safe_load(cfg_path.read_text())
-    except (OSError, yaml.YAMLError):
+        cfg = _read_yaml(cfg_path)
+    except Unsafe:
         return []
     return external_loops(cfg)
 
