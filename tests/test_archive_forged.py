@@ -256,3 +256,17 @@ def test_second_set_of_forgeries_fails(archive, tmp_path, batch):
     for case in BATCHES[batch]:
         assert SECOND[case][1] in out, (case, out)
     assert "verify: FAILED" in out and "Traceback" not in out
+
+
+def test_overrides_that_cannot_be_composed_here_are_checked_key_by_key():
+    """A preset from a package the verifier lacks (test_own_controller): each override must be what
+    the config holds (controller=NAME: its controller.name); another group cannot be checked so."""
+    from wmr_exp.archive.runfiles import key_differences
+    from wmr_exp.experiment.compose import compose_plain
+
+    cfg = compose_plain(["controller=paper", "sim.duration=2", "seed=3"])
+    assert key_differences(["controller=paper", "sim.duration=2", "seed=3"], cfg) == []
+    assert key_differences(["controller=classic_smc", "sim.duration=2", "seed=4"], cfg) == [
+        "controller: the config holds 'paper', the override 'classic_smc'",
+        "seed: the config holds 3, the override 4"]
+    assert key_differences(["disturbance=step"], cfg) is None

@@ -104,6 +104,28 @@ def composed_differences(overrides: list[str], cfg: dict) -> list[str]:
     return out
 
 
+def key_differences(overrides: list[str], cfg: dict) -> list[str] | None:
+    """Where ``config.yaml`` does not hold what each override sets, checked key by key (a value
+    override: the config's value there; ``controller=NAME``: the config's controller.name), for a
+    run whose overrides cannot be composed here (a preset from a package not installed); None
+    when an override cannot be checked so (another group)."""
+    from ..experiment.compose import group_names, parse_overrides
+
+    out, groups = [], group_names()
+    for o in parse_overrides(overrides):
+        key = o.key_or_group
+        if o.is_delete() or (key in groups and key != "controller") or "/" in key or o.is_sweep_override():
+            return None
+        node, path = cfg, ["controller", "name"] if key == "controller" else key.split(".")
+        for part in path:
+            node = node.get(part, "<absent>") if isinstance(node, dict) else "<absent>"
+        want = o.value()
+        if not (node == want or (key == "controller" and node == str(want))):
+            out.append(f"{shown(key, 40)}: the config holds {shown(repr(node), 40)}, the override "
+                       f"{shown(repr(want), 40)}")
+    return out
+
+
 def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledger: Ledger,
                     left_out: set[str] = frozenset()) -> None:
     """The checks of the module docstring for run ``v``; ``conf_same``: "" when the archived
@@ -125,14 +147,24 @@ def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledg
         if conf_same:
             ledger.skip(f"{p}/{OVERRIDES}", f"not composed again: {conf_same}")
         else:
+            how = f"composed again with conf/: gives {v.cfg_rel}"
             try:
-                diffs = composed_differences(v.overrides, cfg)
-            except Exception as exc:  # noqa: BLE001 - ConfigError, a preset not here (tuned/...), ...
-                ledger.skip(f"{p}/{OVERRIDES}", f"cannot be composed here ({type(exc).__name__}: {shown(exc, 100)})")
+                diffs = [f"its overrides do not compose to {v.cfg_rel}: {d}"
+                         for d in composed_differences(v.overrides, cfg)]
+            except Exception as exc:  # noqa: BLE001 - ConfigError, a preset not here (tuned/..., a package's)
+                why = f"cannot be composed here ({type(exc).__name__}: {shown(exc, 100)})"
+                try:
+                    diffs = key_differences(v.overrides, cfg)
+                except Exception:  # noqa: BLE001 - an override Hydra cannot parse
+                    diffs = None
+                diffs = None if diffs is None else [f"not what {v.cfg_rel} holds: {d}" for d in diffs]
+                how = f"{why}; each override is what {v.cfg_rel} holds (controller=NAME: its controller.name)"
+            if diffs is None:
+                ledger.skip(f"{p}/{OVERRIDES}", why)
             else:
                 for d in diffs[:5]:
-                    ledger.fail(f"{p}/{OVERRIDES}", f"its overrides do not compose to {v.cfg_rel}: {d}")
-                ledger.ok(f"{p}/{OVERRIDES}", f"composed again with conf/: gives {v.cfg_rel}")
+                    ledger.fail(f"{p}/{OVERRIDES}", d)
+                ledger.ok(f"{p}/{OVERRIDES}", how)
     if v.cfg_rel == CONFIG and f"{p}/{HYDRA_CONFIG}" in ledger.files and cfg is not None:
         try:
             hydra_cfg = limits.yaml(root, f"{p}/{HYDRA_CONFIG}")
