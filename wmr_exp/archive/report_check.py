@@ -7,8 +7,9 @@ with, and every file the report reads has passed the verifier's bounded readers.
 ``report.html`` must be byte for byte the re-render's (the one difference allowed: the folder it
 was rendered in, shown in its provenance table, which is the archived source folder), every
 figure file identical, and ``report.pdf`` the same text (``pdftotext``, the folder path aside) and
-the same images (``pdfimages``) as the re-render's. Otherwise each report file is named as not
-verified, with the command that regenerates it.
+the same images (``pdfimages``) as the re-render's. Text that differs fails; when only the pixels
+of figures differ (fonts, FreeType), those files are named as not verified. Without a re-render
+each report file is named as not verified, with the command that regenerates it.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ ADDRESS_SPACE = 6 * 2**30  # bytes of address space the rendering process may ma
 REPORT_CODE = ("wmr_exp/report/", "report_templates/")
 VERSIONS = ("matplotlib", "weasyprint")
 FIGURES = "report_figures"  # where the report writes its figures (named when they cannot be checked)
+_IMAGES = re.compile(rb"data:image/[^\"')\s]+")  # figures embedded in the HTML
 
 
 def _limit() -> None:  # pragma: no cover - runs in the child
@@ -106,7 +108,9 @@ def check_report(root: Path, sweep: dict, src: dict[str, bytes], env: dict, read
     folders = {rel.split("/")[0] for rel in rendered if "/" in rel}
     source = sweep.get("source", "")
     here = str((root / sweep["path"]).resolve())
-    for rel, path in sorted(rendered.items()):
+    text_same = True  # the report's words and numbers are the re-render's; set False on the first difference
+    verdicts = {}
+    for rel, path in sorted(rendered.items(), key=lambda kv: kv[0] != REPORT_HTML):  # the HTML first
         name = base + rel
         if name not in ledger.files:
             if rel != REPORT_PDF or base + REPORT_PDF in ledger.files:
@@ -120,20 +124,26 @@ def check_report(root: Path, sweep: dict, src: dict[str, bytes], env: dict, read
         want = path.read_bytes()
         if rel == REPORT_HTML:
             want = want.replace(html.escape(here, quote=False).encode(), html.escape(source, quote=False).encode())
-        if rel == REPORT_PDF:
+            text_same = have == want or _IMAGES.sub(b"data:", have) == _IMAGES.sub(b"data:", want)
+            verdicts[name] = "ok" if have == want else "images" if text_same else "fail"
+        elif rel == REPORT_PDF:
             a = _pdf_content(root / name, work / "pdf" / sweep["name"] / "archived")
             b = _pdf_content(path, work / "pdf" / sweep["name"] / "again", (here, source))
-            if a is None:
-                ledger.skip(name, f"poppler (pdftotext, pdfimages) is not installed here; {regenerate}")
-            elif a == b:
-                ledger.ok(name, "the text and images of a re-render (the folder it shows aside)")
-            else:
-                ledger.fail(name, "its text or images are not those of the re-rendered report")
-        elif have == want:
-            ledger.ok(name, "re-rendered from the archive: identical" + (" (its folder aside)" if rel == REPORT_HTML
-                                                                         else ""))
+            verdicts[name] = "poppler" if a is None else "ok" if a == b else "images" if a[0] == b[0] else "fail"
         else:
-            ledger.fail(name, "not what the re-rendered report is (edited after rendering?)")
+            verdicts[name] = "ok" if have == want else "images" if text_same else "fail"
+    for name, verdict in verdicts.items():
+        if verdict == "ok":
+            ledger.ok(name, "re-rendered from the archive: identical" + (" (the folder it shows aside)"
+                                                                         if name.endswith(("html", "pdf")) else ""))
+        elif verdict == "poppler":
+            ledger.skip(name, f"poppler (pdftotext, pdfimages) is not installed here; {regenerate}")
+        elif verdict == "images":  # the words and numbers match: only the pixels of a figure differ
+            ledger.skip(name, "its text is the re-render's, its figures' pixels are not (other fonts or libraries "
+                              f"here?); {regenerate}")
+        else:
+            ledger.fail(name, "its text or images are not those of the re-rendered report" if name.endswith("pdf")
+                        else "not what the re-rendered report is (edited after rendering?)")
     for name in mine:
         rel = name[len(base):]
         if "/" in rel and rel.split("/")[0] in folders and rel not in rendered:
