@@ -7,7 +7,8 @@ options, file sizes, the input files of runs), ``commands.txt``, ``environment/`
 ``code/`` (commit, code hash, the diff when dirty, a copy of the source), ``sweeps/NAME/`` (the
 sweep folders: summary, report, runs with their resolved configs and data), ``inputs/`` (files
 the runs read, e.g. waypoint CSVs) and a ``README.md`` for a reviewer. ``--verify`` treats an
-archive as hostile (:mod:`.guard`).
+archive as hostile (:mod:`.guard`): every file is re-derived and compared, or named as not
+verified (:mod:`.verify`), and "OK" means every file was checked.
 """
 
 from .guard import TOLERANCES, Limits
