@@ -40,7 +40,8 @@ def _crate(root: Path, doc: dict) -> None:
     version = json.loads((root / "code/version.json").read_text())
     env = json.loads((root / "environment/environment.json").read_text())
     code = {k: version.get(k) for k in ("package_version", "git_commit", "git_dirty", "code_hash")}
-    sizes = {k: p.stat().st_size for k, p in files(root).items() if k not in ("ro-crate-metadata.json", "MANIFEST.sha256")}
+    sizes = {k: p.stat().st_size for k, p in files(root).items()
+             if k not in ("ro-crate-metadata.json", "MANIFEST.sha256")}
     sizes["MANIFEST.sha256"] = None
     data = meta.crate_json(sizes, doc["runs"], doc["sweeps"], code, env, doc["created"], doc["options"])
     (root / "ro-crate-metadata.json").write_bytes(data)

@@ -9,7 +9,8 @@ import textwrap
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PEAK = "\nimport sys as _s\n_s.stderr.write('\\nPEAK_KB=' + next(l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')) + '\\n')\n"
+PEAK = ("\nimport sys as _s\n_s.stderr.write('\\nPEAK_KB=' + next(l.split()[1] for l in open('/proc/self/status')"
+        " if l.startswith('VmHWM')) + '\\n')\n")
 
 
 def peak_mb(stderr: str) -> float:

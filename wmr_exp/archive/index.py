@@ -224,7 +224,8 @@ def check_index(doc: dict, index: dict, runs: dict[str, RunView], listed: dict, 
     for s in doc.get("sweeps", []) if isinstance(doc.get("sweeps"), list) else []:
         if not isinstance(s, dict):
             continue
-        statuses = Counter(str((v.rec or {}).get("status", "unknown")) for v in runs.values() if v.sweep == s.get("name"))
+        statuses = Counter(str((v.rec or {}).get("status", "unknown")) for v in runs.values()
+                           if v.sweep == s.get("name"))
         if s.get("n_runs") != sum(statuses.values()) or s.get("statuses") != dict(sorted(statuses.items())):
             problems.append(f"sweeps {shown(s.get('name'), 40)}: n_runs/statuses {shown(repr(s.get('statuses')), 60)} "
                             f"are not its runs' {dict(sorted(statuses.items()))}")

@@ -26,7 +26,7 @@ class Ledger:
 
     def ok(self, name: str, how: str) -> None:
         """``name`` was re-derived or compared (``how``); a failure or a gap elsewhere wins."""
-        if name not in self.failed and name not in self.unchecked:
+        if name in self.files and name not in self.failed and name not in self.unchecked:
             self.checked.setdefault(name, how)
 
     def fail(self, name: str, why: str) -> None:

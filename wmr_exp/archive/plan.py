@@ -80,7 +80,8 @@ def over_budget(views: list[RunView], limits: Limits) -> str:
 
 def crashed(task: dict, exc: BaseException) -> dict:
     return {"path": task["run"]["path"], "status": "?", "config": "?", "metrics": "FAIL", "series": "FAIL",
-            "max_diff": math.nan, "column": "", "problems": [f"re-run crashed: {type(exc).__name__}: {shown(exc, 120)}"],
+            "max_diff": math.nan, "column": "",
+            "problems": [f"re-run crashed: {type(exc).__name__}: {shown(exc, 120)}"],
             "error": "", "files": {}}
 
 

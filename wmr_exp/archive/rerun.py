@@ -221,7 +221,8 @@ def _fail_row(row: dict, error: str) -> dict:
             "max_diff": math.nan, "column": "", "problems": [], "seconds": 0.0}
 
 
-def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: Limits, files: dict) -> tuple[dict, list]:
+def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: Limits,
+                files: dict) -> tuple[dict, list]:
     """The series cells of the row and their problems; ``files`` gets timeseries.parquet's verdict."""
     ts_rel = f"{task['run']['path']}/{TIMESERIES}"
     try:

@@ -166,7 +166,8 @@ def check_files(src: dict[str, bytes], version: dict, root: Path, limits: Limits
             ledger.fail(f"{SRC}/{rel}", f"in commit {commit[:12]}, left out of the archive")
             counts["left out"] += 1
         for name in (PATCH, UNTRACKED):
-            ledger.ok(name, f"applied to commit {commit[:12]}" if name == PATCH else "names the files not in the commit")
+            ledger.ok(name, f"applied to commit {commit[:12]}" if name == PATCH
+                      else "names the files not in the commit")
     elif patch is not None:
         ledger.skip(PATCH, f"{why}: not applied")
     against = f"commit {commit[:12]}" + (" + code/diff.patch" if patch else "") if tree is not None else \

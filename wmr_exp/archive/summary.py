@@ -66,7 +66,8 @@ def check_summary(root, sweep: dict, runs: dict[str, RunView], limits: Limits, l
         return
     unread = [v for v in mine if v.rec is None or v.overrides is None]
     for v in unread:
-        ledger.fail(name, f"row {shown(v.run_dir, 60)} cannot be re-derived: its metrics.json or overrides are unreadable")
+        ledger.fail(name, f"row {shown(v.run_dir, 60)} cannot be re-derived: its metrics.json or overrides are "
+                          "unreadable")
     items = [(v.rec, override_columns_of(v.overrides), v.run_dir) for v in mine if v not in unread]
     want = frame(items, warn=lambda msg: None) if items else None
     dirs = df["run_dir"].astype("string").fillna("<missing>").astype(str)

@@ -167,7 +167,8 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
               file=out)
         ledger.fail(snapshot.SRC, "no archived source: the code of the runs cannot be established")
     else:
-        print(f"         run code in code/src/ hashes to {snap[:16]} here ({'the runs' if code_ok else 'NOT the runs'}' "
+        whose = "the runs'" if code_ok else "NOT the runs'"
+        print(f"         run code in code/src/ hashes to {snap[:16]} here ({whose} "
               f"code hash; this checkout's: {'the same' if snap == now_hash else now_hash[:16]})", file=out)
         print(f"         snapshot: {snapshot.check_files(src, version, root, limits, code_ok, ledger)}", file=out)
         snapshot.check_version(version, src, snap, views, snapshot.loop_hashes(root, limits, ledger), ledger)
@@ -191,15 +192,17 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
 
     # ------------------------------------------------ files
     print("", file=out)
-    print("ZIP container: " + ("n/a (a folder)" if unpacked is None else "FAIL" if container else "canonical"), file=out)
+    print("ZIP container: " + ("n/a (a folder)" if unpacked is None else "FAIL" if container else "canonical"),
+          file=out)
     for c in container[:20]:
         print(f"    FAIL {shown(c, 200)}", file=out)
     if len(container) > 20:
         print(f"    ... and {len(container) - 20} more", file=out)
     if zip_note:
         print(f"    note: {zip_note}", file=out)
-    print(f"checksums: {f'{len(bad_files)} of {len(listed)} files FAIL' if bad_files else f'all {len(listed)} files match MANIFEST.sha256'}",
-          file=out)
+    sums = f"{len(bad_files)} of {len(listed)} files FAIL" if bad_files \
+        else f"all {len(listed)} files match MANIFEST.sha256"
+    print(f"checksums: {sums}", file=out)
     sizes = {}
     for name in listed:
         try:
@@ -221,7 +224,8 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
         check_run_files(root, v, limits, conf_same, ledger, left_out)
     try:
         files, _ = walk_files(inside(root, "sweeps", "dir"))
-        found = {f"sweeps/{rel.rsplit('/', 1)[0]}" for rel in files if rel.endswith("/" + METRICS) and "/.hydra/" not in rel}
+        found = {f"sweeps/{rel.rsplit('/', 1)[0]}" for rel in files
+                 if rel.endswith("/" + METRICS) and "/.hydra/" not in rel}
     except Unsafe:
         found = set()
     for extra in sorted(found - set(views)):
@@ -242,7 +246,8 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
                       "bad": sorted(f for f in bad_files if f.startswith(run["path"] + "/")),
                       "listed": sorted(f for f in listed if f.startswith(run["path"] + "/"))})
     print("", file=out)
-    what = f"{len(tasks)} of {len(runs)} runs (sample, seed {seed})" if len(tasks) < len(runs) else f"all {len(runs)} runs"
+    what = f"{len(tasks)} of {len(runs)} runs (sample, seed {seed})" if len(tasks) < len(runs) \
+        else f"all {len(runs)} runs"
     say(f"wmr_exp.archive: re-running {what} ...")
     rows = run_all(tasks, jobs, say)
     table_rows, notes, failed_runs = [], [], 0
