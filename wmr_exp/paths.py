@@ -22,3 +22,6 @@ TEMPLATES_DIR = data_dir("report_templates")
 PIPELINES_DIR = data_dir("pipelines")
 #: the checkout the package runs from (an editable install), else None (a wheel)
 REPO_DIR = CONF_DIR.parent if (CONF_DIR.parent / "pyproject.toml").is_file() else None
+#: where the archived source tree is read from: the checkout, or for a wheel the folder holding
+#: the installed ``wmr_exp/`` and ``hydra_plugins/`` (its conf/ and templates inside the package)
+SOURCE_DIR = REPO_DIR if REPO_DIR is not None else Path(__file__).resolve().parent.parent

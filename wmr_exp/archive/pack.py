@@ -12,13 +12,12 @@ from collections import Counter
 from datetime import datetime, timezone
 from pathlib import Path
 
-import yaml
-
 from ..core.controllers.registry import loop_source_hash, loop_sources
 from ..experiment.io.run_files import run_dirs
 from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTIRUN, JOURNAL, PROVENANCE, RUN_LOCK,
                      SUMMARY, TIMESERIES, TMP_SUFFIX)
 from . import envinfo, zipio
+from ..untrusted import Unsafe, load_yaml_bounded, read_bounded, read_json
 from .guard import TOLERANCES
 
 FORMAT, FORMAT_VERSION = "wmr_exp-archive", 2  # 2: sizes of the data files, runs' inputs/
@@ -48,8 +47,8 @@ def _inputs(run_dir: Path, entries: dict) -> dict[str, str]:
     from ..core.trajectories.csv_waypoints import CsvWaypoints
 
     try:
-        cfg = yaml.safe_load((run_dir / CONFIG).read_text())
-    except (OSError, yaml.YAMLError):
+        cfg = _read_yaml(run_dir / CONFIG)
+    except Unsafe:
         return {}
     out = {}
     for key in INPUT_KEYS:
@@ -115,21 +114,36 @@ def sweep_files(sweep_dir: Path, mcap: bool = True, summary_only: bool = False,
     return dict(sorted(files.items()))
 
 
+def command_of(multirun) -> str:
+    """The command that made a sweep, from its multirun.yaml (as loaded)."""
+    try:
+        ov = multirun["hydra"].get("overrides", {})
+        return shlex.join(["python", "-m", "wmr_exp", "-m", *map(str, ov.get("hydra", [])),
+                           *map(str, ov.get("task", []))])
+    except (KeyError, TypeError, AttributeError):
+        return "(unknown: no multirun.yaml)"
+
+
 def sweep_command(sweep_dir: Path) -> str:
     """The command that made the sweep, from Hydra's multirun.yaml."""
     try:
-        hydra = yaml.safe_load((Path(sweep_dir) / MULTIRUN).read_text())["hydra"]
-        ov = hydra.get("overrides", {})
-        return shlex.join(["python", "-m", "wmr_exp", "-m", *ov.get("hydra", []), *ov.get("task", [])])
-    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return command_of(_read_yaml(Path(sweep_dir) / MULTIRUN, 16 * 2**20))
+    except Unsafe:
         return "(unknown: no multirun.yaml)"
 
 
 def _read_json(path: Path) -> dict:
+    """A run's small JSON file, bounded (:mod:`wmr_exp.untrusted`); {} when it cannot be read."""
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+        doc = read_json(path, 16 * 2**20)
+    except Unsafe:
         return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def _read_yaml(path: Path, cap: int = 2**20):
+    """A run's YAML file, bounded (size, depth, aliases; no tags); Unsafe when it cannot be read."""
+    return load_yaml_bounded(read_bounded(path, cap), path.name)
 
 
 def _created(paths) -> datetime:
@@ -204,8 +218,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 continue  # a run folder reached through a link, or its record is a link: not packed
             rec, prov = _read_json(rd / METRICS), _read_json(rd / PROVENANCE)
             try:
-                overrides = [str(o) for o in yaml.safe_load((rd / HYDRA_DIR / "overrides.yaml").read_text()) or []]
-            except (OSError, yaml.YAMLError):
+                overrides = [str(o) for o in _read_yaml(rd / HYDRA_DIR / "overrides.yaml") or []]
+            except (Unsafe, TypeError):
                 overrides = []
             status = str(rec.get("status", "unknown"))
             statuses[status] += 1
@@ -254,8 +268,8 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
     entries["code/version.json"] = json.dumps(version, indent=2, sort_keys=True).encode() + b"\n"
     if code["git_dirty"]:
         entries["code/diff.patch"] = code["diff"].encode()
-        if code["untracked"]:
-            entries["code/untracked.txt"] = code["untracked"].encode()
+    if code["untracked"]:  # the files of code/src/ the commit does not hold (untracked or ignored)
+        entries["code/untracked.txt"] = code["untracked"].encode()
     entries["environment/environment.json"] = json.dumps(env, indent=2, sort_keys=True).encode() + b"\n"
     entries["environment/pip-freeze.txt"] = envinfo.pip_freeze().encode()
 
@@ -272,7 +286,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
              "tolerances": TOLERANCES, "numeric_keys": list(envinfo.NUMERIC_KEYS),
              "sweeps": sweep_info, "runs": runs, "n_runs": len(runs), "sizes": dict(sorted(sizes.items()))}
     entries[INDEX] = json.dumps(index, indent=2, sort_keys=True).encode() + b"\n"
-    entries["commands.txt"] = _commands(sweep_info, runs, code).encode()
+    entries["commands.txt"] = commands_text(sweep_info, runs, code).encode()
     entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat()).encode()
     entries[README] = meta.readme({**index, "code": code, "n_runs": len(runs)}).encode()
 
@@ -308,13 +322,13 @@ def _external_loops(run_dir: Path) -> list:
 
     cfg_path = run_dir / CONFIG if (run_dir / CONFIG).exists() else run_dir / HYDRA_CONFIG
     try:
-        cfg = yaml.safe_load(cfg_path.read_text())
-    except (OSError, yaml.YAMLError):
+        cfg = _read_yaml(cfg_path)
+    except Unsafe:
         return []
     return external_loops(cfg)
 
 
-def _commands(sweeps: list[dict], runs: list[dict], code: dict) -> str:
+def commands_text(sweeps: list[dict], runs: list[dict], code: dict) -> str:
     lines = ["# The commands that made the sweeps of this archive (as Hydra recorded them in each sweep's",
              f"# multirun.yaml), to run from the repository root at commit {code['git_commit']}"
              f"{' plus code/diff.patch' if code['git_dirty'] else ''}.", ""]
