@@ -143,7 +143,7 @@ def test_one_controller_copies_in_a_stochastic_scenario():
 
 
 def test_tied_ranks_use_the_exact_permutation_distribution():
-    # ties: scipy's wilcoxon runs its exact permutation test for n <= 13; ours is the same test, vectorized
+    # ties: scipy's wilcoxon runs its exact permutation test for n <= 13; ours is the same distribution
     d = np.array([1.0, 1.0, 2.0, -3.0, 4.0, 4.0, 4.0, 5.0, -6.0, 7.0])
     ranks = sps.rankdata(np.abs(d))
     assert S.signed_rank_p(d, ranks) == pytest.approx(sps.wilcoxon(d).pvalue, rel=1e-12)
@@ -151,18 +151,31 @@ def test_tied_ranks_use_the_exact_permutation_distribution():
     assert S.signed_rank_p(d2, sps.rankdata(np.abs(d2))) == pytest.approx(sps.wilcoxon(d2).pvalue, rel=1e-12)
 
 
-def test_many_tied_pairs_use_the_normal_approximation_close_to_the_permutation_distribution():
-    # beyond EXACT_MAX pairs the tie-corrected normal approximation; it agrees with the
-    # permutation distribution of W+ to well under the 0.05 threshold's scale
-    rng = np.random.default_rng(3)
-    d = np.round(rng.normal(0.3, 1.0, S.EXACT_MAX + 30), 1)
-    d = d[d != 0]
-    d[:6] = 1e9  # tied worst values (diverged seeds)
+def test_tied_ranks_beyond_scipys_exact_range_match_the_full_enumeration():
+    # 16 pairs with ties (several diverged seeds tied as the worst): every one of the 2^16 sign patterns
+    rng = np.random.default_rng(5)
+    d = np.round(rng.normal(0.4, 1.0, 16), 0)
+    d[d == 0] = 0.5
+    d[:3] = 1e9
     ranks = sps.rankdata(np.abs(d))
     assert np.unique(ranks).size < ranks.size
-    p = S.signed_rank_p(d, ranks)
-    assert p == pytest.approx(sps.wilcoxon(d, method="approx").pvalue, rel=1e-12)
-    perm = sps.permutation_test((np.sign(d),), lambda s, axis: S._w_plus(s, axis, ranks=ranks),
-                                permutation_type="samples", vectorized=True, n_resamples=2 ** 15,
-                                alternative="two-sided", rng=np.random.default_rng(0)).pvalue
-    assert 0.001 < p < 0.5 and abs(p - perm) < 0.01
+    perm = sps.permutation_test((np.sign(d),), lambda s, axis: np.sum(ranks * (s > 0), axis=axis),
+                                permutation_type="samples", vectorized=True, n_resamples=2 ** 16,
+                                alternative="two-sided").pvalue   # n_resamples >= 2^n: exact enumeration
+    assert S.signed_rank_p(d, ranks) == pytest.approx(perm, rel=1e-9)
+
+
+def test_without_ties_the_exact_distribution_is_scipys_for_every_n():
+    rng = np.random.default_rng(6)
+    for n in (4, 9, 25, 49):
+        d = rng.normal(0.2, 1.0, n)
+        assert S.signed_rank_p(d, sps.rankdata(np.abs(d))) == pytest.approx(sps.wilcoxon(d).pvalue, rel=1e-10)
+
+
+def test_very_many_pairs_use_the_tie_corrected_normal_approximation():
+    rng = np.random.default_rng(3)
+    d = np.round(rng.normal(0.1, 1.0, S.EXACT_MAX + 30), 1)
+    d = d[d != 0]
+    d[:6] = 1e9
+    ranks = sps.rankdata(np.abs(d))
+    assert S.signed_rank_p(d, ranks) == pytest.approx(sps.wilcoxon(d, method="approx").pvalue, rel=1e-12)

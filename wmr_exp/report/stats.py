@@ -1,5 +1,5 @@
-"""Statistics over seeds (SPEC §6.2): bootstrap CIs, CVaR, paired Wilcoxon tests against
-``paper`` with Holm's correction over the report's family.
+"""Statistics over seeds (SPEC §6.2): bootstrap CIs, CVaR, paired Wilcoxon tests against the
+report's reference controller (``report.reference``) with Holm's correction over their family.
 
 Conventions (stated in the report too):
 
@@ -14,28 +14,33 @@ Conventions (stated in the report too):
   kept. CI of the mean: ``scipy.stats.bootstrap``, BCa, 95 %, 9,999 resamples, seeded.
 * Worst case: CVaR at 0.9 of the metric over seeds (every table metric is lower-is-better),
   the Rockafellar–Uryasev estimate on the empirical distribution; a diverged seed is ``+inf``.
-* Paired test: two-sided ``scipy.stats.wilcoxon`` of ``x - x_paper`` over the seeds, paired by
-  seed (exact distribution for small n, zero differences dropped). A diverged run counts as
+* Paired test: two-sided signed-rank test of ``x - x_ref`` over the seeds, paired by seed (its
+  exact permutation distribution, ties included: :mod:`.signed_rank`; zero differences dropped). A diverged run counts as
   the worst value (``+inf``) of its seed; a pair where both diverged is a tie and dropped. The
   rank test needs only the order, so ``±inf`` differences enter as the largest ranks. Effect:
-  the median paired difference, in the metric's unit, with its BCa CI; and the matched-pairs
-  rank-biserial correlation ``(W+ - W-) / (W+ + W-)`` (-1: lower than ``paper`` on every seed).
-* Holm's step-down correction over every test of the report (the family: all scenarios,
-  controllers and tested metrics); significance is ``p_Holm < 0.05``.
+  the median paired difference, in the metric's unit, with its BCa CI from the exact bootstrap
+  distribution of the median (:func:`.bootstrap.median_ci`: no resampling noise); and the
+  matched-pairs rank-biserial correlation ``(W+ - W-) / (W+ + W-)`` (-1: lower than the
+  reference on every seed).
+* Holm's step-down correction over the family of these tests (every scenario, controller and
+  tested metric against the reference); significance is ``p_Holm < 0.05``.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from ..core.metrics import HEADLINE, METRIC_NAMES
 from ..core.status import COMPLETE, DIVERGED, FAILED, LOST, OK
+from .bootstrap import BOOT_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_ci, median_ci
+from .signed_rank import EXACT_MAX, SIGNIFICANCE, holm, min_p, pairs_needed, rank_signed, signed_rank_p
+
+__all__ = ["BOOT_SEED", "CONFIDENCE", "EXACT_MAX", "N_RESAMPLES", "SIGNIFICANCE", "bootstrap_ci", "holm", "median_ci",
+           "min_p", "pairs_needed", "signed_rank_p"]
 
 #: The comparison table's metrics, in column order; every one is lower-is-better.
 TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
@@ -43,65 +48,8 @@ TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
 TEST_METRICS = HEADLINE
 #: Metrics of the boxplots.
 BOX_METRICS = TABLE_METRICS
-REFERENCE = "paper"
 ALPHA_CVAR = 0.9
 MIN_PAIRS = 3          # below this no test is run at all
-SIGNIFICANCE = 0.05
-CONFIDENCE = 0.95
-N_RESAMPLES = 9999
-BOOT_SEED = 20200     # every bootstrap starts from this seed: the report is the same on every render
-
-
-def min_p(n: int) -> float:
-    """Smallest two-sided p the exact signed-rank test can give with n nonzero pairs: 2 / 2^n."""
-    return 2.0 ** (1 - n) if n > 0 else 1.0
-
-
-def pairs_needed(alpha: float = SIGNIFICANCE, family: int = 1) -> int:
-    """Fewest pairs with which the signed-rank test can reach ``p < alpha / family``."""
-    n = 1
-    while min_p(n) * family >= alpha:
-        n += 1
-    return n
-
-
-def holm(p) -> np.ndarray:
-    """Holm's step-down adjusted p-values (NaN entries are not tests: left NaN, not counted).
-
-    With the ``m`` p-values sorted, ``p_(1) <= ... <= p_(m)``, the adjusted value of the
-    ``i``-th is ``max_{j <= i} min(1, (m - j + 1) p_(j))``.
-    """
-    p = np.asarray(p, dtype=float)
-    out = np.full(p.shape, np.nan)
-    idx = np.flatnonzero(~np.isnan(p))
-    m = idx.size
-    if not m:
-        return out
-    order = idx[np.argsort(p[idx], kind="stable")]
-    adj = np.minimum(1.0, (m - np.arange(m)) * p[order])
-    out[order] = np.maximum.accumulate(adj)
-    return out
-
-
-def bootstrap_ci(x, statistic=np.mean, confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """BCa bootstrap CI of ``statistic`` of the sample ``x`` (``scipy.stats.bootstrap``, seeded).
-
-    Returns (nan, nan) for fewer than 3 values, non-finite values, or a degenerate sample
-    (all values equal: there is no spread to resample).
-    """
-    x = np.asarray(x, dtype=float)
-    if x.size < 3 or not np.all(np.isfinite(x)) or np.all(x == x[0]):
-        return math.nan, math.nan
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = stats.bootstrap((x,), statistic, n_resamples=N_RESAMPLES, confidence_level=confidence,
-                              method="BCa", vectorized=True, rng=np.random.default_rng(BOOT_SEED))
-    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (math.nan, math.nan)
-
-
-def _median(x, axis=-1):
-    return np.median(x, axis=axis)
 
 
 @dataclass
@@ -152,7 +100,7 @@ def cvar(values, alpha: float = ALPHA_CVAR) -> float:
 
 @dataclass
 class Paired:
-    """One controller against ``paper`` on one metric."""
+    """One controller against the reference on one metric."""
 
     n: int = 0              # pairs compared (both values known, not both diverged)
     n_nonzero: int = 0
@@ -162,9 +110,9 @@ class Paired:
     p_holm: float = math.nan
     r: float = math.nan     # rank-biserial correlation of x - x_paper
     median_diff: float = math.nan
-    lo: float = math.nan    # BCa CI of the median difference
+    lo: float = math.nan    # BCa CI of the median difference (exact bootstrap)
     hi: float = math.nan
-    rel_diff: float = math.nan  # median difference / |median of paper|
+    rel_diff: float = math.nan  # median difference / |median of the reference|
     note: str = ""
 
     @property
@@ -195,7 +143,7 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     med_ref = float(np.median(ref_fin)) if len(ref_fin) else math.nan
     out.rel_diff = out.median_diff / abs(med_ref) if med_ref and math.isfinite(med_ref) else math.nan
     if not out.n_worst:
-        out.lo, out.hi = bootstrap_ci(d, _median)
+        out.lo, out.hi = median_ci(d)
     nz = d[d != 0]
     out.n_nonzero = int(nz.size)
     if out.n < MIN_PAIRS:
@@ -205,45 +153,13 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
         out.r = 0.0
         out.note = "identical on every seed: not tested"
         return out
-    finite_abs = np.abs(nz[np.isfinite(nz)])
-    big = 2.0 * float(finite_abs.max()) + 1.0 if finite_abs.size else 1.0
-    ranked = np.where(np.isinf(nz), np.sign(nz) * big, nz)  # the same ranks, finite numbers
-    ranks = stats.rankdata(np.abs(ranked))
+    ranked, ranks = rank_signed(nz)
     w_plus, w_minus = float(ranks[ranked > 0].sum()), float(ranks[ranked < 0].sum())
     out.r = (w_plus - w_minus) / (w_plus + w_minus)
     out.p = signed_rank_p(ranked, ranks)
     if min_p(out.n_nonzero) > SIGNIFICANCE:
         out.note = f"too few seeds for p < {SIGNIFICANCE:g} (smallest possible p = {min_p(out.n_nonzero):.3g})"
     return out
-
-
-EXACT_MAX = 50  # pairs: beyond, the normal approximation (as scipy.stats.wilcoxon's 'auto')
-
-
-def _w_plus(signs, axis=-1, *, ranks):
-    return np.sum(ranks * (signs > 0), axis=axis)
-
-
-def signed_rank_p(d: np.ndarray, ranks: np.ndarray) -> float:
-    """Two-sided p of the signed-rank test of the nonzero differences ``d`` (their ``ranks``).
-
-    Without ties, or beyond EXACT_MAX pairs: ``scipy.stats.wilcoxon`` (exact for n <= 50, else
-    its normal approximation, with the tie correction). With ties (e.g. several diverged seeds,
-    all the worst) and n <= EXACT_MAX, scipy runs its exact permutation test one sign pattern
-    at a time; the same test is done here by ``scipy.stats.permutation_test`` with the
-    statistic ``W+`` vectorized (the ranks of ``|d|`` do not change when signs flip): exact
-    enumeration of the 2^n sign patterns up to n = 16, 2^16 seeded random ones beyond.
-    """
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if np.unique(ranks).size == ranks.size:
-            return float(stats.wilcoxon(d).pvalue)
-        if ranks.size > EXACT_MAX:
-            return float(stats.wilcoxon(d, method="approx").pvalue)
-        res = stats.permutation_test((np.sign(d),), lambda s, axis: _w_plus(s, axis, ranks=ranks),
-                                     permutation_type="samples", vectorized=True, n_resamples=2 ** 16,
-                                     alternative="two-sided", rng=np.random.default_rng(BOOT_SEED))
-    return float(res.pvalue)
 
 
 @dataclass
@@ -259,6 +175,14 @@ class ScenarioStats:
     stochastic: bool = True
     copies: list[str] = field(default_factory=list)   # controllers whose runs are the same on every seed
     drawn: dict[str, tuple[float, float]] = field(default_factory=dict)  # drawn_* column -> (min, max) over seeds
+    reference: str = ""
+    n_seeds: int = 0          # distinct seeds of the scenario
+    star_min: int = 0         # fewest finished runs a cell needs for ★ (a majority of the seeds)
+
+
+def majority(n: int) -> int:
+    """Fewest of ``n`` that are more than half."""
+    return n // 2 + 1
 
 
 def _mark_best(values: dict[str, float]) -> set[str]:
@@ -288,8 +212,12 @@ def _per_seed(g: pd.DataFrame, metric: str) -> pd.Series:
     return pd.Series(v.to_numpy(), index=g["seed"].to_numpy())
 
 
-def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> ScenarioStats:
-    """Tables of one scenario (``df`` holds its rows only)."""
+def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], reference: str = "paper") -> ScenarioStats:
+    """Tables of one scenario (``df`` holds its rows only), and the paired tests against ``reference``.
+
+    A cell is marked best (★) only among the controllers whose mean covers a majority of the
+    scenario's seeds (a run shown once because it is the same on every seed covers them all): a
+    mean over the few runs of a controller that mostly failed is not a win."""
     present = [c for c in controllers if c in set(df["controller_label"])]
     counts, table, worst = {}, {}, {}
     by_ctrl = {c: g.sort_values("seed", kind="stable") for c, g in df.groupby("controller_label", sort=False)}
@@ -305,8 +233,13 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> Scena
         table[c] = {m: mean_ci(done[m], single) for m in TABLE_METRICS}
         tail = g[st.isin([*COMPLETE, DIVERGED])].head(1 if single else None)
         worst[c] = {m: cvar(np.where(tail["status"] == DIVERGED, np.inf, tail[m])) for m in TABLE_METRICS}
-    for m in TABLE_METRICS:  # a best needs something to beat
-        for c in _mark_best({c: table[c][m].mean for c in present}):
+    n_seeds = int(df["seed"].nunique()) if "seed" in df else 1
+    star_min = majority(n_seeds)
+    for m in TABLE_METRICS:  # a best needs something to beat, and a majority of the seeds behind it
+        eligible = {c: table[c][m].mean for c in present
+                    if table[c][m].n >= star_min or (table[c][m].single and table[c][m].n
+                                                     and counts[c]["ok"] + counts[c]["lost"] == counts[c]["runs"])}
+        for c in _mark_best(eligible):
             table[c][m].best = len(present) > 1
     worst_best = {m: _mark_best({c: worst[c][m] for c in present}) if len(present) > 1 else set()
                   for m in TABLE_METRICS}
@@ -314,11 +247,11 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> Scena
     drawn = {c[len("drawn_"):]: (float(df[c].min()), float(df[c].max())) for c in sorted(df.columns)
              if c.startswith("drawn_") and df[c].notna().any()}
     out = ScenarioStats(name, present, counts, table, worst, worst_best, stochastic=stochastic, copies=copies,
-                        drawn=drawn)
-    if REFERENCE in by_ctrl and stochastic and REFERENCE not in copies:
-        ref = by_ctrl[REFERENCE]
+                        drawn=drawn, reference=reference, n_seeds=n_seeds, star_min=star_min)
+    if reference in by_ctrl and stochastic and reference not in copies:
+        ref = by_ctrl[reference]
         for c in present:
-            if c == REFERENCE or c in copies:
+            if c == reference or c in copies:
                 continue
             g = by_ctrl[c]
             out.tests[c] = {m: paired_test(_per_seed(g, m), _per_seed(ref, m)) for m in TEST_METRICS}
@@ -328,7 +261,7 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> Scena
 
 @dataclass
 class Family:
-    """Every test of one report, corrected together (Holm)."""
+    """A family of tests corrected together (Holm)."""
 
     size: int = 0
     significant: int = 0
@@ -352,7 +285,7 @@ def correct(scenarios: list[ScenarioStats]) -> Family:
     return fam
 
 
-def all_scenarios(sweep) -> tuple[list[ScenarioStats], Family]:
+def all_scenarios(sweep, reference: str) -> tuple[list[ScenarioStats], Family]:
     groups = {s: g for s, g in sweep.df.groupby("scenario", sort=False)}
-    out = [scenario_stats(groups[s], s, sweep.controllers) for s in sweep.scenarios if s in groups]
+    out = [scenario_stats(groups[s], s, sweep.controllers, reference) for s in sweep.scenarios if s in groups]
     return out, correct(out)
