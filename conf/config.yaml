@@ -26,6 +26,10 @@ sweep:
   presets: paper,paper_deadzone,no_adapt,kanayama_only,classic_smc,classic_smc_bl,super_twisting   # the presets compared
   # sweep.controllers, what the sweep files sweep, is set by conf/controllers/ (controllers=...)
 
+report:                   # read by the sweep's report (wmr_exp.report.settings); not part of a run
+  reference: null         # the controller the report centres on; null: paper when in the sweep, else its first
+  claims: auto            # the paper's claims section: auto (when the sweep has the paper's presets) | on | off
+
 cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones
 

@@ -31,7 +31,7 @@ TUNING_DIR = "tuning"             # in a sweep's folder: the records of the tune
 
 # config nodes that do not change what a run computes (not in its identity, its folder name or
 # metrics.parquet's columns); Hydra's own node is one too
-NON_RUN_NODES = ("sweep", "cache", "tune", "limits")
+NON_RUN_NODES = ("sweep", "cache", "tune", "limits", "report")
 NON_RUN_PREFIXES = ("hydra", "controllers", *NON_RUN_NODES)  # controllers=NAME only sets sweep.controllers
 
 
@@ -45,7 +45,7 @@ def is_non_run_key(key: str) -> bool:
 def non_run_override_keys() -> list[str]:
     """Hydra's ``override_dirname.exclude_keys`` (conf/config.yaml reads it via a resolver)."""
     return ["sweep", "sweep.report", "sweep.name", "cache.force", "limits.run_memory_gb", "hydra.sweep.dir",
-            "controllers"]
+            "controllers", "report.reference", "report.claims"]
 
 
 # config keys whose values name input files (an archive carries a copy of each)

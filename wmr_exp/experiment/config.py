@@ -371,7 +371,7 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     if not isinstance(cfg, dict):
         raise ConfigError("config", cfg, "must be a mapping of keys (controller, trajectory, ...)")
     allowed_top = {"controller", "trajectory", "disturbance", "plant", "sim", "output", "seed", "sweep", "run", "cache",
-                   "scenario", "metrics", "tune", "limits"}
+                   "scenario", "metrics", "tune", "limits", "report"}
     for key in cfg:
         if key not in allowed_top:
             raise ConfigError(key, cfg[key], f"unknown top-level key; allowed: {', '.join(sorted(allowed_top))}")

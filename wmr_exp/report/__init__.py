@@ -17,7 +17,8 @@ from .errors import ReportInputError
 __all__ = ["render_report", "ReportInputError"]
 
 
-def render_report(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
+def render_report(sweep_dir, out_dir=None, pdf: bool = True, reference: str | None = None,
+                  claims: str | None = None) -> dict:
     """Render the report of the sweep in ``sweep_dir``.
 
     Parameters
@@ -28,6 +29,9 @@ def render_report(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
         Where to write; the sweep folder by default.
     pdf : bool
         Also write the PDF (default).
+    reference, claims : str, optional
+        ``report.reference`` and ``report.claims`` (auto, on, off), instead of the values the
+        sweep recorded (:mod:`.settings`).
 
     Returns
     -------
@@ -38,12 +42,15 @@ def render_report(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
     Raises
     ------
     ReportInputError
-        The sweep folder or its ``metrics.parquet`` is missing, empty or corrupt;
-        ``str(exc)`` is one line naming the file.
+        The sweep folder or its ``metrics.parquet`` is missing, empty or corrupt, or a report
+        setting is not allowed; ``str(exc)`` is one line naming the file or the key.
     """
-    from .load import check_input
+    import time
 
-    check_input(Path(sweep_dir))  # bad input fails fast, before matplotlib and WeasyPrint load
+    from .load import load_sweep
+
+    t0 = time.perf_counter()
+    sweep = load_sweep(Path(sweep_dir), reference, claims)  # bad input fails fast, before matplotlib loads
     from .render import render
 
-    return render(Path(sweep_dir), out_dir, pdf=pdf)
+    return render(sweep, out_dir, pdf=pdf, started=t0)

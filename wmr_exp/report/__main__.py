@@ -20,10 +20,15 @@ def main(argv=None) -> int:
     ap.add_argument("sweep_dir", type=Path, help="the sweep folder (holds metrics.parquet)")
     ap.add_argument("--out", type=Path, default=None, help="write there instead of the sweep folder")
     ap.add_argument("--no-pdf", action="store_true", help="write the HTML only")
+    ap.add_argument("--reference", default=None, metavar="NAME",
+                    help="the controller to centre the report on (report.reference; default: as the sweep recorded)")
+    ap.add_argument("--claims", default=None, choices=("auto", "on", "off"),
+                    help="the paper's claims section (report.claims; default: as the sweep recorded)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     try:
-        out = render_report(args.sweep_dir, args.out, pdf=not args.no_pdf)
+        out = render_report(args.sweep_dir, args.out, pdf=not args.no_pdf, reference=args.reference,
+                            claims=args.claims)
     except ReportInputError as exc:
         print(f"wmr_exp.report: {exc}", file=sys.stderr)
         return 2

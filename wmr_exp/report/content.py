@@ -12,7 +12,7 @@ import pandas as pd
 from ..core.metrics import METRIC_UNITS
 from ..names import PROVENANCE
 from .load import Sweep, finite, one_line, run_config, run_provenance
-from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
+from .stats import (MIN_PAIRS, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
                     pairs_needed)
 
 MAX_LISTED = 200  # failed/diverged runs listed by name
@@ -189,16 +189,17 @@ def _test_cell(t, unit: str) -> dict:
 
 def test_note(st: ScenarioStats, family: Family) -> str:
     n = st.max_pairs
-    if REFERENCE not in st.controllers:
-        return f"No {REFERENCE} controller in this scenario: no paired tests."
+    ref = st.reference
+    if ref not in st.controllers:
+        return f"No {ref} controller (the reference) in this scenario: no paired tests."
     if len(st.controllers) == 1:
-        return f"Only {REFERENCE} in this scenario: nothing to compare."
+        return f"Only {ref} in this scenario: nothing to compare."
     if not st.stochastic:
         return ("Deterministic scenario: every seed gives the same run, so each controller is shown once "
                 "(n = 1) and nothing is tested.")
-    if REFERENCE in st.copies:
-        return (f"{REFERENCE}'s runs are the same on every seed here (one run): no paired tests on copies.")
-    copies = [c for c in st.copies if c != REFERENCE]
+    if ref in st.copies:
+        return (f"{ref}'s runs are the same on every seed here (one run): no paired tests on copies.")
+    copies = [c for c in st.copies if c != ref]
     extra = (f" {', '.join(copies)}: the same run on every seed (n = 1), not tested." if copies else "")
     if n < MIN_PAIRS:
         return (f"Too few seeds for a test: at most {n} paired seed(s) per controller. The signed-rank test is not "

@@ -30,6 +30,7 @@ from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
 from ..names import TIMESERIES as SERIES_FILE
 REQUIRED = ("run_dir", "status")
+MAX_MULTIRUN_BYTES = 4 << 20
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
                 "dist_frac"}
@@ -61,6 +62,8 @@ class Sweep:
     scenarios: list[str]                # scenario labels, in the sweep's declared order
     seeds: list[int]
     declared: dict[str, list[str]] = field(default_factory=dict)  # key -> values as the sweep listed them
+    reference: str = "paper"            # the controller the report centres on (report.reference)
+    claims: bool = True                 # whether the paper's claims are checked (report.claims)
     problems: list[dict] = field(default_factory=list)  # unreadable run files: {run_dir, file, reason}
 
     def problem(self, run_dir: str, file: str, reason: str) -> None:
@@ -132,13 +135,20 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
     return [k for k in keys if k != "run_dir"]
 
 
-def _declared_order(root: Path) -> dict[str, list[str]]:
-    """The values of each swept key in the order the sweep listed them (multirun.yaml)."""
+def read_multirun(root: Path) -> dict:
+    """The sweep's multirun.yaml (the config of the command that last ran it); {} if unreadable."""
     path = root / MULTIRUN
     try:
+        if not path.is_file() or path.stat().st_size > MAX_MULTIRUN_BYTES:
+            return {}
         cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
-    except (OSError, yaml.YAMLError):
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
         return {}
+    return cfg if isinstance(cfg, dict) else {}
+
+
+def _declared_order(cfg: dict) -> dict[str, list[str]]:
+    """The values of each swept key in the order the sweep listed them (multirun.yaml)."""
     hydra = cfg.get("hydra", {}) if isinstance(cfg, dict) else {}
     items = []
     params = ((hydra.get("sweeper") or {}).get("params") or {})
@@ -168,9 +178,15 @@ def _as_str(series: pd.Series) -> pd.Series:
     return series.astype("string").fillna("?").astype(str)
 
 
-def load_sweep(root: Path) -> Sweep:
+def load_sweep(root: Path, reference: str | None = None, claims: str | None = None) -> Sweep:
+    """The sweep in ``root``; ``reference`` and ``claims`` override the recorded report.* settings."""
+    from .settings import check_claims, choose_reference, from_multirun, merged, show_claims
+
     root = Path(root)
     df = read_metrics(root)
+    multirun = read_multirun(root)
+    settings = merged(from_multirun(multirun), reference, claims)
+    check_claims(settings.claims)
     df = df.copy()
     df["run_dir"] = _as_str(df["run_dir"])
     df["status"] = _as_str(df["status"])
@@ -195,7 +211,7 @@ def load_sweep(root: Path) -> Sweep:
         df["error"] = ""
     df["error"] = df["error"].astype("string").fillna("").astype(str)
     keys = _override_keys(df)
-    declared = _declared_order(root)
+    declared = _declared_order(multirun)
     for k in keys:
         if k != "seed":
             df[k] = _as_str(df[k])
@@ -224,9 +240,10 @@ def load_sweep(root: Path) -> Sweep:
         df["scenario"] = "all runs"
 
     controllers = _ordered(df["controller_label"], declared.get("controller"))
-    if "paper" in controllers:  # the reference first
-        controllers.remove("paper")
-        controllers.insert(0, "paper")
+    ref = choose_reference(settings.reference, controllers)
+    controllers.remove(ref)   # the reference first
+    controllers.insert(0, ref)
+    names = set(controllers) | (set(_as_str(df["controller_name"])) if "controller_name" in df else set())
     if scenario_keys:
         # declared order of each key, lexicographically over the keys
         ranks = {}
@@ -242,7 +259,8 @@ def load_sweep(root: Path) -> Sweep:
     name = sweep_name(root, df)
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     return Sweep(root=root, name=name, df=df, override_keys=keys, scenario_keys=scenario_keys, fixed=fixed,
-                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared, problems=problems)
+                 controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared, reference=ref,
+                 claims=show_claims(settings.claims, sorted(names)), problems=problems)
 
 
 def read_yaml(path: Path):

@@ -34,7 +34,7 @@ from .factorial import factorial_section
 from .notes import notes
 from .paper_figs import figure_notes, paper_figures, pick_run
 from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
-from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, REFERENCE, SIGNIFICANCE, TEST_METRICS, all_scenarios
+from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, SIGNIFICANCE, TEST_METRICS, all_scenarios
 from .tuning import tuning_section
 from ..experiment.tune.preset import TUNED_SUFFIX
 from . import overview_figs as O
@@ -113,7 +113,7 @@ def paired_tests(scen_stats) -> list[dict]:
         for c, by_metric in st.tests.items():
             for m, t in by_metric.items():
                 if t.p_holm == t.p_holm:  # a test was run
-                    out.append({"scenario": st.name, "controller": c, "reference": REFERENCE, "metric": m,
+                    out.append({"scenario": st.name, "controller": c, "reference": st.reference, "metric": m,
                                 "n": t.n, "n_worst": t.n_worst, "diff": t.median_diff, "lo": t.lo, "hi": t.hi,
                                 "p": t.p, "p_holm": t.p_holm})
     return out
@@ -219,7 +219,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     workers = J.Workers(str(sweep.root), jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats, family = all_scenarios(sweep)
+        scen_stats, family = all_scenarios(sweep, sweep.reference)
         results = workers.results()
     finally:
         workers.close()
@@ -323,7 +323,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "extra_sections": extra,
         "problems": sweep.problems,
         "provenance": provenance(sweep),
-        "reference": REFERENCE,
+        "reference": sweep.reference,
         "alpha": ALPHA_CVAR,
         "min_pairs": MIN_PAIRS,
         "scenario_keys": sweep.scenario_keys,
@@ -388,14 +388,16 @@ def render_pdf(html_text: str, base: Path) -> bytes:
     return weasyprint.HTML(string=html_text, base_url=str(base) + os.sep).write_pdf(pdf_identifier=b"wmr_exp-report")
 
 
-def render(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
-    clock = [("start", time.perf_counter(), time.process_time())]
+def render(sweep, out_dir=None, pdf: bool = True, started: float | None = None) -> dict:
+    """Render the report of ``sweep`` (a :class:`.load.Sweep`, or its folder) into ``out_dir``."""
+    clock = [("start", time.perf_counter() if started is None else started, time.process_time())]
 
     def tick(stage):
         clock.append((stage, time.perf_counter(), time.process_time()))
 
-    root = Path(sweep_dir)
-    sweep = load_sweep(root)
+    if not isinstance(sweep, Sweep):
+        sweep = load_sweep(Path(sweep))
+    root = sweep.root
     tick("load")
     env = environment()
     out = Path(out_dir) if out_dir is not None else root
