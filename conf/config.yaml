@@ -29,6 +29,7 @@ sweep:
 report:                   # read by the sweep's report (wmr_exp.report.settings); not part of a run
   reference: null         # the controller the report centres on; null: paper when in the sweep, else its first
   claims: auto            # the paper's claims section: auto (when the sweep has the paper's presets) | on | off
+  verdict_runs: false     # true: the report runs the few extra runs its verdicts need (wmr_exp.report.verdict_runs)
 
 cache:
   force: false            # true: redo every run of a sweep instead of reusing finished ones

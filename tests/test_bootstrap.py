@@ -54,3 +54,23 @@ def test_median_ci_of_a_degenerate_sample_is_undefined():
     assert all(math.isnan(v) for v in B.median_ci([2.0, 2.0, 2.0]))
     assert all(math.isnan(v) for v in B.median_ci([1.0, 2.0]))
     assert all(math.isnan(v) for v in B.median_ci([1.0, 2.0, np.inf]))
+
+
+def test_batched_mean_cis_are_scipys_bca_on_the_same_bootstrap_distribution():
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(7)
+    cells = [rng.lognormal(0, 1, 14), rng.normal(3, 1, 14), rng.normal(0, 2, 9), np.array([1.0, 2.0]),
+             np.array([2.0, 2.0, 2.0]), np.array([1.0, np.inf, 2.0])]
+    got = B.mean_cis(cells)
+    for x, (lo, hi) in zip(cells, got):
+        if x.size < 3 or not np.all(np.isfinite(x)) or np.all(x == x[0]):
+            assert math.isnan(lo) and math.isnan(hi)
+            continue
+        dist = B.mean_distribution(x[:, None])[:, 0]
+        ref = sps.bootstrap((x,), np.mean, n_resamples=0, method="BCa", vectorized=True,
+                            bootstrap_result=SimpleNamespace(bootstrap_distribution=dist)).confidence_interval
+        assert (lo, hi) == pytest.approx((ref.low, ref.high), rel=1e-10)
+    # and close to scipy's own resampling (another seed) for a smooth statistic
+    ref = sps.bootstrap((cells[1],), np.mean, method="BCa", rng=np.random.default_rng(0)).confidence_interval
+    assert got[1] == pytest.approx((ref.low, ref.high), rel=0.02)

@@ -22,7 +22,7 @@ def _values(rng):
 def test_probability_of_improvement_is_the_mean_mann_whitney_share():
     vals = _values(np.random.default_rng(0))
     want = np.mean([sps.mannwhitneyu(vals[(t, "y")], vals[(t, "x")]).statistic / (10 * 12) for t in "abc"])
-    boot = I.StratifiedBootstrap({k: len(v) for k, v in vals.items()}, n_boot=500)
+    boot = I.StratifiedBootstrap(n_boot=500)
     imp = I.improvement(vals, ["a", "b", "c"], "x", "y", boot)
     assert imp.p == pytest.approx(want, rel=1e-12) and imp.tasks == 3
     assert imp.lo < imp.p < imp.hi
@@ -36,7 +36,7 @@ def test_the_bootstrap_is_stratified_by_scenario():
     # whatever is resampled, so the CI collapses to 0.5; pooling runs across tasks would not
     vals = {("a", "x"): np.arange(5.0), ("a", "y"): 10 + np.arange(5.0),
             ("b", "x"): 30 + np.arange(5.0), ("b", "y"): 20 + np.arange(5.0)}
-    boot = I.StratifiedBootstrap({k: 5 for k in vals}, n_boot=300)
+    boot = I.StratifiedBootstrap(n_boot=300)
     imp = I.improvement(vals, ["a", "b"], "x", "y", boot)
     assert imp.p == 0.5 and imp.lo == imp.hi == 0.5
     # resampling the pooled runs instead moves the share between replicates
@@ -49,11 +49,12 @@ def test_the_bootstrap_is_stratified_by_scenario():
 def test_bootstrap_replicates_match_an_explicit_resampling():
     rng = np.random.default_rng(1)
     x, y = rng.normal(0, 1, 6), rng.normal(0.5, 1, 7)
-    boot = I.StratifiedBootstrap({("t", "x"): 6, ("t", "y"): 7}, n_boot=50)
+    boot = I.StratifiedBootstrap(n_boot=50)
     reps = boot.replicates("t", "x", "y", x, y)
+    assert boot.counts("t", "x", 6).sum(axis=1).tolist() == [6.0] * 50   # n draws a replicate
     for b in range(5):   # the counts are a resample: repeat each run as often as drawn
-        xs = np.repeat(x, boot.counts[("t", "x")][b].astype(int))
-        ys = np.repeat(y, boot.counts[("t", "y")][b].astype(int))
+        xs = np.repeat(x, boot.counts("t", "x", 6)[b].astype(int))
+        ys = np.repeat(y, boot.counts("t", "y", 7)[b].astype(int))
         assert reps[b] == pytest.approx(sps.mannwhitneyu(ys, xs).statistic / (6 * 7))
 
 

@@ -45,7 +45,7 @@ def is_non_run_key(key: str) -> bool:
 def non_run_override_keys() -> list[str]:
     """Hydra's ``override_dirname.exclude_keys`` (conf/config.yaml reads it via a resolver)."""
     return ["sweep", "sweep.report", "sweep.name", "cache.force", "limits.run_memory_gb", "hydra.sweep.dir",
-            "controllers", "report.reference", "report.claims"]
+            "controllers", "report.reference", "report.claims", "report.verdict_runs"]
 
 
 # config keys whose values name input files (an archive carries a copy of each)

@@ -14,6 +14,8 @@ defaults:
 sweep:
   name: disturbance
   report: true
+report:
+  verdict_runs: true   # the paper's setup at 20 s, (15) with the ideal inner loop, dt = 2 ... 0.2 ms (14 runs)
 sim:
   duration: 60.0
 output:

@@ -49,6 +49,73 @@ def bootstrap_ci(x, statistic=np.mean, confidence: float = CONFIDENCE) -> tuple[
     return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (math.nan, math.nan)
 
 
+def _usable(x: np.ndarray) -> bool:
+    return x.size >= 3 and bool(np.all(np.isfinite(x))) and not bool(np.all(x == x[0]))
+
+
+def _bca_levels(theta_b: np.ndarray, theta: np.ndarray, a_hat: np.ndarray, confidence: float):
+    """BCa's adjusted levels (columns of ``theta_b`` are the cells), scipy's formulas."""
+    below = (theta_b < theta).mean(axis=0)
+    at = (theta_b == theta).mean(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z0 = special.ndtri(below + 0.5 * at)
+        alpha = (1.0 - confidence) / 2.0
+        out = []
+        for z in (special.ndtri(alpha), special.ndtri(1.0 - alpha)):
+            num = z0 + z
+            out.append(special.ndtr(z0 + num / (1.0 - a_hat * num)))
+    return out
+
+
+def _linear_quantile(sorted_b: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Column j's quantile at q[j] with linear interpolation (numpy's default, as scipy's)."""
+    b = sorted_b.shape[0]
+    h = np.clip(q, 0.0, 1.0) * (b - 1)
+    lo = np.floor(h).astype(int)
+    hi = np.minimum(lo + 1, b - 1)
+    cols = np.arange(sorted_b.shape[1])
+    return sorted_b[lo, cols] + (h - lo) * (sorted_b[hi, cols] - sorted_b[lo, cols])
+
+
+def mean_distribution(x: np.ndarray, n_resamples: int = N_RESAMPLES) -> np.ndarray:
+    """The bootstrap distribution of the means of the columns of ``x`` (n × cells), from resampling
+    counts drawn once per sample size n (seeded by BOOT_SEED and n): the same for every cell of size n."""
+    n = x.shape[0]
+    w = np.random.default_rng((BOOT_SEED, n)).multinomial(n, np.full(n, 1.0 / n), size=n_resamples)
+    return (w @ x) / n
+
+
+def mean_cis(samples, confidence: float = CONFIDENCE) -> list[tuple[float, float]]:
+    """BCa CIs of the means of many samples at once (the cells of the report's tables).
+
+    The same rules as :func:`bootstrap_ci` (no CI below 3 values, with a non-finite value or without
+    spread); N_RESAMPLES resamples, the BCa interval computed as ``scipy.stats.bootstrap`` computes it
+    from a bootstrap distribution (tested by handing it this one)."""
+    samples = [np.asarray(x, dtype=float) for x in samples]
+    out = [(math.nan, math.nan)] * len(samples)
+    by_n: dict[int, list[int]] = {}
+    for i, x in enumerate(samples):
+        if _usable(x):
+            by_n.setdefault(x.size, []).append(i)
+    for n, idx in by_n.items():
+        x = np.column_stack([samples[i] for i in idx])
+        theta = x.mean(axis=0)
+        theta_b = mean_distribution(x)
+        jack = (x.sum(axis=0) - x) / (n - 1)
+        u = (n - 1) * (jack.mean(axis=0) - jack)
+        den = np.sum(u ** 2, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a_hat = np.where(den > 0, np.sum(u ** 3, axis=0) / (6.0 * den ** 1.5), 0.0)
+        lv1, lv2 = _bca_levels(theta_b, theta, a_hat, confidence)
+        srt = np.sort(theta_b, axis=0)
+        lo = _linear_quantile(srt, np.nan_to_num(lv1, nan=0.0))
+        hi = _linear_quantile(srt, np.nan_to_num(lv2, nan=1.0))
+        for k, i in enumerate(idx):
+            good = math.isfinite(lv1[k]) and math.isfinite(lv2[k])
+            out[i] = (float(lo[k]), float(hi[k])) if good else (math.nan, math.nan)
+    return out
+
+
 def _log_binom_pmf(k, n, p):
     """log P(Binomial(n, p) = k), elementwise, with 0 log 0 = 0 (p may be 0 or 1)."""
     k, n, p = np.broadcast_arrays(np.asarray(k, float), np.asarray(n, float), np.asarray(p, float))

@@ -1,4 +1,6 @@
-"""The paper's claims, each with a verdict computed from this sweep's data.
+"""The paper's claims, each with a verdict computed from the data: under the sweep's conditions and,
+when the extra runs are there (:mod:`.verdict_runs`), on the paper's own setup; a failure comes with
+its cause, named from the ablations in the data (:mod:`.causes`).
 
 A verdict is ``reproduced``, ``not reproduced`` or ``not tested here``; every one comes with
 the number that decides it and the runs it was computed on. The criteria (module constants)
@@ -7,16 +9,16 @@ are stated in the report's method section:
 * Theorem 1 (s reaches zero in finite time): every run of the paper's law keeps tracking and
   has ``|s_1|, |s_2| <= tol_s`` on at least ``BAND_SHARE`` of the post-transient window
   (``s_band_frac``): on a sampled law with a sign term s can only reach a band, not 0.
-* Theorem 2 / Fig. 4 (tracking errors converge to zero): every run keeps tracking and
-  ``conv_time`` is finite (``e_pos <= tol_pos`` and ``|theta_e| <= tol_theta`` held to the end),
+* Theorem 2 / Fig. 4 (tracking errors converge to zero under (15)): decided on the loop it is
+  about, (15) with the ideal inner loop, else (15)+(23) with ξ̂ frozen: every run keeps tracking
+  and ``conv_time`` is finite (``e_pos <= tol_pos`` and ``|theta_e| <= tol_theta`` held to the end),
   on the scenarios without a disturbance when the sweep has any, else on all.
-* Fig. 5 (velocities track): on the drawn runs (one seed per scenario), ``|v_c - v|`` and
-  ``|omega_c - omega|`` stay within ``VEL_TOL`` after the transient.
-* Fig. 6 (the torques under the disturbance settle): on the drawn runs, the chattering envelope
-  in the last second is at most ``ENV_GROWTH`` times that just after the transient (+ ``ENV_FLOOR``).
+* Fig. 5 (velocities track): in every run of the law (its series, up to 0.5 s before a failure),
+  ``|v_c - v|`` and ``|omega_c - omega|`` stay within ``VEL_TOL`` after the transient.
+* Fig. 6 (the torques under the disturbance settle): the chattering envelope in the last second
+  is at most ``ENV_GROWTH`` times that just after the transient (+ ``ENV_FLOOR``), every run.
 * Fig. 8 (ξ̂ reach a stable state in finite time) and Remark 2 (the dead zone stops their
-  drift): every run keeps tracking and each estimate changed by at most ``XI_STABLE`` of its
-  final value over the second half (``xi_i_rate · T/2``).
+  drift): :mod:`.claims_xi`.
 * Robustness (abstract, section 6): in every scenario with a disturbance or uncertainty,
   every run keeps tracking and converges as for Theorem 2.
 """
@@ -24,11 +26,12 @@ are stated in the report's method section:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
+from .claims_xi import fig8, remark2
 from .evidence import Evidence, fail_text, failures
 
 REPRODUCED, NOT_REPRODUCED, NOT_TESTED = "reproduced", "not reproduced", "not tested here"
@@ -36,10 +39,18 @@ BAND_SHARE = 0.99
 VEL_TOL = 0.02       # m/s and rad/s
 ENV_GROWTH = 2.0
 ENV_FLOOR = 0.05     # N m
-XI_STABLE = 0.01
-XI_FLOOR = 1e-9      # an estimate below this counts as 0 (relative change undefined)
-SUBSCRIPT = {"0": "₀", "1": "₁", "2": "₂"}
 MAX_NAMED = 2        # scenarios named in a deciding number (the findings name them all)
+
+
+@dataclass
+class Verdict:
+    verdict: str = NOT_TESTED
+    number: str = ""
+    runs: str = ""
+
+    @property
+    def css(self) -> str:
+        return {REPRODUCED: "yes", NOT_REPRODUCED: "no"}.get(self.verdict, "untested")
 
 
 @dataclass
@@ -48,9 +59,12 @@ class Claim:
     source: str       # "Theorem 1", "Fig. 8"
     statement: str    # the paper's claim, in short
     test: str         # what is measured here, and the criterion
-    verdict: str
+    verdict: str      # under the sweep's conditions
     number: str       # the number that decides it
     runs: str = ""    # which runs
+    setup: Verdict | None = None   # on the paper's own setup (its 20 s, q(0), disturbance), when run
+    causes: list = field(default_factory=list)   # why it fails, from the ablations in the data
+    part: str = ""                 # the part of the system it is decided on
 
     @property
     def css(self) -> str:
@@ -127,23 +141,30 @@ def theorem1(ev: Evidence) -> Claim:
     return c
 
 
-def theorem2(ev: Evidence) -> Claim:
-    undisturbed = [s for s in ev.scope if not ev.disturbed.get(s, True)]
+def theorem2(ev: Evidence, scenarios=None) -> Claim:
+    """Theorem 2 is about (15) alone: decided with the ideal inner loop when the sweep has it, else
+    with (15)+(23) and ξ̂ frozen (no_adapt), else on the paper's full law."""
+    undisturbed = [s for s in ev.scope if not ev.disturbed.get(s, True)] if scenarios is None else list(scenarios)
     where = "the undisturbed scenario(s)" if undisturbed else "every scenario (none is undisturbed)"
-    c = Claim("thm2", "Theorem 2, Figs. 3–4", "the tracking errors x_e, y_e, θ_e converge to zero",
+    c = Claim("thm2", "Theorem 2, Figs. 3–4", "with (15), the tracking errors x_e, y_e, θ_e converge to zero",
               f"conv_time finite (e_pos ≤ {_fmt(ev.tol_pos)} m and |θ_e| ≤ {_fmt(ev.tol_theta)} rad held to the "
               f"end) in every run on {where}, none diverged or lost", NOT_TESTED, "")
-    ctrls = ev.laws["paper"]
-    if not ctrls:
+    for law, part in (("ideal", "(15) with the ideal inner loop μ = μ_c"),
+                      ("frozen", "(15) + (23) with ξ̂ frozen"), ("paper", "the full law (15) + (23) + (22)")):
+        ctrls = ev.laws[law]
+        if ctrls:
+            break
+    else:
         c.number = _no_law(ev, "paper")
         return c
+    c.part = f"{part} ({', '.join(ctrls)})"
     rows = ev.rows(ctrls, undisturbed or ev.scope)
     f = failures(rows)
     ok = rows[rows["status"] == "ok"]
     conv = pd.to_numeric(ok["conv_time"], errors="coerce")
     c.runs = _runs_text(rows, ev)
     n_conv = int(np.isfinite(conv).sum())
-    parts = [f"converged in {n_conv} of {len(rows)} runs"
+    parts = [f"{part}: converged in {n_conv} of {len(rows)} runs"
              + (f" by t = {_fmt(conv[np.isfinite(conv)].max())} s" if n_conv else "")]
     if "ss_err_pos" in ok and len(ok):
         parts.append(f"s.s. error ≤ {_fmt(pd.to_numeric(ok['ss_err_pos'], errors='coerce').max())} m")
@@ -156,14 +177,22 @@ def theorem2(ev: Evidence) -> Claim:
 
 
 def _drawn(ev: Evidence, ctrls, scenarios=None) -> list[tuple[str, str, dict]]:
+    """(scenario, controller, facts) of every run of ``ctrls`` measured on its series (up to 0.5 s
+    before a failure), or, when none was, of the one run per scenario drawn in the figures."""
     scenarios = ev.scope if scenarios is None else scenarios
+    if ev.run_facts:
+        rows = ev.rows(ctrls, scenarios)
+        got = [(s, c, ev.run_facts[rd]) for s, c, rd in zip(rows["scenario"], rows["controller_label"], rows["run_dir"])
+               if rd in ev.run_facts]
+        if got:
+            return got
     return [(s, c, f) for (s, c), f in ev.facts.items() if c in ctrls and s in scenarios]
 
 
 def fig5(ev: Evidence) -> Claim:
     c = Claim("fig5", "Fig. 5", "the linear and angular velocities track the commanded ones",
               f"|v_c − v| ≤ {_fmt(VEL_TOL)} m/s and |ω_c − ω| ≤ {_fmt(VEL_TOL)} rad/s for t ≥ "
-              f"{_fmt(ev.t_transient)} s on the drawn runs (one seed per scenario), none diverged or lost",
+              f"{_fmt(ev.t_transient)} s in every run (its series), none diverged or lost",
               NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
@@ -171,7 +200,7 @@ def fig5(ev: Evidence) -> Claim:
         return c
     drawn = _drawn(ev, ctrls)
     if not drawn:
-        c.number = "no series of the paper's law was drawn (or readable)"
+        c.number = "no series of the paper's law was read (or readable)"
         return c
     ok = [f for _, _, f in drawn if f["status"] == "ok" and math.isfinite(f.get("v_err_post", math.nan))
           and math.isfinite(f.get("omega_err_post", math.nan))]
@@ -179,15 +208,15 @@ def fig5(ev: Evidence) -> Claim:
     fw = max(ok, key=lambda f: f["omega_err_post"], default={})
     v, w = fv.get("v_err_post", math.nan), fw.get("omega_err_post", math.nan)
     bad = [(s, f["status"]) for s, _, f in drawn if f["status"] != "ok"]
-    c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
+    c.runs = f"{len(drawn)} run(s) of {', '.join(ctrls)}"
     parts = []
     if ok:
-        parts.append(f"max |v_c − v| = {_fmt(v)} m/s (at t = {_fmt(fv.get('v_err_t'))} s), max |ω_c − ω| = "
-                     f"{_fmt(w)} rad/s (at t = {_fmt(fw.get('omega_err_t'))} s) in {len(ok)} run(s) that kept tracking")
+        parts.append(f"max |v_c − v| = {_fmt(v)} m/s, |ω_c − ω| = {_fmt(w)} rad/s in {len(ok)} run(s) that kept "
+                     f"tracking (at t = {_fmt(fv.get('v_err_t'))} s and {_fmt(fw.get('omega_err_t'))} s)")
     if bad:
-        parts.append(f"{len(bad)} of {len(drawn)} drawn runs " + " or ".join(sorted({b for _, b in bad})))
+        parts.append(f"{len(bad)} of {len(drawn)} runs " + " or ".join(sorted({b for _, b in bad})))
     if not ok and not bad:
-        c.number = f"no drawn run is longer than T_tr = {_fmt(ev.t_transient)} s"
+        c.number = f"no run is longer than T_tr = {_fmt(ev.t_transient)} s"
         return c
     c.number = "; ".join(parts)
     good = bool(ok) and not bad and v <= VEL_TOL and w <= VEL_TOL
@@ -199,7 +228,7 @@ def fig6(ev: Evidence) -> Claim:
     disturbed = [s for s in ev.scope if ev.disturbed.get(s, False)]
     c = Claim("fig6", "Fig. 6", "the torques of (23) under the disturbance settle (no growing chattering)",
               f"chattering envelope in the last second ≤ {_fmt(ENV_GROWTH)}× that in the first second after "
-              f"{_fmt(ev.t_transient)} s (+{_fmt(ENV_FLOOR)} N·m) on the drawn runs with a disturbance",
+              f"{_fmt(ev.t_transient)} s (+{_fmt(ENV_FLOOR)} N·m) in every run with a disturbance",
               NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
@@ -210,105 +239,19 @@ def fig6(ev: Evidence) -> Claim:
         return c
     drawn = [d for d in _drawn(ev, ctrls, disturbed) if "tau_env_first" in d[2]]
     if not drawn:
-        c.number = "no series of the paper's law under a disturbance was drawn (or readable)"
+        c.number = "no series of the paper's law under a disturbance was read (or readable)"
         return c
-    c.runs = f"{len(drawn)} drawn run(s) of {', '.join(ctrls)}"
+    c.runs = f"{len(drawn)} run(s) of {', '.join(ctrls)}"
     grow = [(s, f) for s, _, f in drawn if f["status"] != "ok"
             or f["tau_env_last"] > ENV_GROWTH * f["tau_env_first"] + ENV_FLOOR]
     worst = max(drawn, key=lambda d: d[2]["tau_env_last"] - d[2]["tau_env_first"])
     s, _, f = worst
-    c.number = (f"envelope ±{_fmt(f['tau_env_first'], 2)} N·m after the transient → ±{_fmt(f['tau_env_last'], 2)} "
-                f"N·m at t = {_fmt(f['t_end'])} s ({s}" + (f", {f['status']}" if f["status"] != "ok" else "") + ")"
-                + (f"; grows in {len(grow)} of {len(drawn)} drawn runs" if grow else ""))
+    worst_text = (f"envelope ±{_fmt(f['tau_env_first'], 2)} N·m after the transient → ±{_fmt(f['tau_env_last'], 2)} "
+                  f"N·m at t = {_fmt(f['t_end'])} s ({s}" + (f", {f['status']}" if f["status"] != "ok" else "") + ")")
+    c.number = (f"grows in {len(grow)} of {len(drawn)} runs; the most: {worst_text}" if grow else
+                f"settles in all {len(drawn)} runs; the most growth: {worst_text}")
     c.verdict = NOT_REPRODUCED if grow else REPRODUCED
     return c
-
-
-def _xi_growth(ev: Evidence, rows: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
-    """Per finished run and estimate: the rate and the relative change over the second half."""
-    ok = rows[rows["status"] == "ok"]
-    out, used = {}, []
-    for i in ("0", "1", "2"):
-        rate, final = f"xi_{i}_rate", f"xi_{i}_final"
-        if rate not in ok or final not in ok:
-            continue
-        r = pd.to_numeric(ok[rate], errors="coerce")
-        v = pd.to_numeric(ok[final], errors="coerce").abs()
-        half = ok["scenario"].map(ev.horizon).astype(float) / 2
-        rel = (r.abs() * half) / v.where(v > XI_FLOOR)
-        rel = rel.where(~((v <= XI_FLOOR) & (r.abs() * half <= XI_FLOOR)), 0.0)  # stays at 0: stable
-        out[f"rate{i}"], out[f"rel{i}"] = r, rel
-        used.append(i)
-    return pd.DataFrame(out, index=ok.index), used
-
-
-def _xi_claim(ev: Evidence, c: Claim, law: str) -> Claim:
-    ctrls = ev.laws[law]
-    if not ctrls:
-        c.number = _no_law(ev, law)
-        return c
-    rows = ev.rows(ctrls)
-    f = failures(rows)
-    g, used = _xi_growth(ev, rows)
-    if not used and not f["bad"]:
-        c.number = _missing("xi_0_rate, xi_1_rate, xi_2_rate")
-        return c
-    c.runs = _runs_text(rows, ev)
-    parts = []
-    stable = True
-    if used and len(g):
-        rel = g[[f"rel{i}" for i in used]].fillna(np.inf)
-        moving = {i: int((rel[f"rel{i}"] > XI_STABLE).sum()) for i in used}
-        unstable = int((rel.max(axis=1) > XI_STABLE).sum())
-        stable = unstable == 0
-        if stable:
-            parts.append(f"every ξ̂_i changed by ≤ {XI_STABLE:.0%} over the second half in all {len(g)} finished run(s)")
-        else:
-            worst = max(used, key=lambda i: (moving[i], float(np.nanmedian(rel[f"rel{i}"].replace(np.inf, np.nan)))))
-            sel = rel[f"rel{worst}"] > XI_STABLE
-            r = g.loc[sel, f"rate{worst}"].to_numpy(dtype=float)
-            med = float(np.nanmedian(r))
-            word = "still rising" if med > 0 else "still falling"
-            parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {_fmt(med)} {_unit(f'xi_{worst}_rate')} at "
-                         f"{_horizon(ev, rows)} (median over the {moving[worst]} of {len(g)} finished run(s) where it "
-                         f"changed by > {XI_STABLE:.0%} over the second half; up to {_fmt(np.nanmax(np.abs(r)))})")
-    if f["bad"]:
-        parts.append(fail_text(f))
-        grew = _drawn_growth(ev, ctrls)
-        if grew:
-            parts.append(grew)
-    c.number = "; ".join(parts)
-    c.verdict = REPRODUCED if stable and not f["bad"] and used and len(g) else NOT_REPRODUCED
-    return c
-
-
-def _drawn_growth(ev: Evidence, ctrls) -> str:
-    """How fast ξ̂ rose before the drawn runs that failed stopped (their xi_i_rate metrics are NaN)."""
-    drawn = [f for _, _, f in _drawn(ev, ctrls) if f["status"] != "ok"]
-    best = None
-    for i in ("0", "1", "2"):
-        r = np.array([f.get(f"xi_{i}_slope", math.nan) for f in drawn], dtype=float)
-        r = r[np.isfinite(r)]
-        if r.size and (best is None or np.median(r) > best[1]):
-            best = (i, float(np.median(r)), r.size)
-    if best is None or best[1] <= 0:
-        return ""
-    i, med, n = best
-    return (f"before failing, ξ̂{SUBSCRIPT[i]} rose at {_fmt(med)} {_unit(f'xi_{i}_rate')} over the second half of "
-            f"what was drawn (median of {n} drawn run(s))")
-
-
-def fig8(ev: Evidence) -> Claim:
-    c = Claim("fig8", "Fig. 8", "the adaptive estimates ξ̂₀, ξ̂₁, ξ̂₂ reach a stable state in finite time",
-              f"each ξ̂_i changes by ≤ {XI_STABLE:.0%} of its final value over the second half (xi_i_rate · T/2) "
-              f"in every run, none diverged or lost", NOT_TESTED, "")
-    return _xi_claim(ev, c, "paper")
-
-
-def remark2(ev: Evidence) -> Claim:
-    c = Claim("remark2", "Remark 2, (31)–(33)", "the dead-zone adaptation stops ξ̂ from rising all the time",
-              "as for Fig. 8, for the dead-zone variant (ι in the controller table)", NOT_TESTED, "")
-    return _xi_claim(ev, c, "deadzone")
 
 
 def robustness(ev: Evidence) -> Claim:
@@ -348,5 +291,22 @@ def robustness(ev: Evidence) -> Claim:
 CLAIMS = (theorem1, theorem2, fig5, fig6, fig8, remark2, robustness)
 
 
-def evaluate(ev: Evidence) -> list[Claim]:
-    return [f(ev) for f in CLAIMS]
+def evaluate(ev: Evidence, setup: Evidence | None = None, ladder: Evidence | None = None) -> list[Claim]:
+    """Every claim under the sweep's conditions; with ``setup`` (the paper's own setup) also there;
+    with ``ladder`` (the paper preset at several dt, and (15) with the ideal inner loop) the part
+    Theorem 2 is about on the paper's setup; each failure with its cause (:mod:`.causes`)."""
+    from .causes import explain
+
+    claims = [f(ev) for f in CLAIMS]
+    for c, f in zip(claims, CLAIMS):
+        if c.key == "thm2" and ladder is not None and ladder.laws["ideal"]:
+            base = [s for s, dt in ladder.dt.items() if abs(dt - 0.001) < 1e-12] or ladder.scope[:1]
+            s = theorem2(ladder, base)
+        elif setup is not None:
+            s = f(setup)
+        else:
+            continue
+        c.setup = Verdict(s.verdict, s.number, s.runs)
+    for c in claims:
+        c.causes = explain(c, ev, setup, ladder)
+    return claims

@@ -33,6 +33,11 @@ class Evidence:
     lost_pos: float = 0.5
     facts: dict[tuple[str, str], dict] = field(default_factory=dict)  # (scenario, controller) -> run_facts
     describe: dict[str, str] = field(default_factory=dict)             # scenario -> short parameter text
+    dt: dict[str, float] = field(default_factory=dict)                 # scenario -> sim.dt (s)
+    configs: dict[str, dict] = field(default_factory=dict)             # controller -> resolved config
+    xi: dict[str, dict] = field(default_factory=dict)          # run_dir -> robust_rates.xi_motion (laws' runs)
+    run_facts: dict[str, dict] = field(default_factory=dict)   # run_dir -> Figs. 5-6 facts (laws' runs)
+    onset_window: float = 5.0
 
     @property
     def df(self) -> pd.DataFrame:
@@ -68,11 +73,16 @@ def t_fail(df: pd.DataFrame) -> pd.Series:
 
 
 def laws(configs: dict[str, dict]) -> dict[str, list[str]]:
-    """Controllers by which of the paper's laws they run (from their resolved configs)."""
-    out = {"paper": [], "deadzone": [], "frozen": []}
+    """Controllers by which of the paper's laws they run (from their resolved configs): "paper"
+    (15)+(23)+(22), "deadzone" (15)+(23)+(31)-(33), "frozen" (15)+(23) with ξ̂ fixed, "ideal" (15)
+    with the ideal inner loop mu = mu_c."""
+    out = {"paper": [], "deadzone": [], "frozen": [], "ideal": []}
     for c, cfg in configs.items():
         ctrl = cfg.get("controller") or {}
         outer, inner = ctrl.get("outer") or {}, ctrl.get("inner") or {}
+        if outer.get("kind") == "paper" and inner.get("kind") == "ideal":
+            out["ideal"].append(c)
+            continue
         if outer.get("kind") != "paper" or inner.get("kind") != "asmc":
             continue
         key = {"plain": "paper", "deadzone": "deadzone", "frozen": "frozen"}.get(str(inner.get("adaptation")))
@@ -104,7 +114,9 @@ def build(sweep: Sweep, controller_cfgs: dict[str, dict], scenario_cfgs: dict[st
         return float(v) if finite(v) else default
 
     return Evidence(
-        sweep=sweep, laws=laws(controller_cfgs),
+        sweep=sweep, laws=laws(controller_cfgs), configs=dict(controller_cfgs),
+        dt={s: num(cfg.get("sim") or {}, "dt", math.nan) for s, cfg in scenario_cfgs.items()},
+        onset_window=num(met, "onset_window", 5.0),
         disturbed={s: is_disturbed(cfg) for s, cfg in scenario_cfgs.items()},
         out_of_scope={s: ", ".join(k for k in kinds(cfg) if k in OUT_OF_SCOPE) for s, cfg in scenario_cfgs.items()
                       if any(k in OUT_OF_SCOPE for k in kinds(cfg))},

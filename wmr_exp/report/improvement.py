@@ -17,6 +17,7 @@ of the statistical precipice", NeurIPS; SPEC §6.3).
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,21 +51,27 @@ class Improvement:
 
 
 class StratifiedBootstrap:
-    """Resampling counts per (task, controller), drawn once and shared by every pair (seeded)."""
+    """Resampling counts per (task, controller, number of runs), drawn when first needed from a
+    generator seeded by the key (so a cell's resamples do not depend on which others exist) and
+    shared by every pair and metric."""
 
-    def __init__(self, sizes: dict[tuple[str, str], int], n_boot: int = N_BOOT, seed: int = BOOT_SEED):
-        rng = np.random.default_rng(seed)
-        self.n_boot = n_boot
-        self.counts = {}
-        for key in sorted(sizes):
-            n = sizes[key]
-            self.counts[key] = rng.multinomial(n, np.full(n, 1.0 / n), size=n_boot).astype(float) if n else None
+    def __init__(self, n_boot: int = N_BOOT, seed: int = BOOT_SEED):
+        self.n_boot, self.seed = n_boot, seed
+        self._counts: dict[tuple[str, str, int], np.ndarray] = {}
+
+    def counts(self, task: str, controller: str, n: int) -> np.ndarray:
+        key = (task, controller, n)
+        if key not in self._counts:
+            rng = np.random.default_rng([self.seed, zlib.crc32(task.encode()), zlib.crc32(controller.encode()), n])
+            idx = rng.integers(0, n, size=(self.n_boot, n))
+            self._counts[key] = (idx[:, :, None] == np.arange(n)).sum(axis=1).astype(float)
+        return self._counts[key]
 
     def replicates(self, task: str, cx: str, cy: str, x, y) -> np.ndarray:
         """P*(X_m < Y_m) for each bootstrap replicate."""
-        wx, wy = self.counts[(task, cx)], self.counts[(task, cy)]
+        wx, wy = self.counts(task, cx, len(x)), self.counts(task, cy, len(y))
         s = pair_matrix(x, y)
-        return np.einsum("bi,ij,bj->b", wx, s, wy) / (len(x) * len(y))
+        return np.sum((wx @ s) * wy, axis=1) / (len(x) * len(y))
 
 
 def improvement(values: dict[tuple[str, str], np.ndarray], tasks: list[str], cx: str, cy: str,
@@ -79,6 +86,12 @@ def improvement(values: dict[tuple[str, str], np.ndarray], tasks: list[str], cx:
     a = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(reps, [a, 1.0 - a])
     return Improvement(cx, cy, p, float(lo), float(hi), len(used))
+
+
+def mirrored(imp: Improvement) -> Improvement:
+    """P(Y better than X) from P(X better than Y): 1 - p on every replicate (the pair matrix of (Y, X) is
+    1 minus the transpose of (X, Y)'s), so the interval mirrors too."""
+    return Improvement(imp.y, imp.x, 1.0 - imp.p, 1.0 - imp.hi, 1.0 - imp.lo, imp.tasks)
 
 
 def block_ratios(blocks: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""The per-run figures as independent jobs, run in a few worker processes when there are many.
+"""The per-run figures (and the series pass, :mod:`.series_pass`) as independent jobs, run in a few
+worker processes when there are many.
 
 A job names a scenario and, per controller, the runs that may represent it (lowest seed
 first). It reads the first series that can be read (a bounded number of tries), draws the
@@ -81,6 +82,11 @@ def run_scenario_job(root: str, job: ScenarioJob) -> ScenarioFigures:
     return out
 
 
+def run_job(root: str, job):
+    """A job of either kind: a scenario's figures, or anything with a ``run(root)`` (a series chunk)."""
+    return job.run(root) if hasattr(job, "run") else run_scenario_job(root, job)
+
+
 def workers_for(n_jobs: int) -> int:
     env = os.environ.get(ENV_JOBS, "").strip()
     if env.isdigit() and int(env) >= 1:
@@ -97,7 +103,7 @@ def workers_for(n_jobs: int) -> int:
 class Workers:
     """Start the jobs (in workers when worthwhile); :meth:`results` waits and returns them in order."""
 
-    def __init__(self, root: str, jobs: list[ScenarioJob]):
+    def __init__(self, root: str, jobs: list):
         self.root, self.jobs = root, jobs
         self.procs: list[tuple[subprocess.Popen, list[int], object]] = []
         n = workers_for(len(jobs))
@@ -118,7 +124,7 @@ class Workers:
                 continue  # these jobs are done in results()
             self.procs.append((proc, idx, err))
 
-    def results(self) -> list[ScenarioFigures]:
+    def results(self) -> list:
         got: dict[int, ScenarioFigures] = {}
         for proc, idx, err in self.procs:
             try:
@@ -132,7 +138,7 @@ class Workers:
             finally:
                 proc.stdout.close()
                 err.close()
-        return [got[i] if i in got else run_scenario_job(self.root, job) for i, job in enumerate(self.jobs)]
+        return [got[i] if i in got else run_job(self.root, job) for i, job in enumerate(self.jobs)]
 
     def close(self) -> None:
         for proc, _, err in self.procs:
@@ -147,7 +153,7 @@ def _worker() -> int:
     from wmr_exp.report import jobs as module
 
     root, jobs = pickle.loads(sys.stdin.buffer.read())
-    out = [module.run_scenario_job(root, job) for job in jobs]
+    out = [module.run_job(root, job) for job in jobs]
     sys.stdout.buffer.write(pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL))
     sys.stdout.flush()
     return 0

@@ -64,6 +64,7 @@ class Sweep:
     declared: dict[str, list[str]] = field(default_factory=dict)  # key -> values as the sweep listed them
     reference: str = "paper"            # the controller the report centres on (report.reference)
     claims: bool = True                 # whether the paper's claims are checked (report.claims)
+    verdict_runs: bool = False          # report.verdict_runs: run the verdicts' extra runs when missing
     problems: list[dict] = field(default_factory=list)  # unreadable run files: {run_dir, file, reason}
 
     def problem(self, run_dir: str, file: str, reason: str) -> None:
@@ -260,7 +261,8 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
     df = df.sort_values("run_dir", kind="stable").reset_index(drop=True)
     return Sweep(root=root, name=name, df=df, override_keys=keys, scenario_keys=scenario_keys, fixed=fixed,
                  controllers=controllers, scenarios=scenarios, seeds=seeds, declared=declared, reference=ref,
-                 claims=show_claims(settings.claims, sorted(names)), problems=problems)
+                 claims=show_claims(settings.claims, sorted(names)), verdict_runs=settings.verdict_runs,
+                 problems=problems)
 
 
 def read_yaml(path: Path):

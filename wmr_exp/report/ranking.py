@@ -17,6 +17,7 @@ any other that diverged; ties get their average rank. A block where a controller
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -26,6 +27,7 @@ from scipy import stats
 ALPHA = 0.05
 
 
+@functools.lru_cache(maxsize=64)
 def q_alpha(k: int, alpha: float = ALPHA) -> float:
     """Nemenyi's critical value for k treatments (Demšar 2006, Table 5a: 2.569 for k = 4 at 0.05)."""
     return float(stats.studentized_range.ppf(1.0 - alpha, k, np.inf) / math.sqrt(2.0))

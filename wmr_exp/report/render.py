@@ -10,6 +10,7 @@ twice gives the same bytes.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from pathlib import Path
@@ -24,7 +25,7 @@ from .content import (controller_configs, family_note, fmt, metric_headers, prov
                       summary)
 from ..core.status import FINISHED
 from .evidence import FAILED, Evidence, build as build_evidence
-from .findings import (axis_breaks, axis_finding, cell_text, failure_finding, numeric_axes, parting_finding,
+from .findings import (Finding, axis_breaks, axis_finding, cell_text, failure_finding, numeric_axes, parting_finding,
                        significance_finding)
 from .headline import headline_tables, what_to_see
 from ..experiment.io.run_files import atomic_write_bytes
@@ -34,7 +35,17 @@ from .factorial import factorial_section
 from .notes import notes
 from .paper_figs import figure_notes, paper_figures, pick_run
 from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
-from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, SIGNIFICANCE, TEST_METRICS, all_scenarios
+from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, SIGNIFICANCE, TEST_METRICS
+from . import analysis as A
+from . import both_running as BR
+from . import comparisons as C
+from . import gather as G
+from . import improvement as IM
+from . import lead as LD
+from . import rank_figs as RF
+from . import series_pass as SP
+from . import verdict_runs as V
+from .translation import translation_finding
 from .tuning import tuning_section
 from ..experiment.tune.preset import TUNED_SUFFIX
 from . import overview_figs as O
@@ -47,6 +58,8 @@ DOT_METRICS = ("iae_pos_post", "peak_err_post", "chatter_rms")
 AXIS_METRIC = "peak_err_post"
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
+PRINT_BAD_ROWS = 40         # runs that failed listed in the PDF (all of them in the HTML)
+LEAD_WIDTH = 4.4            # inches: page 1's two figures (narrow, so their text reads at half the page)
 #: Optional report sections: each ``f(sweep, numbers) -> dict | None``; a dict has ``id``, ``title``,
 #: ``template`` (a file in report_templates/ that the page includes) and any data that template reads
 #: as ``section``. Appended by other parts of wmr_exp (e.g. a tuning study's protocol and fronts).
@@ -213,76 +226,119 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     scen_cfgs = scenario_configs(sweep)
     setup = scenario_table(sweep, scen_cfgs)
     ev = build_evidence(sweep, ctrl_cfgs, scen_cfgs, {r.name: r.short for r in setup["rows"]})
+    horizon = ev.horizon
+    # the verdicts' extra runs, when the sweep asks and they are missing: they run meanwhile
+    launch = V.start(sweep.root, max([h for h in horizon.values() if h == h] or [math.nan]),
+                     sweep.verdict_runs and sweep.claims)
     colors, dash = F.colors(sweep.controllers), F.dashes(sweep.controllers)
     look = Look(colors, dash, surfaces(ctrl_cfgs))
     jobs = scenario_jobs(sweep, look, ev.t_transient)
-    workers = J.Workers(str(sweep.root), jobs)
+    pairs, windows = A.window_requests(sweep, horizon, ev.t_transient)
+    reqs, left_out = G.bounded(G.requests(sweep.df, ev, windows))
+    reqs, alias = SP.dedupe(sweep.root, reqs)
+    f_cut = G.f_cut_of(scen_cfgs)
+    chunks = SP.chunks(reqs, ev.t_transient, f_cut, ev.onset_window)
+    workers = J.Workers(str(sweep.root), jobs + chunks)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats, family = all_scenarios(sweep, sweep.reference)
+        a = A.analyse(sweep, horizon)
+        with F.style():
+            body_figs = lead_figures(a, sweep, colors, dash)
         results = workers.results()
     finally:
         workers.close()
-    for i, res in enumerate(results):
+    fig_results, series = results[:len(jobs)], SP.merge(results[len(jobs):], alias)
+    for p in series.problems:
+        sweep.problem(p["run_dir"], p["file"], p["reason"])
+    ev.xi, ev.run_facts = series.xi, series.facts
+    A.add_windows(a, pairs, series.windows)
+    for i, res in enumerate(fig_results):
         for c, f in res.facts.items():
             ev.facts[(jobs[i].name, c)] = f
-    claims = evaluate_claims(ev)
+    problems = launch.wait()
+    companions = G.companion_evidence(V.load(sweep.root)) if sweep.claims else {}
+    G.companion_series(sweep.root, companions, ev.t_transient, f_cut)
+    claims = (evaluate_claims(ev, companions.get("paper_setup"), companions.get("loops_dt")) if sweep.claims else [])
     by_key = {c.key: c for c in claims}
-    claims_table = number("Table")
 
     findings = [failure_finding(ev)]
     part = parting_finding(ev)
     if part:
         findings.append(part)
+    trans = translation_finding(ev)
+    if trans:
+        findings.append(trans)
+    flips = LD.reversals(a)
+    if flips:
+        findings.append(Finding("both-running", "Failing often is not tracking worse",
+                                f"Where {a.reference} loses the full-horizon test because it fails, but tracks better "
+                                f"than the other controller while both still run (p_Holm < 0.05):", flips))
     axes = _axis_section(ev, number, colors, dash)
-    tests = paired_tests(scen_stats)
+    tests = paired_tests(a.scen_stats)
+    family = a.family
     findings.append(significance_finding(tests, family.size, SIGNIFICANCE, family_note(family)))
 
     body_headline = len(sweep.scenarios) <= MAX_BODY_SCENARIOS
-    headline = headline_tables(scen_stats, sweep.controllers)
-    for t in headline:
-        t["number"] = number("Table")
-        t["see"] = what_to_see(t)
-    setup["number"] = number("Table")
-    setup["body_rows"] = body_headline   # many scenarios: their parameter rows go to appendix D
-    controllers = {"number": number("Table")}
-    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the setup tables
-    sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
-    # the optional sections of tuning studies and factorial sweeps (each its own module and partial),
-    # shown after the setup tables and the providers' sections: numbered here, in that order
+    headline = headline_tables(a.scen_stats, sweep.controllers)
+    controllers = {}
     tuning = tuning_section(sweep.root, sweep.df, sweep.controllers)
     factorial = factorial_section(sweep.df)
-    opt_figs = number_optional(tuning, factorial, number)
-    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
 
-    body_figs = []
     with F.style():
-        dots = O.fig_dots(scen_stats, sweep.controllers, list(DOT_METRICS), colors) if body_headline else None
-        fails = O.fig_failures(sweep.df, sweep.scenarios, sweep.controllers, colors,
-                               max([h for h in ev.horizon.values() if h == h] or [1.0]))
+        dots = O.fig_dots(a.scen_stats, sweep.controllers, list(DOT_METRICS), colors) if body_headline else None
     if dots is not None:
         dots.caption = ("Mean over seeds (open marker: a scenario whose seeds give one run) and 95 % CI of the "
                         "post-transient metrics, per scenario (log scales where the values span more than 30×); the "
                         "runs that diverged or were lost are not in the means (the headline tables count them). What "
                         "to see: the spread between controllers within each scenario row; rows are never pooled.")
-        body_figs.append(dots)
-    if fails is not None:
-        fails.caption = ("Each run that diverged (×) or was lost (○), at the time it stopped tracking, per scenario "
-                         "and controller. What to see: which controllers fail, and how the failure times cluster.")
-        body_figs.append(fails)
-    for a in axes:
-        body_figs += a["figs"]
     paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
-    for f in body_figs + paper["figs"]:   # numbered in the order the page shows them
+    # numbers in the order the page shows them
+    tables = {k: number("Table") for k in ("lead", "verdicts")}
+    for f in body_figs["lead"]:
+        f.number = number("Figure")
+    ref_tables = C.reference_tables(a, TEST_METRICS)
+    for t in ref_tables:
+        t["number"] = number("Table")
+    matrices = C.pair_matrices(a, TEST_METRICS)
+    matrices_number = number("Table")
+    ranking = C.ranking_table(a)
+    ranking["number"] = number("Table")
+    poi = C.poi_matrix(a, LD.primary(a))
+    poi["number"] = number("Table")
+    for f in body_figs["ranking"]:
+        f.number = number("Figure")
+    km = C.km_table(a, sweep.scenarios)
+    km["number"] = number("Table")
+    for f in body_figs["survival"]:
+        f.number = number("Figure")
+    tables["claims"] = number("Table")
+    for ax in axes:
+        ax["table"]["number"] = number("Table")
+        for f in ax["figs"]:
+            f.number = number("Figure")
+    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the findings
+    sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
+    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
+    opt_figs = number_optional(tuning, factorial, number)
+    for f in paper["figs"]:
+        f.number = number("Figure")
+    setup["number"] = number("Table")
+    setup["body_rows"] = body_headline
+    controllers["number"] = number("Table")
+    for t in headline:
+        t["number"] = number("Table")
+        t["see"] = what_to_see(t)
+    other_figs = [f for f in (dots,) if f is not None]
+    for f in other_figs:
         f.number = number("Figure")
 
     sections = []
-    for i, st in enumerate(scen_stats):
+    for i, st in enumerate(a.scen_stats):
         sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
                "figs": [], "fig_note": "",
                "table_numbers": [number("Table") for _ in range(3)]}
-        if i < len(results):
-            res = results[i]
+        if i < len(fig_results):
+            res = fig_results[i]
             for p in res.problems:
                 sweep.problem(p["run_dir"], p["file"], p["reason"])
             for f in res.figs:
@@ -298,11 +354,21 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     if not setup["body_rows"]:
         setup["appendix_number"] = number("Table")
     ctx = {
-        "title": f"wmr_exp report: {sweep.name}",
+        "title": LD.title(sweep, a),
         "name": sweep.name,
         "summary": summary(sweep),
+        "lead": {"findings": LD.lead_findings(a, claims), "rows": LD.reference_rows(a), "primary": LD.primary(a),
+                 "figs": body_figs["lead"], "number": tables["lead"]},
+        "verdicts": {"rows": LD.verdict_rows(claims), "number": tables["verdicts"], "problems": problems,
+                     "companions": sorted(companions)},
+        "ref_tables": ref_tables,
+        "matrices": {"tables": matrices, "number": matrices_number},
+        "ranking": ranking, "poi": poi, "km": km,
+        "ranking_figs": body_figs["ranking"], "survival_figs": body_figs["survival"],
+        "families": a.families, "left_out": left_out,
         "claims": claims,
-        "claims_number": claims_table,
+        "claims_number": tables["claims"],
+        "show_claims": sweep.claims,
         "findings": findings,
         "axes": axes,
         "headline": headline,
@@ -310,7 +376,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "setup": setup,
         "controllers": controllers,
         "notes": notes(ev, ctrl_cfgs, scen_cfgs),
-        "body_figs": body_figs,
+        "body_figs": other_figs,
         "sections": sections,
         "more_scenarios": max(0, len(sections) - MAX_FIGURE_SCENARIOS),
         "max_fig_scenarios": MAX_FIGURE_SCENARIOS,
@@ -318,6 +384,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "test_metrics": metric_headers(TEST_METRICS),
         "family_note": family_note(family),
         "n_resamples": N_RESAMPLES,
+        "n_boot": IM.N_BOOT,
         "paper": paper,
         "is_paper": sweep.name == PAPER_SWEEP,
         "extra_sections": extra,
@@ -329,10 +396,49 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "scenario_keys": sweep.scenario_keys,
         "t_transient": ev.t_transient,
         "family": family,
+        "margin": BR.MARGIN, "min_window": BR.MIN_WINDOW, "print_bad_rows": PRINT_BAD_ROWS,
     }
     ctx["tuning"], ctx["factorial"] = tuning, factorial
-    all_figs = body_figs + opt_figs + paper["figs"] + [f for s in sections for f in s["figs"]]
+    all_figs = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
+                + other_figs + opt_figs + paper["figs"] + [f for s in sections for f in s["figs"]])
     return ctx, all_figs
+
+
+def lead_figures(a, sweep: Sweep, colors: dict, dash: dict) -> dict[str, list]:
+    """Page 1's figure (the primary metric's CD diagram and the pooled Kaplan–Meier curves), the ranking
+    section's (every metric's CD diagram, the performance profiles) and the survival section's."""
+    m = LD.primary(a)
+    out = {"lead": [], "ranking": [], "survival": []}
+    cd1 = RF.fig_cd(a.rankings, [m], colors, "lead-cd", ncols=1, width=LEAD_WIDTH)
+    km1 = RF.fig_km(a.survival.curves, sweep.scenarios, sweep.controllers, colors, dash, "lead-km", ncols=1,
+                    width=LEAD_WIDTH, pooled=a.survival.pooled_curves)
+    if cd1 is not None:
+        cd1.caption = (f"Average rank on {m} over the scenario × seed blocks (1 = lowest); a bar joins controllers "
+                       f"that do not differ (Nemenyi, 0.05). Every metric: section 4.")
+        out["lead"].append(cd1)
+    if km1 is not None:
+        km1.caption = ("Kaplan–Meier: the share of runs still tracking (divergence or loss = event, horizon = "
+                       "censored), all scenarios together; per scenario: section 5.")
+        out["lead"].append(km1)
+    cd = RF.fig_cd(a.rankings, list(A.RANK_METRICS), colors, "cd")
+    if cd is not None:
+        cd.caption = ("Critical-difference diagrams (Demšar 2006), one per headline metric: average ranks over the "
+                      "scenario × seed blocks, Friedman's test, Nemenyi's CD at 0.05; a bar joins controllers that do "
+                      "not differ.")
+        out["ranking"].append(cd)
+    pp = RF.fig_profiles(a.profiles, A.PROFILE_TAUS, list(A.RANK_METRICS), sweep.controllers, colors, dash, "profiles")
+    if pp is not None:
+        pp.caption = ("Performance profiles (Dolan & Moré 2002; Agarwal et al. 2021): the share of scenario × seed "
+                      "blocks in which a controller's metric is within τ times the block's best; a run that diverged "
+                      "never is. What to see: high on the left is often best, high on the right rarely far off.")
+        out["ranking"].append(pp)
+    km = RF.fig_km(a.survival.curves, sweep.scenarios, sweep.controllers, colors, dash, "km")
+    if km is not None:
+        km.caption = ("Kaplan–Meier curves per scenario: the share of runs still tracking against time (events: "
+                      "divergence, onset of a loss; censored at the horizon). Table of medians and log-rank tests "
+                      "above.")
+        out["survival"].append(km)
+    return out
 
 
 def wbr(text) -> markupsafe.Markup:

@@ -109,6 +109,8 @@ def law_facts(data: dict[str, np.ndarray], r: RunRequest, t_transient: float) ->
     end = measured_end(r.status, r.t_fail, r.horizon)
     t = data["t"]
     keep = t < end if math.isfinite(end) else np.ones(t.size, bool)
+    if keep.sum() < 2:   # failed within the first MARGIN: nothing to measure
+        return {"t_end": float(end), "status": r.status}
     cols = {k: v[keep] for k, v in data.items()}
     for c in ("s_1", "s_2", "d_1", "d_2", "d_hat", "x", "y", "x_ref", "y_ref", "theta_e"):
         cols.setdefault(c, np.zeros(int(keep.sum())))

@@ -9,6 +9,8 @@ wrote, its ``multirun.yaml`` (the config of the last command that ran the sweep)
   controller lead). Default: ``paper`` when the sweep has it, else the sweep's first controller.
 * ``claims``: the section that checks the paper's claims: ``auto`` (shown when the sweep has the
   paper's presets, ``paper`` or ``paper_deadzone``), ``on`` or ``off``.
+* ``verdict_runs``: run the few extra runs the verdicts need (:mod:`.verdict_runs`) when they are
+  missing; the main job's sweep file sets it.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ PAPER_PRESETS = ("paper", "paper_deadzone")
 class Settings:
     reference: str | None = None   # as asked (None: the default)
     claims: str = "auto"
+    verdict_runs: bool = False
 
 
 def _node(cfg) -> dict:
@@ -40,19 +43,20 @@ def from_multirun(cfg) -> Settings:
     task = ((hydra.get("overrides") or {}).get("task") or []) if isinstance(hydra, dict) else []
     for o in task if isinstance(task, list) else []:
         key, sep, value = str(o).lstrip("+~").partition("=")
-        if sep and key in ("report.reference", "report.claims"):
+        if sep and key in ("report.reference", "report.claims", "report.verdict_runs"):
             node[key.split(".")[1]] = value
     ref = node.get("reference")
     ref = None if ref in (None, "", "null", "None") else str(ref)
     claims = str(node.get("claims") if node.get("claims") is not None else "auto").lower()
     claims = {"true": "on", "false": "off"}.get(claims, claims)
-    return Settings(ref, claims)
+    runs = str(node.get("verdict_runs", False)).lower() in ("true", "1", "yes", "on")
+    return Settings(ref, claims, runs)
 
 
 def merged(recorded: Settings, reference: str | None = None, claims: str | None = None) -> Settings:
     """``recorded`` with the values given on the report's command line."""
     return Settings(reference if reference is not None else recorded.reference,
-                    claims if claims is not None else recorded.claims)
+                    claims if claims is not None else recorded.claims, recorded.verdict_runs)
 
 
 def choose_reference(asked: str | None, controllers: list[str]) -> str:

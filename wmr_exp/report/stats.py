@@ -36,7 +36,7 @@ import pandas as pd
 
 from ..core.metrics import HEADLINE, METRIC_NAMES
 from ..core.status import COMPLETE, DIVERGED, FAILED, LOST, OK
-from .bootstrap import BOOT_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_ci, median_ci
+from .bootstrap import BOOT_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_ci, mean_cis, median_ci
 from .signed_rank import EXACT_MAX, SIGNIFICANCE, holm, min_p, pairs_needed, rank_signed, signed_rank_p
 
 __all__ = ["BOOT_SEED", "CONFIDENCE", "EXACT_MAX", "N_RESAMPLES", "SIGNIFICANCE", "bootstrap_ci", "holm", "median_ci",
@@ -63,9 +63,12 @@ class Cell:
     hi: float = math.nan
     single: bool = False     # the same run on every seed: one value, no CI
     best: bool = False
+    sample: np.ndarray | None = field(default=None, repr=False)   # values whose CI is still to compute
 
 
-def mean_ci(values, single: bool = False) -> Cell:
+def mean_ci(values, single: bool = False, ci: bool = True) -> Cell:
+    """The mean of the values (NaN dropped) and, with ``ci``, its BCa CI; ``cell.sample`` keeps the
+    values a CI is computed from when ``ci`` is False (the tables batch them: :func:`fill_cis`)."""
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     if single:
@@ -77,8 +80,19 @@ def mean_ci(values, single: bool = False) -> Cell:
         cell.mean = float(np.mean(x)) if np.all(np.isposinf(x[np.isinf(x)])) else math.nan
         return cell
     cell.mean = float(np.mean(x))
-    cell.lo, cell.hi = bootstrap_ci(x)
+    if ci:
+        cell.lo, cell.hi = mean_cis([x])[0]
+    else:
+        cell.sample = x
     return cell
+
+
+def fill_cis(cells: list[Cell]) -> None:
+    """The BCa CIs of many cells' means at once (:func:`.bootstrap.mean_cis`)."""
+    todo = [c for c in cells if getattr(c, "sample", None) is not None]
+    for c, (lo, hi) in zip(todo, mean_cis([c.sample for c in todo])):
+        c.lo, c.hi = lo, hi
+        c.sample = None
 
 
 def cvar(values, alpha: float = ALPHA_CVAR) -> float:
@@ -124,22 +138,28 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     """Wilcoxon signed-rank of ``x - ref`` over the seeds (index) in both; ``+inf`` = diverged."""
     x, ref = x[~x.index.duplicated()], ref[~ref.index.duplicated()]  # one run per seed (scenarios ensure it)
     both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float).sort_index()
-    both = both[both["x"].notna() & both["ref"].notna()]
-    tied = np.isposinf(both["x"]) & np.isposinf(both["ref"])  # both diverged / never: a tie
-    both = both[~tied]
-    out = Paired(n=len(both), n_tied=int(tied.sum()))
+    return paired_arrays(both["x"].to_numpy(), both["ref"].to_numpy())
+
+
+def paired_arrays(xv: np.ndarray, rv: np.ndarray) -> Paired:
+    """:func:`paired_test` on two arrays already paired element by element (NaN: no value)."""
+    keep = ~np.isnan(xv) & ~np.isnan(rv)
+    xv, rv = xv[keep], rv[keep]
+    tied = np.isposinf(xv) & np.isposinf(rv)  # both diverged / never: a tie
+    xv, rv = xv[~tied], rv[~tied]
+    out = Paired(n=int(xv.size), n_tied=int(tied.sum()))
     if out.n == 0:
         out.note = ("every pair is a tie at ∞ (both diverged or never)" if out.n_tied
                     else "no seed with a value in both")
         return out
     with np.errstate(invalid="ignore"):
-        d = (both["x"] - both["ref"]).to_numpy()
+        d = xv - rv
     if np.isnan(d).any():  # -inf vs -inf cannot occur (every metric is >= 0); guard anyway
         d = d[~np.isnan(d)]
         out.n = d.size
     out.n_worst = int(np.isinf(d).sum())
     out.median_diff = float(np.median(d))
-    ref_fin = both["ref"][np.isfinite(both["ref"])]
+    ref_fin = rv[np.isfinite(rv)]
     med_ref = float(np.median(ref_fin)) if len(ref_fin) else math.nan
     out.rel_diff = out.median_diff / abs(med_ref) if med_ref and math.isfinite(med_ref) else math.nan
     if not out.n_worst:
@@ -197,19 +217,37 @@ def _mark_best(values: dict[str, float]) -> set[str]:
 def identical_runs(g: pd.DataFrame) -> bool:
     """True when every run of ``g`` (one controller in one scenario) has the same status and
     metrics: the seed did not change the run."""
-    if len(g) < 2:
-        return True
     cols = [c for c in METRIC_NAMES if c in g]
-    vals = g[cols].to_numpy(dtype=float)
+    return _identical(g[cols].to_numpy(dtype=float), g["status"].to_numpy())
+
+
+def _identical(vals: np.ndarray, status: np.ndarray) -> bool:
+    if len(vals) < 2:
+        return True
     same = np.all((vals == vals[0]) | (np.isnan(vals) & np.isnan(vals[0])))
-    return bool(same and g["status"].nunique() == 1)
+    return bool(same and len(set(status)) == 1)
 
 
-def _per_seed(g: pd.DataFrame, metric: str) -> pd.Series:
-    """The metric of each seed's run for the paired test: +inf for a diverged run, none for a failed one."""
-    g = g[g["status"] != FAILED]
-    v = g[metric].astype(float).where(g["status"] != DIVERGED, np.inf)
-    return pd.Series(v.to_numpy(), index=g["seed"].to_numpy())
+def per_seed(g: pd.DataFrame, metrics) -> pd.DataFrame:
+    """The metrics of each seed's run for the paired tests (index: seed): +inf for a diverged run,
+    none for a failed one."""
+    out = _per_seed(g[list(metrics)].to_numpy(dtype=float), g["status"].to_numpy(), g["seed"].to_numpy())
+    return pd.DataFrame(out[1], index=out[0], columns=list(metrics))
+
+
+def _per_seed(vals: np.ndarray, status: np.ndarray, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    keep = status != FAILED
+    v = vals[keep].copy()
+    v[status[keep] == DIVERGED] = np.inf
+    sd = seeds[keep]
+    _, first = np.unique(sd, return_index=True)   # one run per seed
+    first = np.sort(first)
+    return sd[first], v[first]
+
+
+def _paired_by_seed(a: tuple, b: tuple, metrics) -> dict[str, "Paired"]:
+    common, ia, ib = np.intersect1d(a[0], b[0], return_indices=True)
+    return {m: paired_arrays(a[1][ia, j], b[1][ib, j]) for j, m in enumerate(metrics)}
 
 
 def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], reference: str = "paper") -> ScenarioStats:
@@ -218,22 +256,31 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], referenc
     A cell is marked best (★) only among the controllers whose mean covers a majority of the
     scenario's seeds (a run shown once because it is the same on every seed covers them all): a
     mean over the few runs of a controller that mostly failed is not a win."""
-    present = [c for c in controllers if c in set(df["controller_label"])]
-    counts, table, worst = {}, {}, {}
-    by_ctrl = {c: g.sort_values("seed", kind="stable") for c, g in df.groupby("controller_label", sort=False)}
+    df = df.sort_values("seed", kind="stable")
+    labels = df["controller_label"].to_numpy()
+    present = [c for c in controllers if c in set(labels)]
+    cols = list(dict.fromkeys([*TABLE_METRICS, *[c for c in METRIC_NAMES if c in df]]))
+    allv = df[cols].to_numpy(dtype=float)
+    status = df["status"].to_numpy()
+    seeds = df["seed"].to_numpy(dtype=float)
+    rows = {c: np.flatnonzero(labels == c) for c in present}
+    tcols = [cols.index(m) for m in TABLE_METRICS]
+    test_cols = [cols.index(m) for m in TEST_METRICS]
     flagged = ("stochastic" in df and df["stochastic"].notna().any()
                and not bool(df["stochastic"].fillna(False).astype(bool).any()))
-    copies = [c for c in present if flagged or identical_runs(by_ctrl[c])]
+    copies = [c for c in present if flagged or _identical(allv[rows[c]], status[rows[c]])]
+    counts, table, worst = {}, {}, {}
     for c in present:
-        g = by_ctrl[c]
-        st = g["status"]
-        counts[c] = {"runs": len(g), **{s: int((st == s).sum()) for s in (OK, LOST, DIVERGED, FAILED)}}
-        done = g[st.isin(COMPLETE)]
+        st, vals = status[rows[c]], allv[rows[c]][:, tcols]
+        counts[c] = {"runs": len(st), **{s: int((st == s).sum()) for s in (OK, LOST, DIVERGED, FAILED)}}
+        done = np.isin(st, COMPLETE)
         single = c in copies
-        table[c] = {m: mean_ci(done[m], single) for m in TABLE_METRICS}
-        tail = g[st.isin([*COMPLETE, DIVERGED])].head(1 if single else None)
-        worst[c] = {m: cvar(np.where(tail["status"] == DIVERGED, np.inf, tail[m])) for m in TABLE_METRICS}
-    n_seeds = int(df["seed"].nunique()) if "seed" in df else 1
+        table[c] = {m: mean_ci(vals[done, j], single, ci=False) for j, m in enumerate(TABLE_METRICS)}
+        tail_rows = np.flatnonzero(np.isin(st, [*COMPLETE, DIVERGED]))[:1 if single else None]
+        tail = np.where((st[tail_rows] == DIVERGED)[:, None], np.inf, vals[tail_rows])
+        worst[c] = {m: cvar(tail[:, j]) for j, m in enumerate(TABLE_METRICS)}
+    fill_cis([cell for by in table.values() for cell in by.values()])
+    n_seeds = int(pd.Series(seeds).nunique())
     star_min = majority(n_seeds)
     for m in TABLE_METRICS:  # a best needs something to beat, and a majority of the seeds behind it
         eligible = {c: table[c][m].mean for c in present
@@ -248,13 +295,14 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], referenc
              if c.startswith("drawn_") and df[c].notna().any()}
     out = ScenarioStats(name, present, counts, table, worst, worst_best, stochastic=stochastic, copies=copies,
                         drawn=drawn, reference=reference, n_seeds=n_seeds, star_min=star_min)
-    if reference in by_ctrl and stochastic and reference not in copies:
-        ref = by_ctrl[reference]
+    if reference in rows and stochastic and reference not in copies:
+        r = rows[reference]
+        ref = _per_seed(allv[r][:, test_cols], status[r], seeds[r])
         for c in present:
             if c == reference or c in copies:
                 continue
-            g = by_ctrl[c]
-            out.tests[c] = {m: paired_test(_per_seed(g, m), _per_seed(ref, m)) for m in TEST_METRICS}
+            mine = _per_seed(allv[rows[c]][:, test_cols], status[rows[c]], seeds[rows[c]])
+            out.tests[c] = _paired_by_seed(mine, ref, TEST_METRICS)
             out.max_pairs = max([out.max_pairs, *(t.n for t in out.tests[c].values())])
     return out
 

@@ -46,19 +46,19 @@ class Curve:
     median_lo: float = math.nan
     median_hi: float = math.inf
 
-    def text(self) -> str:
-        """'61 of 70 fail, median 32.7 s [30.1, 35.2]' / 'none of 14 fails'."""
+    def text(self, short: bool = False) -> str:
+        """'61 of 70 fail, median 32.7 s [30.1, 35.2]' / 'none of 14 fails' (short: '61 of 70, median ...')."""
         from .content import fmt
 
         if not self.events:
-            return f"none of {self.n} fails"
-        out = f"{self.events} of {self.n} fail"
+            return f"0 of {self.n}" if short else f"none of {self.n} fails"
+        out = f"{self.events} of {self.n}" + ("" if short else " fail")
         if math.isfinite(self.median):
             hi = fmt(self.median_hi, 3) if math.isfinite(self.median_hi) else "∞"
             lo = fmt(self.median_lo, 3) if math.isfinite(self.median_lo) else "?"
             out += f", median {fmt(self.median, 3)} s [{lo}, {hi}]"
         else:
-            out += f", median not reached by {fmt(self.horizon, 3)} s"
+            out += f", median > {fmt(self.horizon, 3)} s" if short else f", median not reached by {fmt(self.horizon, 3)} s"
         return out
 
 
@@ -133,6 +133,7 @@ class Survival:
     curves: dict[tuple[str, str], Curve]      # (scenario, controller) -> curve
     tests: list[LogRank]
     reference: str
+    pooled_curves: dict[str, Curve] = field(default_factory=dict)   # controller -> every scenario's runs together
 
     @property
     def family(self) -> int:
@@ -147,7 +148,7 @@ class Survival:
 def survival(df: pd.DataFrame, scenarios: list[str], controllers: list[str], reference: str,
              horizon: dict[str, float]) -> Survival:
     """KM curves per scenario × controller and the log-rank tests of the reference against the others."""
-    curves, tests, data = {}, [], {}
+    curves, tests, data, pooled = {}, [], {}, {}
     by = {k: g for k, g in df.groupby(["scenario", "controller_label"], sort=False)}
     for s in scenarios:
         h = horizon.get(s, math.nan)
@@ -170,4 +171,10 @@ def survival(df: pd.DataFrame, scenarios: list[str], controllers: list[str], ref
             tests.append(lr)
     for lr, a in zip(tests, holm([t.p for t in tests])):
         lr.p_holm = float(a)
-    return Survival(curves, tests, reference)
+    for c in controllers:
+        parts = [data[(s, c)] for s in scenarios if (s, c) in data]
+        if parts:
+            h = max((horizon.get(s, math.nan) for s in scenarios), default=math.nan)
+            pooled[c] = kaplan_meier(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                                     c, "all scenarios", h)
+    return Survival(curves, tests, reference, pooled)
