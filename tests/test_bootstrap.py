@@ -74,3 +74,12 @@ def test_batched_mean_cis_are_scipys_bca_on_the_same_bootstrap_distribution():
     # and close to scipy's own resampling (another seed) for a smooth statistic
     ref = sps.bootstrap((cells[1],), np.mean, method="BCa", rng=np.random.default_rng(0)).confidence_interval
     assert got[1] == pytest.approx((ref.low, ref.high), rel=0.02)
+
+
+def test_seed_stability_measures_how_far_the_bounds_move():
+    rng = np.random.default_rng(3)
+    cells = [rng.normal(0, 1, 14) for _ in range(20)] + [np.array([1.0, 1.0, 1.0])]
+    worst, median, n = B.seed_stability(cells)
+    assert n == 20 and 0 < median <= worst < 0.2   # 9,999 resamples: a few % of the width
+    a, b = B.mean_cis(cells[:1]), B.mean_cis(cells[:1], seed=B.BOOT_SEED + 1)
+    assert a != b and worst >= max(abs(a[0][0] - b[0][0]), abs(a[0][1] - b[0][1])) / (a[0][1] - a[0][0]) - 1e-12

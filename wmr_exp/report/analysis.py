@@ -21,6 +21,7 @@ from . import both_running as BR
 from . import improvement as IM
 from . import pairs as PR
 from . import ranking as RK
+from .bootstrap import seed_stability
 from .stats import TEST_METRICS, Family, all_scenarios, holm
 from .survival import Survival, survival
 
@@ -44,6 +45,7 @@ class Analysis:
     both: dict[tuple[str, str], dict] = field(default_factory=dict)   # (scenario, controller) -> metric -> Paired
     families: dict[str, int] = field(default_factory=dict)            # family name -> tests in it
     both_pairs: pd.DataFrame | None = None                            # every pair of runs and its window end
+    ci_stability: tuple = (math.nan, math.nan, 0)   # the mean CIs' bounds under another seed (bootstrap.seed_stability)
 
     def improvement(self, metric: str, x: str, y: str) -> IM.Improvement | None:
         return next((i for i in self.improvements.get(metric, []) if i.x == x and i.y == y), None)
@@ -70,6 +72,11 @@ def analyse(sweep, horizon: dict[str, float], n_boot: int = IM.N_BOOT) -> Analys
     det = {st.name for st in scen_stats if not st.stochastic}
     out = Analysis(ref, ctrls, scen_stats, family, det,
                    survival(sweep.df, sweep.scenarios, ctrls, ref, horizon))
+    cells = [cell for st in scen_stats for by in st.table.values() for cell in by.values()
+             if getattr(cell, "sample", None) is not None]
+    out.ci_stability = seed_stability([cell.sample for cell in cells])
+    for cell in cells:
+        cell.sample = None
     out.families["reference"] = family.size
     out.families["logrank"] = out.survival.family
     blocks = {m: RK.blocks(sweep.df, m, ctrls, det) for m in RANK_METRICS}

@@ -77,15 +77,30 @@ def _linear_quantile(sorted_b: np.ndarray, q: np.ndarray) -> np.ndarray:
     return sorted_b[lo, cols] + (h - lo) * (sorted_b[hi, cols] - sorted_b[lo, cols])
 
 
-def mean_distribution(x: np.ndarray, n_resamples: int = N_RESAMPLES) -> np.ndarray:
+def mean_distribution(x: np.ndarray, n_resamples: int = N_RESAMPLES, seed: int = BOOT_SEED) -> np.ndarray:
     """The bootstrap distribution of the means of the columns of ``x`` (n × cells), from resampling
-    counts drawn once per sample size n (seeded by BOOT_SEED and n): the same for every cell of size n."""
+    counts drawn once per sample size n (seeded by ``seed`` and n): the same for every cell of size n."""
     n = x.shape[0]
-    w = np.random.default_rng((BOOT_SEED, n)).multinomial(n, np.full(n, 1.0 / n), size=n_resamples)
+    w = np.random.default_rng((seed, n)).multinomial(n, np.full(n, 1.0 / n), size=n_resamples)
     return (w @ x) / n
 
 
-def mean_cis(samples, confidence: float = CONFIDENCE) -> list[tuple[float, float]]:
+def seed_stability(samples, other_seed: int = BOOT_SEED + 1) -> tuple[float, float, int]:
+    """How far the BCa bounds of the means move when the resamples are drawn from another seed: (the
+    largest and the median shift of a bound, as a share of its interval's width; the cells compared)."""
+    a = mean_cis(samples)
+    b = mean_cis(samples, seed=other_seed)
+    shifts = []
+    for (l1, h1), (l2, h2) in zip(a, b):
+        w = h1 - l1
+        if math.isfinite(w) and w > 0 and math.isfinite(l2):
+            shifts.append(max(abs(l2 - l1), abs(h2 - h1)) / w)
+    if not shifts:
+        return math.nan, math.nan, 0
+    return float(np.max(shifts)), float(np.median(shifts)), len(shifts)
+
+
+def mean_cis(samples, confidence: float = CONFIDENCE, seed: int = BOOT_SEED) -> list[tuple[float, float]]:
     """BCa CIs of the means of many samples at once (the cells of the report's tables).
 
     The same rules as :func:`bootstrap_ci` (no CI below 3 values, with a non-finite value or without
@@ -100,7 +115,7 @@ def mean_cis(samples, confidence: float = CONFIDENCE) -> list[tuple[float, float
     for n, idx in by_n.items():
         x = np.column_stack([samples[i] for i in idx])
         theta = x.mean(axis=0)
-        theta_b = mean_distribution(x)
+        theta_b = mean_distribution(x, seed=seed)
         jack = (x.sum(axis=0) - x) / (n - 1)
         u = (n - 1) * (jack.mean(axis=0) - jack)
         den = np.sum(u ** 2, axis=0)

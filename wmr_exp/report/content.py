@@ -155,6 +155,10 @@ def _cell(cell) -> dict:
             ci = f"n = {cell.n}"
         else:
             ci = f"[{fmt(cell.lo, 3)}, {fmt(cell.hi, 3)}]"
+    if cell.best:   # a star names the runs behind it
+        tag = "one run" if cell.single else f"n = {cell.n}"
+        if tag not in ci:
+            ci = f"{ci} · {tag}" if ci else tag
     return {"main": main, "ci": ci, "best": cell.best, "mean": attr(cell.mean), "lo": attr(cell.lo),
             "hi": attr(cell.hi), "n": cell.n, "single": int(cell.single)}
 
@@ -228,7 +232,7 @@ def scenario_tables(st: ScenarioStats, colors: dict, family: Family) -> dict:
              for c, by_metric in st.tests.items()]
     drawn = ", ".join(f"{k} {fmt(lo, 3)}…{fmt(hi, 3)}" for k, (lo, hi) in st.drawn.items())
     return {"rows": rows, "tests": tests, "test_note": test_note(st, family), "has_tests": bool(tests),
-            "stochastic": st.stochastic, "drawn": drawn}
+            "stochastic": st.stochastic, "drawn": drawn, "star_min": st.star_min}
 
 
 def family_note(family: Family) -> str:

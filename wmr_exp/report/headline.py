@@ -98,6 +98,6 @@ def what_to_see(table: dict) -> str:
                 wins[b] = wins.get(b, 0) + 1
     if not wins:
         return ""
-    top = sorted(wins.items(), key=lambda kv: -kv[1])
+    top = sorted(wins.items(), key=lambda kv: -kv[1])   # every winner, not the first few
     return ("Lowest mean among the controllers that never failed there (bold): "
-            + ", ".join(f"{c} in {k}" for c, k in top[:3]) + f" of {n} scenarios.")
+            + ", ".join(f"{c} in {k}" for c, k in top) + f" of {n} scenarios.")

@@ -86,22 +86,32 @@ def left_open(ev: Evidence, controller_cfgs: dict, scenario_cfgs: dict) -> list[
                    + (f", initial estimates ξ̂(0) = {' / '.join(sorted(xi0))}" if xi0 else "") + " (SPEC §1).")
     # the disturbance signal and its size
     kinds: dict[str, list[str]] = {}
+    combined: dict[str, list[str]] = {}   # a scenario of several parts: its share is the combination's
     for s, cfg in scenario_cfgs.items():
-        for name, part in _parts(cfg).items():
-            kinds.setdefault(str(part.get("kind", name)), []).append(s)
+        parts = [str(p.get("kind", n)) for n, p in _parts(cfg).items()]
+        for kind in parts:
+            kinds.setdefault(kind, [])
+            if len(parts) == 1:
+                kinds[kind].append(s)
+        if len(parts) > 1:
+            combined[s] = parts
     df = ev.df
+
+    def share(scen: list[str]) -> str:
+        if "dist_frac" not in df or not scen:
+            return ""
+        v = pd.to_numeric(df.loc[df["scenario"].isin(scen) & df["status"].isin(["ok", "lost"]), "dist_frac"],
+                          errors="coerce").dropna()
+        v = v[v > 0]
+        if not len(v):
+            return ""
+        return (f", peak {100 * v.min():.3g}–{100 * v.max():.3g} % of the control authority" if v.max() > v.min()
+                else f", peak {100 * v.min():.3g} % of the control authority")
+
     if kinds:
-        items = []
-        for kind, scen in kinds.items():
-            text = f"{kind}: {SIGNALS.get(kind, 'as configured')}"
-            if "dist_frac" in df:
-                v = pd.to_numeric(df.loc[df["scenario"].isin(scen) & df["status"].isin(["ok", "lost"]), "dist_frac"],
-                                  errors="coerce").dropna()
-                v = v[v > 0]
-                if len(v):
-                    text += (f", peak {100 * v.min():.3g}–{100 * v.max():.3g} % of the control authority"
-                             if v.max() > v.min() else f", peak {100 * v.min():.3g} % of the control authority")
-            items.append(text)
+        items = [f"{kind}: {SIGNALS.get(kind, 'as configured')}{share(scen)}" for kind, scen in kinds.items()]
+        for s, parts in combined.items():
+            items.append(f"{s}: {' + '.join(parts)} applied together{share([s])} (the share of the combination)")
         out.append("The paper shows its disturbance (Fig. 7) but gives neither its formula nor its size. Here: "
                    + "; ".join(items) + ". " + authority_text(cfgs))
     else:

@@ -365,7 +365,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "matrices": {"tables": matrices, "number": matrices_number},
         "ranking": ranking, "poi": poi, "km": km,
         "ranking_figs": body_figs["ranking"], "survival_figs": body_figs["survival"],
-        "families": a.families, "left_out": left_out,
+        "families": a.families, "left_out": left_out, "ci_stability": a.ci_stability,
         "claims": claims,
         "claims_number": tables["claims"],
         "show_claims": sweep.claims,

@@ -230,7 +230,7 @@ def _surface(inner: dict) -> str | None:
     if kind == "asmc":
         return ("surface (18): β1={}, β2={}, ε1={}, ε2={}".format(
             *(frac(float(inner.get(k, math.nan))) for k in ("beta1", "beta2", "eps1", "eps2"))))
-    if kind == "smc":
+    if kind in ("smc", "super_twisting"):   # the super-twisting law runs on classic SMC's linear surface
         return f"linear surface s = μ_e + λ∫μ_e, λ={frac(float(inner.get('lam', math.nan)))}"
     return None
 

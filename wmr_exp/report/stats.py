@@ -87,12 +87,14 @@ def mean_ci(values, single: bool = False, ci: bool = True) -> Cell:
     return cell
 
 
-def fill_cis(cells: list[Cell]) -> None:
-    """The BCa CIs of many cells' means at once (:func:`.bootstrap.mean_cis`)."""
+def fill_cis(cells: list[Cell], keep: bool = False) -> None:
+    """The BCa CIs of many cells' means at once (:func:`.bootstrap.mean_cis`); ``keep`` leaves the
+    samples on the cells (for the seed-stability check)."""
     todo = [c for c in cells if getattr(c, "sample", None) is not None]
     for c, (lo, hi) in zip(todo, mean_cis([c.sample for c in todo])):
         c.lo, c.hi = lo, hi
-        c.sample = None
+        if not keep:
+            c.sample = None
 
 
 def cvar(values, alpha: float = ALPHA_CVAR) -> float:
@@ -279,7 +281,7 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], referenc
         tail_rows = np.flatnonzero(np.isin(st, [*COMPLETE, DIVERGED]))[:1 if single else None]
         tail = np.where((st[tail_rows] == DIVERGED)[:, None], np.inf, vals[tail_rows])
         worst[c] = {m: cvar(tail[:, j]) for j, m in enumerate(TABLE_METRICS)}
-    fill_cis([cell for by in table.values() for cell in by.values()])
+    fill_cis([cell for by in table.values() for cell in by.values()], keep=True)
     n_seeds = int(pd.Series(seeds).nunique())
     star_min = majority(n_seeds)
     for m in TABLE_METRICS:  # a best needs something to beat, and a majority of the seeds behind it

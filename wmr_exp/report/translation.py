@@ -4,7 +4,9 @@ A frame offset moves the whole task in the world frame: a translation-invariant 
 same errors, torques and metrics at every offset. When a sweep has an offset axis (a scenario key
 ``...offset_x`` or ``...offset_y`` with at least two values), each controller's runs are compared with
 its runs at the smallest offset, per combination of the other scenario keys and seed: its numbers are
-"the same" when every headline metric agrees to SAME_REL (relative) and the status is the same. A
+"the same" when its tracking metrics and effort (COMPARE) agree to SAME_REL (relative) and the status is the
+same (chatter_rms is left out: the chattering of a sign law depends on round-off, which an offset changes,
+and moves by ~1 % even for a law that is invariant in exact arithmetic). A
 controller whose numbers change while others' stay the same is not translation invariant; the finding
 names the first offset where its numbers move, by how much, and where it fails. For the paper's laws
 the term is named: d̂ = ξ̂₀ + ξ̂₁‖q‖ + ξ̂₂‖q̇‖² uses ‖q‖, the posture's distance from the world origin.
@@ -20,7 +22,7 @@ import pandas as pd
 from .evidence import FAILED, Evidence
 
 SAME_REL = 1e-6
-COMPARE = ("iae_pos_post", "peak_err_post", "chatter_rms", "control_effort")
+COMPARE = ("iae_pos_post", "peak_err_post", "control_effort")
 
 
 def _fmt(x, d=3):
@@ -74,7 +76,7 @@ def dependence(ev: Evidence, key: str) -> dict[str, dict]:
                     a, b = float(base[m]), float(r[m])
                     if a == b or (math.isnan(a) and math.isnan(b)):
                         continue
-                    rel = abs(b - a) / max(abs(a), abs(b), 1e-300)
+                    rel = abs(b - a) / max(abs(a), 1e-300)   # relative to its value at the smallest offset
                     if rel > worst:
                         worst, which = rel, m
                 if worst > SAME_REL:
@@ -105,12 +107,16 @@ def translation_finding(ev: Evidence):
                 parts.append(f"its metrics move from {axis} = {_fmt(first[0])} m on ({first[3]} by "
                              f"{_fmt(100 * first[2], 2)} %; up to {_fmt(100 * big[2], 2)} % at {_fmt(big[0])} m)")
             if d["fails"]:
-                f = min(d["fails"], key=lambda x: abs(x[0]))
-                parts.append(f"it {f[1]} at {axis} = {_fmt(f[0])} m (t = {_fmt(f[2], 4)} s"
-                             + (f", {f[3]}" if f[3] else "") + ")")
+                first: dict[str, tuple] = {}
+                for f in sorted(d["fails"], key=lambda x: abs(x[0])):
+                    first.setdefault(f[3], f)
+                parts.append("it " + "; ".join(
+                    f"{f[1]} from {axis} = {_fmt(f[0])} m" + (f" on {g.split('=')[-1]}" if g else "")
+                    + f" (t = {_fmt(f[2], 4)} s)" for g, f in first.items()))
             text = f"{c} is not translation invariant: " + "; ".join(parts)
             if same:
-                text += f", while {_list(same)} give the same numbers at every offset (to {SAME_REL:g})"
+                text += (f", while {_list(same)} give{'s' if len(same) == 1 else ''} the same numbers at every offset "
+                         f"(to {SAME_REL:g})")
             if _adaptive(ev, c):
                 text += (". The term: d̂ = ξ̂₀ + ξ̂₁‖q‖ + ξ̂₂‖q̇‖² in (23) uses ‖q‖, the posture's distance from the "
                          "world origin, which the offset changes (SPEC §5)")
