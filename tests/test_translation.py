@@ -53,7 +53,7 @@ def test_a_law_that_moves_with_the_offset_is_named_with_its_break_and_its_term()
     assert text.startswith("paper is not translation invariant: its metrics move from offset_x = 1 m on "
                            "(iae_pos_post by 3.7 %")
     assert "it diverged from offset_x = 10 m on line (t = 14.71 s); diverged from offset_x = 30 m on circle" in text
-    assert "while classic_smc and no_adapt give the same numbers at every offset" in text
+    assert "while no_adapt and classic_smc give the same numbers at every offset" in text
     assert "‖q‖" in text and "d̂ = ξ̂₀ + ξ̂₁‖q‖ + ξ̂₂‖q̇‖²" in text
 
 
