@@ -150,10 +150,14 @@ def test_break_points_along_a_numeric_axis():
     sweep = Sweep(root=Path("."), name="t", df=df, override_keys=["controller", "scenario.scale", "seed"],
                   scenario_keys=["scenario.scale"], fixed={}, controllers=["paper", "classic_smc"], scenarios=scen,
                   seeds=[0])
-    ev = build(sweep, {c: CONFIGS[c] for c in ("paper", "classic_smc")}, {s: SCENARIOS["step"] for s in scen}, {})
+    cfgs = {s: {**SCENARIOS["step"], "scenario": {"scale": float(s.split("=")[1])}} for s in scen}
+    ev = build(sweep, {c: CONFIGS[c] for c in ("paper", "classic_smc")}, cfgs, {})
     assert FD.numeric_axes(ev) == ["scenario.scale"]
     ax = FD.axis_breaks(ev, "scenario.scale")
-    assert FD.cell_text(ax.cells[("paper", "")]) == "lost at 4, t ≈ 12 s; holds to 2"
+    # each level in physical units: the step's F = 2 N (config) and T = 1 N·m (default) times the scale
+    assert FD.cell_text(ax.cells[("paper", "")]) == ("lost at 4 (F = 8 N, T = 4 N·m), t ≈ 12 s; holds to 2 "
+                                                     "(F = 4 N, T = 2 N·m)")
+    assert ax.instances == 1 and "single instance" in FD.axis_finding(ev, ax).text
     assert FD.cell_text(ax.cells[("classic_smc", "")]) == "holds to 8"
     items = FD.axis_finding(ev, ax).items
     assert items[0].startswith("paper: breaks at 4 (") and items[1] == "classic_smc: holds at every level up to 8."

@@ -38,6 +38,7 @@ class Evidence:
     xi: dict[str, dict] = field(default_factory=dict)          # run_dir -> robust_rates.xi_motion (laws' runs)
     run_facts: dict[str, dict] = field(default_factory=dict)   # run_dir -> Figs. 5-6 facts (laws' runs)
     onset_window: float = 5.0
+    scenario_cfgs: dict[str, dict] = field(default_factory=dict)       # scenario -> resolved config
 
     @property
     def df(self) -> pd.DataFrame:
@@ -114,7 +115,7 @@ def build(sweep: Sweep, controller_cfgs: dict[str, dict], scenario_cfgs: dict[st
         return float(v) if finite(v) else default
 
     return Evidence(
-        sweep=sweep, laws=laws(controller_cfgs), configs=dict(controller_cfgs),
+        sweep=sweep, laws=laws(controller_cfgs), configs=dict(controller_cfgs), scenario_cfgs=dict(scenario_cfgs),
         dt={s: num(cfg.get("sim") or {}, "dt", math.nan) for s, cfg in scenario_cfgs.items()},
         onset_window=num(met, "onset_window", 5.0),
         disturbed={s: is_disturbed(cfg) for s, cfg in scenario_cfgs.items()},

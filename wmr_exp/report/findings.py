@@ -147,6 +147,8 @@ class Axis:
     other_keys: list[str]                           # the other scenario keys
     groups: list[str]                               # their combinations ("" = one)
     cells: dict[tuple[str, str], dict]              # (controller, group) -> {fail, held, levels, status, t}
+    units: dict[tuple[str, float], str] = field(default_factory=dict)   # (group, level) -> applied magnitudes
+    instances: int = 0                              # the most runs of one controller at one level
 
 
 def group_labels(df: pd.DataFrame, keys: list[str]) -> list[str]:
@@ -163,7 +165,15 @@ def axis_breaks(ev: Evidence, key: str) -> Axis:
     df["_group"] = group_labels(df, others)
     levels = sorted(df["_level"].unique())
     groups = list(dict.fromkeys(df["_group"]))
-    cells = {}
+    cells, units = {}, {}
+    if key.split(".")[-1] == "scale":   # the stress ladder: each rung in physical units
+        from .levels import level_text
+
+        for (g, lv, scen), rows in df.groupby(["_group", "_level", "scenario"], sort=False):
+            cfg = ev.scenario_cfgs.get(scen)
+            if cfg is not None:
+                units.setdefault((g, float(lv)), level_text(cfg, rows))
+    instances = int(df.groupby(["controller_label", "_group", "_level"]).size().max()) if len(df) else 0
     for (c, g), rows in df.groupby(["controller_label", "_group"], sort=False):
         share = rows.groupby("_level")["status"].apply(lambda st: st.isin(FAILED).mean())
         failing = [lv for lv in levels if share.get(lv, 0) >= BREAK_SHARE]
@@ -176,9 +186,10 @@ def axis_breaks(ev: Evidence, key: str) -> Axis:
             t = at["t_fail"].to_numpy(dtype=float)
             t = t[np.isfinite(t)]
             cell["t"] = float(np.median(t)) if t.size else math.nan
+        cell["units"] = {lv: units.get((g, lv), "") for lv in levels}
         cells[(c, g)] = cell
     short = key.split(".")[-1]
-    return Axis(key, AXIS_NAMES.get(short, key), levels, others, groups, cells)
+    return Axis(key, AXIS_NAMES.get(short, key), levels, others, groups, cells, units, instances)
 
 
 def cell_text(cell: dict | None) -> str:
@@ -189,11 +200,16 @@ def cell_text(cell: dict | None) -> str:
     first = cell["fail"][0]
     below = [lv for lv in cell["held"] if lv < first]
     monotone = all(lv in cell["fail"] for lv in cell["levels"] if lv >= first)
-    text = f"{cell['status']} at {_fmt(first)}" + ("" if monotone else " (not at every level above)")
+    units = cell.get("units") or {}
+
+    def unit(lv):
+        return f" ({units[lv]})" if units.get(lv) else ""
+
+    text = f"{cell['status']} at {_fmt(first)}{unit(first)}" + ("" if monotone else " (not at every level above)")
     if math.isfinite(cell.get("t", math.nan)):
         text += f", t ≈ {_fmt(cell['t'])} s"
     if below:
-        text += f"; holds to {_fmt(max(below))}"
+        text += f"; holds to {_fmt(max(below))}{unit(max(below))}"
     elif first == min(cell["levels"]):
         text += " (already at the lowest level)"
     return text
@@ -218,9 +234,12 @@ def axis_finding(ev: Evidence, ax: Axis) -> Finding:
                      + "; ".join(f"{g + ': ' if g else ''}{cell_text(cell)}" for g, cell in broke[:4])
                      + ("; …" if len(broke) > 4 else "") + ").")
     lv = ", ".join(_fmt(v) for v in ax.levels)
+    inst = (f" {ax.instances} instance(s) per controller and level" + (
+        ": each break point comes from a single instance (a sweep with scenario=drawn and several seeds draws more)."
+        if ax.instances == 1 else ".") if ax.instances else "")
     return Finding(f"axis-{ax.key}", f"Break points along {ax.name}",
                    f"Levels {lv}; a controller breaks at the first level where at least {BREAK_SHARE:.0%} of its "
-                   f"runs diverge or are lost.", items)
+                   f"runs diverge or are lost.{inst}", items)
 
 
 # --------------------------------------------------------------------------- significance
