@@ -31,9 +31,11 @@ ROOT = Path(__file__).resolve().parents[1]
 TABLE_METRICS = ("iae_pos_post", "peak_err_post", "onset_peak", "recovery_time", "chatter_rms", "control_effort",
                  "switch_rate", "xi_drift")
 TEST_METRICS = TABLE_METRICS[:6]  # the headline set (SPEC §6.1) is tested
-SECTION_TITLES = ("1. The paper's claims, checked", "2. Findings", "3. Post-transient metrics",
-                  "4. Setup: scenarios and controllers", "5. Where the setup departs from the paper", "Method",
-                  "Appendices", "B. The runs", "C. Provenance")
+SECTION_TITLES = ("1. paper against every other controller", "2. paper against each controller, per scenario",
+                  "3. Every pair of controllers", "4. Ranking across scenarios", "5. Failure as time to event",
+                  "6. The paper's claims", "7. Findings", "8. Where the setup departs from the paper", "Method",
+                  "Appendices", "S. Setup: scenarios and controllers", "H. Post-transient metrics", "B. The runs",
+                  "C. Provenance")
 PAPER_CAPTIONS = ("Fig. 3. Circular track tracking.", "Fig. 4. Circular trajectory tracking error.",
                   "Fig. 5. Linear and angular velocity.", "Fig. 6. Adaptive control torque.",
                   "Fig. 7. Disturbance.", "Fig. 8. Adaptive gains.")
@@ -107,8 +109,11 @@ def pdf_text(path: Path) -> str:
 
 
 def expected_ci(values) -> tuple[float, float, float, int]:
-    """Mean and its 95 % BCa bootstrap CI, computed here with scipy.stats.bootstrap (the report's seed)."""
-    from wmr_exp.report.stats import BOOT_SEED
+    """Mean and its 95 % BCa bootstrap CI, computed here by scipy.stats.bootstrap from the report's bootstrap
+    distribution (its seeded resamples: wmr_exp.report.bootstrap.mean_distribution)."""
+    from types import SimpleNamespace
+
+    from wmr_exp.report.bootstrap import mean_distribution
 
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
@@ -116,8 +121,9 @@ def expected_ci(values) -> tuple[float, float, float, int]:
     mean = float(np.mean(x))
     if n < 3 or np.all(x == x[0]):
         return mean, math.nan, math.nan, n
-    ci = stats.bootstrap((x,), np.mean, method="BCa", n_resamples=9999, confidence_level=0.95,
-                         rng=np.random.default_rng(BOOT_SEED)).confidence_interval
+    dist = SimpleNamespace(bootstrap_distribution=mean_distribution(x[:, None])[:, 0])
+    ci = stats.bootstrap((x,), np.mean, method="BCa", n_resamples=0, confidence_level=0.95,
+                         bootstrap_result=dist).confidence_interval
     return mean, float(ci.low), float(ci.high), n
 
 

@@ -68,9 +68,10 @@ class Sweep:
     problems: list[dict] = field(default_factory=list)  # unreadable run files: {run_dir, file, reason}
 
     def problem(self, run_dir: str, file: str, reason: str) -> None:
-        item = {"run_dir": run_dir, "file": file, "reason": one_line(reason)}
-        if item not in self.problems:
-            self.problems.append(item)
+        """Record an unreadable file once (the first reason given for it)."""
+        if any(p["run_dir"] == run_dir and p["file"] == file for p in self.problems):
+            return
+        self.problems.append({"run_dir": run_dir, "file": file, "reason": one_line(reason)})
 
 
 def one_line(text: str, limit: int = 300) -> str:

@@ -56,18 +56,29 @@ class SeriesResult:
     problems: list[dict] = field(default_factory=list)
 
 
-def read_columns(path: Path, columns) -> dict[str, np.ndarray] | None:
+def read_columns(path: Path, columns) -> tuple[dict[str, np.ndarray] | None, str]:
+    """The columns of a run's series that exist, as float64; or None and why (the reasons of
+    :func:`.load.read_series`)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from .load import one_line
+
+    if not path.is_file():
+        return None, "missing"
+    if path.stat().st_size == 0:
+        return None, "empty file"
     try:
         names = pq.read_schema(path).names
         cols = [c for c in columns if c in names]
         if "t" not in cols:
-            return None
+            return None, "no column t"
         table = pq.read_table(path, columns=cols)
-    except (OSError, ValueError, Exception):   # noqa: BLE001 - any unreadable file is reported, not raised
-        return None
-    return {c: table.column(c).to_numpy().astype(np.float64, copy=False) for c in cols}
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        return None, f"corrupt, not a readable parquet file ({one_line(exc, 120)})"
+    if not table.num_rows:
+        return None, "no rows"
+    return {c: table.column(c).to_numpy().astype(np.float64, copy=False) for c in cols}, ""
 
 
 def run_series_job(root: str, job: SeriesJob) -> SeriesResult:
@@ -79,10 +90,9 @@ def run_series_job(root: str, job: SeriesJob) -> SeriesResult:
     for r in job.runs:
         cols = BASE_COLUMNS + (LAW_COLUMNS if r.law else ())
         path = Path(root) / r.run_dir / TIMESERIES
-        data = read_columns(path, cols) if path.is_file() else None
-        if data is None or not data["t"].size:
-            out.problems.append({"run_dir": r.run_dir, "file": f"{r.run_dir}/{TIMESERIES}",
-                                 "reason": "missing or unreadable: left out of the both-running comparisons"})
+        data, why = read_columns(path, cols)
+        if data is None:
+            out.problems.append({"run_dir": r.run_dir, "file": f"{r.run_dir}/{TIMESERIES}", "reason": why})
             continue
         t = data["t"]
         dt = float(np.median(np.diff(t[:1000]))) if t.size > 2 else 1e-3   # the control period
