@@ -102,9 +102,11 @@ def chromium(args: list[str], tmp: Path, timeout=180) -> subprocess.CompletedPro
 MEASURE = """
 <script>
 window.addEventListener('load', function () {
-  var out = {figures: [], claims: null, firstSection: null};
+  var out = {figures: [], claims: null, lead: null, firstSection: null};
   var t = document.getElementById('claims-table');
   if (t) { var r = t.getBoundingClientRect(); out.claims = {top: r.top + window.scrollY, bottom: r.bottom + window.scrollY}; }
+  var l = document.getElementById('lead-table');
+  if (l) { var q = l.getBoundingClientRect(); out.lead = {top: q.top + window.scrollY, bottom: q.bottom + window.scrollY}; }
   var s = document.querySelector('main > section');
   if (s) { out.firstSection = s.id; }
   document.querySelectorAll('figure[data-axes]').forEach(function (f) {
@@ -121,7 +123,8 @@ window.addEventListener('load', function () {
 
 def measure_in_chromium(html_path: Path, tmp: Path, width: int = 1366) -> dict:
     """Open a copy of the report with a measuring script in headless Chromium; its findings as a dict
-    (the claims table's position, the first section, every figure's axis metadata, as the browser parsed them)."""
+    (the claims and lead tables' positions, the first section, every figure's axis metadata, as the browser
+    parsed them)."""
     page = tmp / "measured.html"
     page.write_text(html_path.read_text(encoding="utf-8").replace("</body>", MEASURE + "</body>"), encoding="utf-8")
     proc = chromium([f"--window-size={width},900", "--dump-dom", page.as_uri()], tmp)

@@ -1,8 +1,9 @@
 """The report's look and its first page (issue 11), checked on real sweeps made through the CLI.
 
-* a small version of the default sweep (``+sweep=disturbance``, two seeds, 8 s): the claims
-  table is on page 1 of the PDF (poppler) and of the HTML (headless Chromium, printed and
-  measured), the PDF body is at most 12 pages, every gain and scenario parameter of the
+* a small version of the default sweep (``+sweep=disturbance``, two seeds, 8 s): page 1 of the PDF
+  (poppler) and of the HTML (headless Chromium, printed and measured) leads with the reference's
+  comparison and the ranking, has the Kaplan–Meier curves and the log-rank tests, and the claims
+  with both verdicts and their causes; the PDF body is at most 12 pages, every gain and scenario parameter of the
   sweep is in the PDF text, no two words of a page overlap, every figure's axes show its
   data within a margin and no figure shows an identically zero signal;
 * a sweep where ``paper`` diverges (40 s): the diverged run is drawn, marked and does not set
@@ -39,7 +40,8 @@ SCENARIO_NODES = ("trajectory", "disturbance", "plant", "sim", "scenario", "metr
 
 # --------------------------------------------------------------------------- sweeps
 def _default_small(d):
-    make_sweep(d, "+sweep=disturbance", "seed=0,1", "sim.duration=8")
+    # without the verdicts' extra runs (tests/test_verdict_runs.py runs them): the paper's-setup column says "not run"
+    make_sweep(d, "+sweep=disturbance", "seed=0,1", "sim.duration=8", "report.verdict_runs=false")
     render_report(d)
 
 
@@ -144,19 +146,30 @@ def figures_in_html(html: str) -> list[dict]:
 # --------------------------------------------------------------------------- page 1 and the body
 @needs_poppler
 @pytest.mark.parametrize("name", ["default_small", "paper"])
-def test_claims_table_is_on_the_first_pdf_page(name, request):
+def test_page_one_leads_with_the_reference_ranking_survival_and_the_claims(name, request):
     sweep = request.getfixturevalue(name)
     pages = pdf_pages(sweep / "report.pdf")
     first = pages[0]
-    assert "1. The paper's claims, checked" in first and "Table 1." in first
+    df = pd.read_parquet(sweep / "metrics.parquet")
+    ref = "paper"
+    # the reference's comparison leads: the section, Table 1 with a row per controller
+    assert first.index(f"1. {ref} against every other controller") < first.index("Table 1.")
+    for c in df["controller"].unique():
+        assert c in first
+    # the ranking (Friedman, the CD diagram) and the Kaplan–Meier curves with the log-rank tests
+    assert "Friedman" in first and "Figure 1. Average ranks and critical differences." in first
+    assert "Figure 2. Kaplan–Meier" in first and "log-rank" in first
+    assert "while both run" in first
+    # the claims: both verdicts and the cause column, every claim with its verdict on page 1
+    assert "Table 2." in first and "paper's setup" in first and "this sweep" in first and "cause" in first
     for src in CLAIM_SOURCES:  # (a cell may wrap after a dash)
         assert src.replace(" ", "") in first.replace(" ", ""), src
-    # every claim row has its verdict on page 1 (and nothing else on page 1 says 'reproduced')
     n_verdicts = len(re.findall(r"\bnot reproduced\b|\breproduced\b|\bnot tested here\b", first))
     assert n_verdicts >= len(CLAIM_SOURCES)
     html = (sweep / "report.html").read_text()
-    rows = re.findall(r'<tr data-claim="([^"]+)" data-verdict="([^"]+)">', html)
-    assert len(rows) == len(CLAIM_SOURCES) and all(v in VERDICTS for _, v in rows)
+    rows = re.findall(r'<tr data-claim="([^"]+)" data-verdict="([^"]+)" data-setup="([^"]+)">', html)
+    assert len(rows) == len(CLAIM_SOURCES) and all(v in VERDICTS for _, v, _ in rows)
+    assert all(s in (*VERDICTS, "not run") for _, _, s in rows)
 
 
 @needs_poppler
@@ -173,15 +186,13 @@ def test_body_is_at_most_twelve_pages(default_small):
 @needs_chromium
 @needs_poppler
 @pytest.mark.parametrize("name", ["default_small", "paper"])
-def test_claims_table_is_on_the_first_page_of_the_html(name, request, tmp_path):
+def test_page_one_of_the_html(name, request, tmp_path):
     sweep = request.getfixturevalue(name)
     m = measure_in_chromium(sweep / "report.html", tmp_path)
-    assert m["firstSection"] == "claims"
-    assert m["claims"] and m["claims"]["top"] < 400, m["claims"]   # under the title, in the first screen
+    assert m["firstSection"] == "lead"
+    assert m["lead"] and m["lead"]["top"] < 700, m["lead"]   # under the title and the lead sentences
     printed = pdf_pages(print_html_to_pdf(sweep / "report.html", tmp_path))
-    assert "1. The paper's claims, checked" in printed[0]
-    for src in CLAIM_SOURCES:
-        assert src.replace(" ", "") in printed[0].replace(" ", ""), src
+    assert "1. paper against every other controller" in printed[0]
 
 
 @needs_chromium
@@ -334,16 +345,27 @@ def test_parting_finding_names_what_the_data_show(default_small):
 def test_fig8_is_not_reproduced_while_the_estimates_still_grow(paper):
     df = pd.read_parquet(paper / "metrics.parquet")
     ok = df[(df["controller"] == "paper") & (df["status"] == "ok")]
-    rates = ok[["xi_0_rate", "xi_1_rate", "xi_2_rate"]].to_numpy(float)
-    assert (rates > 0).any(), "ξ̂ should still grow in the paper's setup (issue 11)"
+    assert (ok[["xi_0_rate", "xi_1_rate", "xi_2_rate"]].to_numpy(float) > 0).any(), \
+        "ξ̂ should still grow in the paper's setup (issue 11)"
     html = htmllib.unescape((paper / "report.html").read_text())
-    row = re.search(r'<tr data-claim="fig8" data-verdict="([^"]+)">(.*?)</tr>', html, re.S)
+    row = re.search(r'<tr data-claim="fig8" data-verdict="([^"]+)"[^>]*>(.*?)</tr>', html, re.S)
     assert row.group(1) == "not reproduced"
     number = re.sub(r"<[^>]+>", "", row.group(2))
     assert "still rising" in number
-    # the rate quoted is the median over the runs where that estimate moved, of one of the three
+    # the rate quoted: each estimate's rise over the second half of the series (no onset, no failure here)
+    # per second, the median over the runs where it moved by more than 1 % of its final value
+    rates = {i: [] for i in range(3)}
+    for rd in ok["run_dir"]:
+        s = pd.read_parquet(paper / rd / "timeseries.parquet", columns=["t", "xi_0", "xi_1", "xi_2"])
+        t = s["t"].to_numpy(float)
+        w = t >= t[0] + 0.5 * (t[-1] + (t[1] - t[0]) - t[0])
+        for i in range(3):
+            x = s[f"xi_{i}"].to_numpy(float)[w]
+            rise = x[-1] - x[0]
+            if abs(rise) > 0.01 * abs(x[-1]):
+                rates[i].append(rise / (t[w][-1] - t[w][0]))
     quoted = float(re.search(r"still rising at ([-\d.e+]+)", number).group(1))
-    medians = [float(np.median(r[r > 0])) for r in rates.T if (r > 0).any()]
+    medians = [float(np.median(r)) for r in rates.values() if r]
     assert any(math.isclose(quoted, float(f"{m:.3g}"), rel_tol=1e-9) for m in medians), (quoted, medians)
 
 
