@@ -310,8 +310,10 @@ def test_sliding_variables_are_compared_only_within_a_surface(default_small):
     surf = {}
     for name, cfg in configs_by(default_small, "controller").items():
         inner = cfg["controller"]["inner"]
-        keys = {"asmc": ("beta1", "beta2", "eps1", "eps2"), "smc": ("lam",)}.get(inner["kind"])
-        surf[name] = (inner["kind"], tuple(inner[k] for k in keys)) if keys else None
+        # super-twisting runs on classic SMC's linear surface s = mu_e + lambda int mu_e (its s_1, s_2)
+        kind = "smc" if inner["kind"] == "super_twisting" else inner["kind"]
+        keys = {"asmc": ("beta1", "beta2", "eps1", "eps2"), "smc": ("lam",)}.get(kind)
+        surf[name] = (kind, tuple(inner[k] for k in keys)) if keys else None
     figs = [f for f in figures_in_html((default_small / "report.html").read_text()) if f["id"].endswith("-s")]
     assert figs
     for f in figs:
@@ -379,8 +381,9 @@ def test_paper_figures_say_how_they_compare_with_the_paper(paper):
 
 # --------------------------------------------------------------------------- the section hook
 def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tmp_path, monkeypatch):
-    """A provider in SECTION_PROVIDERS (e.g. a tuning study) adds a section after the setup tables and
-    the sources of gains it set; with none, the page is as before."""
+    """A provider in SECTION_PROVIDERS (e.g. a tuning study) adds a section after the findings (before the
+    departures; the setup tables are in appendix S) and the sources of gains it set; with none, the page is as
+    before."""
     import shutil
 
     from wmr_exp.report import render as R
@@ -399,8 +402,9 @@ def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tm
     html = R.render(diverging, tmp_path / "out", pdf=False)["html"].read_text()
     m = re.search(r'<section id="tuning"><h2>Tuning protocol</h2><p>Table (\d+): 2 runs</p></section>', html)
     ctrl = re.search(r'id="controller-table">\s*<caption><b>Table (\d+)\.</b>', html)
-    assert m and ctrl and int(m.group(1)) == int(ctrl.group(1)) + 1   # numbered in page order
-    assert html.index('id="controller-table"') < html.index('id="tuning"') < html.index('id="notes"')
+    assert m and ctrl and int(m.group(1)) < int(ctrl.group(1))   # numbered in page order
+    assert html.index('id="findings"') < html.index('id="tuning"') < html.index('id="notes"') \
+        < html.index('id="controller-table"')
     assert "lam (λ) = 5 1/s <span class=\"muted\">(tuned here (test))</span>" in html
 
 
