@@ -3,7 +3,9 @@
 ``synthetic_sweep(sweep_dir, n)`` makes a sibling folder with ``n`` rows: the real sweep's
 rows repeated under new seeds (metrics jittered by a seeded ±5 %, so the statistics have
 something to do), each row's run folder a symlink to the real run it copies. Scenarios
-and controllers stay those of the real sweep, so the per-run figures read real series.
+and controllers stay those of the real sweep, so the per-run figures read real series. The
+verdicts' extra runs (``.verdicts/``) are linked, not run again: the copy of ``multirun.yaml`` asks
+for none (``report.verdict_runs: false``).
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from ..core.metrics import METRIC_NAMES
 from ..names import MULTIRUN, SUMMARY
+from .verdict_runs import FOLDER
 
 
 def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
@@ -27,7 +31,11 @@ def synthetic_sweep(sweep_dir, n: int = 1000, out: Path | None = None) -> Path:
         shutil.rmtree(out)
     out.mkdir(parents=True)
     if (src / MULTIRUN).exists():
-        shutil.copy2(src / MULTIRUN, out / MULTIRUN)
+        cfg = yaml.safe_load((src / MULTIRUN).read_text()) or {}
+        cfg["report"] = {**(cfg.get("report") if isinstance(cfg.get("report"), dict) else {}), "verdict_runs": False}
+        (out / MULTIRUN).write_text(yaml.safe_dump(cfg, sort_keys=False))
+    if (src / FOLDER).is_dir():
+        (out / FOLDER).symlink_to((src / FOLDER).resolve(), target_is_directory=True)
     base_seeds = sorted(int(s) for s in df["seed"].dropna().unique()) or [0]
     groups = math.ceil(n / len(df))
     rng = np.random.default_rng(0)

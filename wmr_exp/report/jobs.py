@@ -101,61 +101,84 @@ def workers_for(n_jobs: int) -> int:
 
 
 class Workers:
-    """Start the jobs (in workers when worthwhile); :meth:`results` waits and returns them in order."""
+    """Start the jobs (in workers when worthwhile), in phases: each worker does its share of phase 0, sends
+    those results, then its share of phase 1, and so on; :meth:`results` waits for one phase and returns
+    its results in job order (the caller can use phase 0's while phase 1 is still being drawn)."""
 
-    def __init__(self, root: str, jobs: list):
-        self.root, self.jobs = root, jobs
-        self.procs: list[tuple[subprocess.Popen, list[int], object]] = []
-        n = workers_for(len(jobs))
+    def __init__(self, root: str, jobs: list, *later: list):
+        self.root, self.phases = root, [list(jobs), *map(list, later)]
+        self.procs: list[tuple[subprocess.Popen, list[list[int]], object]] = []
+        self.done: list[bool] = [False] * len(self.phases)
+        self.alive: list[bool] = []
+        n = workers_for(sum(len(p) for p in self.phases))
         if n <= 1:
             return
         pkg_root = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (pkg_root, os.environ.get("PYTHONPATH")) if p))
         for w in range(n):
-            idx = list(range(w, len(jobs), n))  # round robin: scenarios cost about the same
+            idx = [list(range(w, len(phase), n)) for phase in self.phases]  # round robin: jobs cost about the same
             err = tempfile.TemporaryFile()
             try:
                 proc = subprocess.Popen([sys.executable, "-m", "wmr_exp.report.jobs"], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, stderr=err, env=env)
-                proc.stdin.write(pickle.dumps((root, [jobs[i] for i in idx]), protocol=pickle.HIGHEST_PROTOCOL))
+                share = [[phase[i] for i in ix] for phase, ix in zip(self.phases, idx)]
+                proc.stdin.write(pickle.dumps((root, share), protocol=pickle.HIGHEST_PROTOCOL))
                 proc.stdin.close()
             except OSError:
                 err.close()
                 continue  # these jobs are done in results()
             self.procs.append((proc, idx, err))
+        self.alive = [True] * len(self.procs)
 
-    def results(self) -> list:
-        got: dict[int, ScenarioFigures] = {}
-        for proc, idx, err in self.procs:
+    def results(self, phase: int = 0) -> list:
+        """Phase ``phase``'s results in job order (phases are read in order; a failed worker's jobs are
+        redone here)."""
+        got: dict[int, object] = {}
+        for k, (proc, idx, err) in enumerate(self.procs):
+            if not self.alive[k]:
+                continue
             try:
-                data = proc.stdout.read()
-                proc.wait()
-                if proc.returncode == 0:
-                    for i, res in zip(idx, pickle.loads(data)):
-                        got[i] = res
+                head = proc.stdout.read(8)
+                if len(head) < 8:
+                    raise EOFError
+                data = proc.stdout.read(int.from_bytes(head, "little"))
+                for i, res in zip(idx[phase], pickle.loads(data)):
+                    got[i] = res
             except (OSError, pickle.UnpicklingError, EOFError, ValueError):
-                pass
-            finally:
+                self.alive[k] = False
+        self.done[phase] = True
+        if all(self.done):
+            self._finish()
+        return [got[i] if i in got else run_job(self.root, job) for i, job in enumerate(self.phases[phase])]
+
+    def _finish(self) -> None:
+        for proc, _, err in self.procs:
+            try:
                 proc.stdout.close()
+                proc.wait()
+            finally:
                 err.close()
-        return [got[i] if i in got else run_job(self.root, job) for i, job in enumerate(self.jobs)]
+        self.procs = []
 
     def close(self) -> None:
         for proc, _, err in self.procs:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+            proc.stdout.close()
             err.close()
+        self.procs = []
 
 
 def _worker() -> int:
     # run as __main__: use the module under its importable name, so results unpickle in the caller
     from wmr_exp.report import jobs as module
 
-    root, jobs = pickle.loads(sys.stdin.buffer.read())
-    out = [module.run_job(root, job) for job in jobs]
-    sys.stdout.buffer.write(pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL))
-    sys.stdout.flush()
+    root, phases = pickle.loads(sys.stdin.buffer.read())
+    for jobs in phases:   # one frame a phase: its length, then its pickled results
+        data = pickle.dumps([module.run_job(root, job) for job in jobs], protocol=pickle.HIGHEST_PROTOCOL)
+        sys.stdout.buffer.write(len(data).to_bytes(8, "little") + data)
+        sys.stdout.flush()
     return 0
 
 

@@ -17,10 +17,17 @@ def _list(names) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1] if names else ""
 
 
-def title(sweep, a: Analysis) -> str:
+RUNNING_NAME = 40   # characters of the sweep's name in the page footer
+
+
+def title(sweep, a: Analysis, short: bool = False) -> str:
+    """'{sweep name}: {reference} against k other controllers' (short: the name cut for the page footer)."""
     others = len(a.controllers) - 1
     what = f"{a.reference} against {others} other controller{'s' if others != 1 else ''}" if others else a.reference
-    return f"{sweep.name}: {what}"
+    name = sweep.name
+    if short and len(name) > RUNNING_NAME:
+        name = name[:RUNNING_NAME - 1] + "…"
+    return f"{name}: {what}"
 
 
 def primary(a: Analysis) -> str:
@@ -107,6 +114,13 @@ def lead_findings(a: Analysis, claims: list) -> list[str]:
         out.append(s + ".")
     full = tally([t for st in a.scen_stats for by in st.tests.values() for t in by.values()])
     both = tally([t for by in a.both.values() for t in by.values()])
+    det = [st.name for st in a.scen_stats if not st.stochastic]
+    if det and len(det) == len(a.scen_stats):
+        out.append(f"Every scenario is deterministic here (each seed gives the same run), so each controller is one "
+                   f"run per scenario and nothing is tested against {ref}: with scenario=drawn each seed draws an "
+                   f"instance.")
+    elif det:
+        out.append(f"Deterministic (one run each, not tested): {_list(det)}.")
     if full["n"]:
         s = (f"Paired tests against {ref}: over the full horizon (a failed run is its seed's worst value) "
              f"{full['lower']} of {full['n']} favour the other controller and {full['higher']} favour {ref}")

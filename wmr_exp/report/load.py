@@ -323,7 +323,7 @@ def read_series(root: Path, run_dir: str) -> pd.DataFrame:
         cols = [c for c in SERIES_COLUMNS if c in schema.names]
         if "t" not in cols:
             raise SeriesError(rel, "no column t")
-        df = pq.read_table(path, columns=cols).to_pandas()
+        df = pq.read_table(path, columns=cols, use_threads=False).to_pandas()
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise SeriesError(rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
     if not len(df):

@@ -238,23 +238,21 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     reqs, alias = SP.dedupe(sweep.root, reqs)
     f_cut = G.f_cut_of(scen_cfgs)
     chunks = SP.chunks(reqs, ev.t_transient, f_cut, ev.onset_window)
-    workers = J.Workers(str(sweep.root), jobs + chunks)
+    # phase 0, the series pass, first; phase 1, the per-scenario figures, drawn while the PDF is made
+    workers = J.Workers(str(sweep.root), chunks, jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
         a = A.analyse(sweep, horizon)
         with F.style():
             body_figs = lead_figures(a, sweep, colors, dash)
-        results = workers.results()
-    finally:
+        series = SP.merge(workers.results(0), alias)
+    except BaseException:
         workers.close()
-    fig_results, series = results[:len(jobs)], SP.merge(results[len(jobs):], alias)
+        raise
     for p in series.problems:
         sweep.problem(p["run_dir"], p["file"], p["reason"])
     ev.xi, ev.run_facts = series.xi, series.facts
     A.add_windows(a, pairs, series.windows)
-    for i, res in enumerate(fig_results):
-        for c, f in res.facts.items():
-            ev.facts[(jobs[i].name, c)] = f
     problems = launch.wait()
     companions = G.companion_evidence(V.load(sweep.root)) if sweep.claims else {}
     G.companion_series(sweep.root, companions, ev.t_transient, f_cut)
@@ -334,27 +332,13 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
 
     sections = []
     for i, st in enumerate(a.scen_stats):
-        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
-               "figs": [], "fig_note": "",
-               "table_numbers": [number("Table") for _ in range(3)]}
-        if i < len(fig_results):
-            res = fig_results[i]
-            for p in res.problems:
-                sweep.problem(p["run_dir"], p["file"], p["reason"])
-            for f in res.figs:
-                f.number = number("Figure")
-            sec["figs"] = res.figs
-            parts = [jobs[i].why] if jobs[i].why else []
-            if res.unreadable:
-                parts.append("Series unreadable, left out (see the summary): " + ", ".join(res.unreadable) + ".")
-            if res.missing:
-                parts.append("No readable series for " + ", ".join(res.missing) + ": not in these figures.")
-            sec["fig_note"] = " ".join(parts)
-        sections.append(sec)
+        sections.append({"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
+                         "figs": [], "fig_note": "", "table_numbers": [number("Table") for _ in range(3)]})
     if not setup["body_rows"]:
         setup["appendix_number"] = number("Table")
     ctx = {
         "title": LD.title(sweep, a),
+        "running_title": LD.title(sweep, a, short=True),
         "name": sweep.name,
         "summary": summary(sweep),
         "lead": {"findings": LD.lead_findings(a, claims), "rows": LD.reference_rows(a), "primary": LD.primary(a),
@@ -399,9 +383,42 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "margin": BR.MARGIN, "min_window": BR.MIN_WINDOW, "print_bad_rows": PRINT_BAD_ROWS,
     }
     ctx["tuning"], ctx["factorial"] = tuning, factorial
-    all_figs = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
-                + other_figs + opt_figs + paper["figs"] + [f for s in sections for f in s["figs"]])
-    return ctx, all_figs
+    body = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
+            + other_figs + opt_figs + paper["figs"])
+    return ctx, body, Pending(workers, jobs, sections, number, sweep)
+
+
+class Pending:
+    """The per-scenario figures still being drawn by the workers (phase 1): :meth:`collect` waits for them,
+    numbers them (they are the page's last figures) and puts them in their sections."""
+
+    def __init__(self, workers, jobs, sections, number, sweep):
+        self.workers, self.jobs, self.sections, self.number, self.sweep = workers, jobs, sections, number, sweep
+
+    def collect(self) -> list:
+        try:
+            results = self.workers.results(1)
+        finally:
+            self.workers.close()
+        figs = []
+        for i, res in enumerate(results):
+            sec = self.sections[i]
+            for p in res.problems:
+                self.sweep.problem(p["run_dir"], p["file"], p["reason"])
+            for f in res.figs:
+                f.number = self.number("Figure")
+            sec["figs"] = res.figs
+            parts = [self.jobs[i].why] if self.jobs[i].why else []
+            if res.unreadable:
+                parts.append("Series unreadable, left out (see the summary): " + ", ".join(res.unreadable) + ".")
+            if res.missing:
+                parts.append("No readable series for " + ", ".join(res.missing) + ": not in these figures.")
+            sec["fig_note"] = " ".join(parts)
+            figs += res.figs
+        return figs
+
+    def cancel(self) -> None:
+        self.workers.close()
 
 
 def lead_figures(a, sweep: Sweep, colors: dict, dash: dict) -> dict[str, list]:
@@ -467,8 +484,9 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def write_figures(out: Path, figs: list) -> None:
-    """The figures as files too (SPEC §7); files of earlier renders that are no longer used are removed."""
+def write_figures(out: Path, figs: list, prune: bool = True) -> None:
+    """The figures as files too (SPEC §7); with ``prune``, files of earlier renders that are no longer used are
+    removed."""
     d = out / FIGURES_DIR
     d.mkdir(parents=True, exist_ok=True)
     keep = set()
@@ -480,6 +498,8 @@ def write_figures(out: Path, figs: list) -> None:
             path = d / name
             if not path.exists() or path.read_bytes() != data:
                 atomic_write_bytes(path, data)
+    if not prune:
+        return
     for p in d.iterdir():
         if p.is_file() and p.suffix in (".svg", ".png") and p.name not in keep:
             p.unlink()
@@ -508,23 +528,33 @@ def render(sweep, out_dir=None, pdf: bool = True, started: float | None = None) 
     env = environment()
     out = Path(out_dir) if out_dir is not None else root
     out.mkdir(parents=True, exist_ok=True)
-    ctx, figs = build_context(sweep)
+    ctx, figs, pending = build_context(sweep)
     tick("tables+figures")
     d = template_dir()
     ctx["css"] = (d / "report.css").read_text(encoding="utf-8")
     ctx["js"] = (d / "report.js").read_text(encoding="utf-8")
     template = env.get_template("report.html.j2")
-    text = template.render(**ctx, src=lambda f: f.uri)
     html_path, pdf_path = out / REPORT_HTML, out / REPORT_PDF
+    result = {"html": html_path, "pdf": None}
+    try:
+        if pdf:   # while the workers draw the per-scenario figures (the PDF points to report.html for them)
+            write_figures(out, figs, prune=False)
+            for_pdf = template.render(**ctx, for_pdf=True, src=lambda f: f"{FIGURES_DIR}/{f.print_filename}")
+            pdf_bytes = render_pdf(for_pdf, out)
+            tick("pdf")
+        figs = figs + pending.collect()
+    except BaseException:
+        pending.cancel()
+        raise
+    tick("scenario figures")
+    text = template.render(**ctx, for_pdf=False, src=lambda f: f.uri)
     atomic_write_bytes(html_path, text.encode("utf-8"))
     write_figures(out, figs)
-    tick("html")
-    result = {"html": html_path, "pdf": None, "problems": list(sweep.problems)}
     if pdf:
-        for_pdf = template.render(**ctx, src=lambda f: f"{FIGURES_DIR}/{f.print_filename}")
-        atomic_write_bytes(pdf_path, render_pdf(for_pdf, out))
+        atomic_write_bytes(pdf_path, pdf_bytes)
         result["pdf"] = pdf_path
-        tick("pdf")
+    tick("html")
+    result["problems"] = list(sweep.problems)
     # wall and CPU seconds of each stage (returned only: the files stay free of times)
     result["timings"] = {b[0]: {"wall": round(b[1] - a[1], 3), "cpu": round(b[2] - a[2], 3)}
                          for a, b in zip(clock, clock[1:])}

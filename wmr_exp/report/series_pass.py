@@ -73,7 +73,7 @@ def read_columns(path: Path, columns) -> tuple[dict[str, np.ndarray] | None, str
         cols = [c for c in columns if c in names]
         if "t" not in cols:
             return None, "no column t"
-        table = pq.read_table(path, columns=cols)
+        table = pq.read_table(path, columns=cols, use_threads=False)   # 2x cheaper for small files
     except (pa.ArrowException, OSError, ValueError) as exc:
         return None, f"corrupt, not a readable parquet file ({one_line(exc, 120)})"
     if not table.num_rows:
