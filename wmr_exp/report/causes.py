@@ -16,7 +16,6 @@ and seeds, and says what the difference shows; only what the data hold is said:
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pandas as pd

@@ -12,6 +12,12 @@ from .content import fmt
 PRIMARY = "iae_pos_post"     # the ranking and the probability of improvement shown on page 1
 
 
+def ordinal(n: int) -> str:
+    """1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
 def _list(names) -> str:
     names = list(names)
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1] if names else ""
@@ -107,7 +113,7 @@ def lead_findings(a: Analysis, claims: list) -> list[str]:
         s = (f"Ranked on {m} over {rk.n_blocks} scenario × seed blocks (Friedman {p}): {order[0]} first "
              f"(average rank {fmt(rk.avg_ranks[order[0]], 3)})")
         if pos and pos > 1:
-            s += f", {ref} {pos}th of {len(order)} ({fmt(rk.avg_ranks[ref], 3)})"
+            s += f", {ref} {ordinal(pos)} of {len(order)} ({fmt(rk.avg_ranks[ref], 3)})"
         tied = [c for c in order[1:] if not rk.differ(order[0], c)]
         s += (f"; within Nemenyi's CD = {fmt(rk.cd, 3)} of the first: {_list(tied)}" if tied else
               f"; every other differs from it by more than Nemenyi's CD = {fmt(rk.cd, 3)}")

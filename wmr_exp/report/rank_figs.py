@@ -8,7 +8,6 @@ import math
 import numpy as np
 
 from . import figures as F
-from .improvement import N_BOOT  # noqa: F401  (the caption states it)
 
 CD_HEIGHT = 0.36          # inches per label row of a CD diagram
 LABEL_PT = 6.5

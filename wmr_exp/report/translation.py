@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pandas as pd
 
 from .evidence import FAILED, Evidence
 
