@@ -93,6 +93,9 @@ def test_a_failure_only_at_a_coarse_control_period_is_sampled_data():
     same = K.sampled_data(ladder({0.002: 30.0, 0.001: 30.0, 0.0005: 30.0}))[0]
     assert "not a matter of the control period" in same and "sampled-data" not in same
     assert K.sampled_data(ladder({0.002: math.inf, 0.001: math.inf})) == []   # nothing fails: nothing to name
+    # a sweep over dt of its own (+sweep=timestep) names it without "on the paper's setup"
+    own = K.sampled_data(ladder({0.002: 24.0, 0.001: 33.0, 0.0002: math.inf}), paper_setup=False)[0]
+    assert own.startswith("sampled-data: it diverges at t = 24 / 33 s for dt = 2 / 1 ms, none at dt = 0.2 ms")
 
 
 def test_theorem_2_is_decided_on_the_ideal_inner_loop_on_the_paper_setup():

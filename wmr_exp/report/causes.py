@@ -75,10 +75,12 @@ def adaptation(ev: Evidence, law_ctrls: list[str], scenarios=None) -> list[str]:
     return out
 
 
-def sampled_data(ladder: Evidence | None) -> list[str]:
-    """The paper preset over dt: failure times against the control period."""
+def sampled_data(ladder: Evidence | None, paper_setup: bool = True) -> list[str]:
+    """The paper preset over dt: failure times against the control period (``ladder``: the extra runs on the
+    paper's setup, or a sweep of its own over dt)."""
     if ladder is None or not ladder.laws["paper"]:
         return []
+    where = "on the paper's setup " if paper_setup else ""
     rows = ladder.rows(ladder.laws["paper"])
     if not len(rows):
         return []
@@ -93,11 +95,11 @@ def sampled_data(ladder: Evidence | None) -> list[str]:
     later = np.all(np.diff(failed["t_fail"].to_numpy(float)) > 0) if len(failed) > 1 else False
     h = _fmt(max(ladder.horizon.values()))
     if len(held) and held["dt"].max() < failed["dt"].min():
-        return [f"sampled-data: on the paper's setup it {text}, none at dt = "
+        return [f"sampled-data: {where}it {text}, none at dt = "
                 f"{' / '.join(_fmt(1e3 * d) for d in held['dt'])} ms ({h} s)"]
     if later:
-        return [f"sampled-data: on the paper's setup it {text}, later the finer the control period ({h} s)"]
-    return [f"on the paper's setup it {text} ({h} s): not a matter of the control period"]
+        return [f"sampled-data: {where}it {text}, later the finer the control period ({h} s)"]
+    return [f"{where}it {text} ({h} s): not a matter of the control period"]
 
 
 def outer_loop(ladder: Evidence | None, sweep: Evidence) -> list[str]:
@@ -157,7 +159,9 @@ def explain(c, ev: Evidence, setup: Evidence | None, ladder: Evidence | None) ->
     failed = failed_runs(ev, ctrls)
     if law == "paper":
         parts += adaptation(ev, ctrls)
-        parts += sampled_data(ladder)
+        # the control period: from the extra runs, or from the sweep itself when it varies dt (+sweep=timestep)
+        parts += sampled_data(ladder) or (sampled_data(ev, paper_setup=False)
+                                          if len({d for d in ev.dt.values() if d == d}) > 1 else [])
         if c.key in ("thm1", "robust"):
             parts += outer_loop(ladder, ev)
     else:

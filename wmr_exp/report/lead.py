@@ -109,8 +109,9 @@ def lead_findings(a: Analysis, claims: list) -> list[str]:
     if rk and rk.avg_ranks:
         order = rk.order()
         pos = order.index(ref) + 1 if ref in order else None
-        p = "p < 1e-10" if rk.p < 1e-10 else f"p = {fmt(rk.p, 2)}"
-        s = (f"Ranked on {m} over {rk.n_blocks} scenario × seed blocks (Friedman {p}): {order[0]} first "
+        p = ("" if not math.isfinite(rk.p) else " (Friedman p < 1e-10)" if rk.p < 1e-10
+             else f" (Friedman p = {fmt(rk.p, 2)})")
+        s = (f"Ranked on {m} over {rk.n_blocks} scenario × seed blocks{p}: {order[0]} first "
              f"(average rank {fmt(rk.avg_ranks[order[0]], 3)})")
         if pos and pos > 1:
             s += f", {ref} {ordinal(pos)} of {len(order)} ({fmt(rk.avg_ranks[ref], 3)})"
