@@ -34,7 +34,7 @@ TEST_METRICS = TABLE_METRICS[:6]  # the headline set (SPEC §6.1) is tested
 SECTION_TITLES = ("1. paper against every other controller", "2. paper against each controller, per scenario",
                   "3. Every pair of controllers", "4. Ranking across scenarios", "5. Failure as time to event",
                   "6. The paper's claims", "7. Findings", "8. Where the setup departs from the paper", "Method",
-                  "Appendices", "S. Setup: scenarios and controllers", "H. Post-transient metrics", "B. The runs",
+                  "Appendices", "S. Setup: scenarios and controllers", "B. The runs",
                   "C. Provenance")
 PAPER_CAPTIONS = ("Fig. 3. Circular track tracking.", "Fig. 4. Circular trajectory tracking error.",
                   "Fig. 5. Linear and angular velocity.", "Fig. 6. Adaptive control torque.",

@@ -24,6 +24,7 @@ def requests(df: pd.DataFrame, ev: Evidence, windows: dict[str, tuple[float, lis
     """One request per run that is needed: for a window of the both-running comparisons, or because
     it runs one of the paper's laws. ``prefix``: the run folders' path from the report's root."""
     laws = law_runs(ev)
+    plain = set(ev.laws["paper"])   # Figs. 5 and 6 are claims about the paper's law
     out = []
     onset = pd.to_numeric(df["t_onset"], errors="coerce") if "t_onset" in df else pd.Series(math.nan, index=df.index)
     for rd, c, s, st, tf, on in zip(df["run_dir"], df["controller_label"], df["scenario"], df["status"],
@@ -36,7 +37,7 @@ def requests(df: pd.DataFrame, ev: Evidence, windows: dict[str, tuple[float, lis
             continue
         h = float(ev.horizon.get(s, math.nan))
         out.append(SP.RunRequest(prefix + rd, st, float(tf), h, w[0] if w else own_end(st, float(tf), h),
-                                 list(w[1]) if w else [], law, float(on)))
+                                 list(w[1]) if w else [], law, float(on), c in plain))
     return out
 
 

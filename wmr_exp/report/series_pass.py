@@ -32,8 +32,9 @@ class RunRequest:
     horizon: float
     own_end: float                        # the end of its usable part (both_running.own_end)
     ends: list[float] = field(default_factory=list)
-    law: bool = False                     # a run of the paper's laws: also ξ̂, Figs. 5 and 6
+    law: bool = False                     # a run of the paper's laws: also how ξ̂ moves
     onset: float = math.nan
+    facts: bool = False                   # a run of the paper's law (22): also Figs. 5 and 6's numbers
 
 
 @dataclass
@@ -105,7 +106,8 @@ def run_series_job(root: str, job: SeriesJob) -> SeriesResult:
             xi = np.column_stack([data[f"xi_{i}"] for i in range(3)])
             end = measured_end(r.status, r.t_fail, r.horizon)
             out.xi[r.run_dir] = xi_motion(t, xi, end, [r.onset], job.onset_window)
-            out.facts[r.run_dir] = law_facts(data, r, job.t_transient)
+            if r.facts:
+                out.facts[r.run_dir] = law_facts(data, r, job.t_transient)
     return out
 
 
@@ -138,6 +140,7 @@ def dedupe(root: Path, runs: list[RunRequest]) -> tuple[list[RunRequest], dict[s
             first.ends = sorted(set(first.ends) | set(r.ends))
             first.own_end = max(first.own_end, r.own_end)
             first.law |= r.law
+            first.facts |= r.facts
             alias[r.run_dir] = first.run_dir
         else:
             seen[real] = r

@@ -97,14 +97,13 @@ def start(root: Path, horizon: float, wanted: bool) -> Launch:
     for name, overrides in grids(horizon).items():
         if not stale(root, name):
             continue
-        target = folder(root, name)
+        target = folder(root, name).resolve()   # absolute: the command runs in the caller's working directory
         target.parent.mkdir(parents=True, exist_ok=True)
         cmd = [sys.executable, "-m", "wmr_exp", "-m", *overrides, f"hydra.sweep.dir={target}", "sweep.report=false",
                "output.mcap=false"]
         err = tempfile.TemporaryFile()
         try:
-            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=_env(),
-                                    cwd=str(Path(__file__).resolve().parents[2]))
+            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=_env())
         except OSError as exc:
             err.close()
             out.problems.append(f"{name}: cannot start ({exc})")
