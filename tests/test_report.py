@@ -430,9 +430,11 @@ def test_pdf_text_pages_and_numbers(sweep3):
         for m in ("iae_pos_post", "chatter_rms", "control_effort"):
             mean = ok.loc[ok["controller"] == ctrl, m].mean()
             assert f"{mean:.4g}" in flat, (ctrl, m, f"{mean:.4g}")
-    # the figures are in the PDF: vector ones as Form XObjects, the per-run ones as images
+    # the body's figures are in the PDF (images); the per-run figures of appendix A are in report.html, and the
+    # PDF says so where they would be
     raw = (sweep3 / "report.pdf").read_bytes()
-    assert raw.count(b"/Subtype /Image") + raw.count(b"/Subtype/Image") >= 7
+    assert raw.count(b"/Subtype /Image") + raw.count(b"/Subtype/Image") >= 4
+    assert flat.count("are in report.html and report_figures/") == len(scenario_ids((sweep3 / "report.html").read_text()))
     assert b"/Subtype /Form" in raw or b"/Subtype/Form" in raw
 
 

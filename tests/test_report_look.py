@@ -157,7 +157,9 @@ def test_page_one_leads_with_the_reference_ranking_survival_and_the_claims(name,
     for c in df["controller"].unique():
         assert c in first
     # the ranking (Friedman, the CD diagram) and the Kaplan–Meier curves with the log-rank tests
-    assert "Friedman" in first and "Figure 1. Average ranks and critical differences." in first
+    assert "Ranked on iae_pos_post" in first and "Figure 1. Average ranks and critical differences." in first
+    if df["controller"].nunique() >= 3:   # Friedman's test needs three controllers
+        assert "Friedman" in first
     assert "Figure 2. Kaplan–Meier" in first and "log-rank" in first
     assert "while both run" in first
     # the claims: both verdicts and the cause column, every claim with its verdict on page 1
