@@ -10,6 +10,7 @@ twice gives the same bytes.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from pathlib import Path
@@ -17,194 +18,45 @@ from pathlib import Path
 import jinja2
 import markupsafe
 
+from . import analysis as A
+from . import both_running as BR
+from . import comparisons as C
 from . import figures as F
+from . import gather as G
+from . import improvement as IM
 from . import jobs as J
-from .claims import evaluate as evaluate_claims
-from .content import (controller_configs, family_note, fmt, metric_headers, provenance, scenario_tables, slugify,
-                      summary)
-from ..core.status import FINISHED
-from .evidence import FAILED, Evidence, build as build_evidence
-from .findings import (axis_breaks, axis_finding, cell_text, failure_finding, numeric_axes, parting_finding,
-                       significance_finding)
-from .headline import headline_tables, what_to_see
+from . import lead as LD
+from . import overview_figs as O
+from . import series_pass as SP
+from . import verdict_runs as V
 from ..experiment.io.run_files import atomic_write_bytes
 from ..names import REPORT_HTML, REPORT_PDF
-from .load import SeriesError, Sweep, load_sweep, read_series
+from .claims import evaluate as evaluate_claims
+from .content import controller_configs, family_note, fmt, metric_headers, provenance, scenario_tables, summary
+from .evidence import build as build_evidence
 from .factorial import factorial_section
+from .findings import Finding, failure_finding, parting_finding, significance_finding
+from .headline import headline_tables, what_to_see
+from .load import Sweep, load_sweep
 from .notes import notes
-from .paper_figs import figure_notes, paper_figures, pick_run
-from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
-from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, REFERENCE, SIGNIFICANCE, TEST_METRICS, all_scenarios
-from .tuning import tuning_section
-from ..experiment.tune.preset import TUNED_SUFFIX
-from . import overview_figs as O
 from .scenario_figs import Look
+from .sections import (MAX_FIGURE_SCENARIOS, Numbers, Pending, _axis_section, lead_figures, number_optional,
+                       paired_tests, paper_section, scenario_jobs, section_slug, tuned_sources)
+from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
+from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, SIGNIFICANCE, TEST_METRICS
+from .translation import translation_finding
+from .tuning import tuning_section
 
 TEMPLATE_DIR_ENV = "WMR_EXP_REPORT_TEMPLATES"
-MAX_FIGURE_SCENARIOS = 12   # per-run figures for at most this many scenarios (the cost stays bounded)
 MAX_BODY_SCENARIOS = 16     # more scenarios than this: the headline tables move to the appendix
 DOT_METRICS = ("iae_pos_post", "peak_err_post", "chatter_rms")
-AXIS_METRIC = "peak_err_post"
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
+PRINT_BAD_ROWS = 40         # runs that failed listed in the PDF (all of them in the HTML)
 #: Optional report sections: each ``f(sweep, numbers) -> dict | None``; a dict has ``id``, ``title``,
 #: ``template`` (a file in report_templates/ that the page includes) and any data that template reads
 #: as ``section``. Appended by other parts of wmr_exp (e.g. a tuning study's protocol and fronts).
 SECTION_PROVIDERS: list = []
-
-
-class Numbers:
-    """Table and figure numbers, handed out in the order the page shows them."""
-
-    def __init__(self):
-        self.count = {"Table": 0, "Figure": 0}
-
-    def __call__(self, kind: str) -> str:
-        self.count[kind] += 1
-        return f"{kind} {self.count[kind]}"
-
-
-def _candidates(g, first) -> list[tuple]:
-    rows = [(rd, int(s) if s is not None and s == s else 0, st, float(t))
-            for rd, s, st, t in zip(g["run_dir"], g["seed"].astype("float64"), g["status"], g["t_fail"])]
-    return sorted(rows, key=lambda r: r[1] != first)  # the chosen seed first, then by seed (stable)
-
-
-def shown_seed(g) -> int | None:
-    """The seed to draw a scenario with: among the seeds every controller has, the one with the most
-    runs that diverged or were lost (the lowest such seed), so a failure is shown, not hidden."""
-    sets = [set(h["seed"].dropna().astype(int)) for _, h in g.groupby("controller_label")]
-    common = sorted(set.intersection(*sets)) if sets else []
-    if not common:
-        return None
-    bad = g[g["status"].isin(FAILED)].groupby("seed").size()
-    return max(common, key=lambda s: (int(bad.get(s, 0)), -s))
-
-
-def scenario_jobs(sweep: Sweep, look: Look, t_transient: float) -> list[J.ScenarioJob]:
-    """One figure job per scenario shown (the first MAX_FIGURE_SCENARIOS): one run per controller,
-    the same seed for all (:func:`shown_seed`)."""
-    df = sweep.df
-    usable = df[df["status"].isin(FINISHED)].sort_values(["seed", "run_dir"], kind="stable")
-    by_scen = {s: g for s, g in usable.groupby("scenario", sort=False)}
-    jobs = []
-    shown = sweep.scenarios[:MAX_FIGURE_SCENARIOS]
-    for i, name in enumerate(shown):
-        g = by_scen.get(name, usable.iloc[:0])
-        first = shown_seed(g)
-        by = {c: h for c, h in g.groupby("controller_label", sort=False)}
-        cands = [(c, _candidates(by[c], first)) for c in sweep.controllers if c in by]
-        n_bad = int((g["status"].isin(FAILED) & (g["seed"] == first)).sum()) if first is not None else 0
-        why = (f"Figures: seed {first}, of the seeds every controller ran, the one with the most runs that diverged or "
-               f"were lost ({n_bad})." if n_bad else
-               f"Figures: seed {first} (no run of this seed diverged or was lost)." if first is not None else "")
-        jobs.append(J.ScenarioJob(i, name, section_slug(i, name), cands, look, t_transient, why))
-    return jobs
-
-
-def section_slug(i: int, name: str) -> str:
-    return f"s{i + 1}-{slugify(name)}"[:60]
-
-
-def paired_tests(scen_stats) -> list[dict]:
-    """Every paired test of the report, flat (for the significance finding)."""
-    out = []
-    for st in scen_stats:
-        for c, by_metric in st.tests.items():
-            for m, t in by_metric.items():
-                if t.p_holm == t.p_holm:  # a test was run
-                    out.append({"scenario": st.name, "controller": c, "reference": REFERENCE, "metric": m,
-                                "n": t.n, "n_worst": t.n_worst, "diff": t.median_diff, "lo": t.lo, "hi": t.hi,
-                                "p": t.p, "p_holm": t.p_holm})
-    return out
-
-
-def paper_section(sweep: Sweep, ev: Evidence, claims: dict) -> dict:
-    """The paper's Figs. 3–8 from the ``paper`` sweep, each with what this run shows against the paper."""
-    r = pick_run(sweep.df)
-    if r is None:
-        return {"figs": [], "note": "No finished run of the paper controller: Figs. 3–8 cannot be regenerated."}
-    try:
-        s = read_series(sweep.root, r["run_dir"])
-    except SeriesError as exc:
-        sweep.problem(r["run_dir"], exc.file, exc.reason)
-        return {"figs": [], "note": f"Figs. 3–8 cannot be regenerated: {exc.file} is unreadable ({exc.reason})."}
-    from .scenario_figs import Run, run_facts
-
-    facts = run_facts(Run("paper", 0, s, str(r["status"]), float(r["t_fail"])), ev.t_transient)
-    d = str(r["disturbance"]) if "disturbance" in r.index else ""
-    where = (f"Regenerated from run {r['run_dir']} (controller paper" + (f", disturbance {d}" if d else "")
-             + f", seed {int(r['seed']) if r['seed'] == r['seed'] else 0}).")
-    fnotes = figure_notes(r, facts, claims, ev.horizon.get(r["scenario"], float("nan")))
-    figs = paper_figures(s, where, str(r["status"]), fnotes)
-    note = where
-    if not any(f.key == "paper-fig7" for f in figs):
-        note += " Fig. 7 is not drawn: this run has no disturbance (d ≡ 0)."
-    return {"figs": figs, "note": note}
-
-
-def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> list[dict]:
-    out = []
-    for key in numeric_axes(ev):
-        ax = axis_breaks(ev, key)
-        finding = axis_finding(ev, ax)
-        table = {"number": number("Table"), "axis": ax.name, "key": key, "controllers": ev.sweep.controllers,
-                 "levels": [fmt(v) for v in ax.levels],
-                 "rows": [{"group": g or key, "cells": [cell_text(ax.cells.get((c, g))) for c in ev.sweep.controllers]}
-                          for g in ax.groups]}
-        figs = []
-        with F.style():
-            for k in range(0, len(ax.groups), O.AXIS_PANELS):
-                part = ax.groups[k:k + O.AXIS_PANELS]
-                fig = O.fig_axis(ax, ev.df, ev.sweep.controllers, colors, dash, AXIS_METRIC,
-                                 f"axis-{slugify(key)}" + (f"-{k // O.AXIS_PANELS + 1}" if k else ""), part)
-                if fig is not None:
-                    figs.append(fig)
-        for fig in figs:
-            fig.caption = (f"{AXIS_METRIC} (median over the runs that kept tracking) against {ax.name}, one panel per "
-                           f"combination of the other scenario keys; × on the top edge: the controller breaks there "
-                           f"(at least half of its runs diverged or were lost). What to see: where each curve stops "
-                           f"and how the error grows before it does."
-                           + (f" Groups {k + 1}–{k + len(part)} of {len(ax.groups)}." if len(figs) > 1 else ""))
-        out.append({"finding": finding, "table": table, "figs": figs})
-    return out
-
-
-def number_optional(tuning: dict | None, factorial: dict | None, number: Numbers) -> list:
-    """Table and figure numbers of the tuning and factorial sections, in their templates' order;
-    their figures."""
-    figs = []
-    if tuning:
-        tuning["numbers"] = {"held_out": number("Table"), "gains": [number("Table") for _ in tuning["studies"]]}
-        for f in tuning["figs"]:
-            f.number = number("Figure")
-        figs += tuning["figs"]
-    if factorial:
-        for t in factorial["tables"]:
-            t["number"] = number("Table")
-        for f in factorial["figs"]:
-            f.number = number("Figure")
-        figs += factorial["figs"]
-    return figs
-
-
-def tuned_sources(tuning: dict | None, configs: dict[str, dict]) -> dict:
-    """controller label -> {(loop, key): source} for the gains of tuned presets (their tuning record)."""
-    if not tuning:
-        return {}
-    out = {}
-    for study in tuning.get("records", []):
-        name = f"{study['controller']}{TUNED_SUFFIX}"
-        for label, cfg in configs.items():
-            if (cfg.get("controller") or {}).get("name") != name:
-                continue
-            done = study["budget"]["completed"]
-            for key, sp in study["space"].items():
-                parts = key.split(".")
-                if len(parts) == 3 and parts[0] == "controller":
-                    out.setdefault(label, {})[(parts[1], parts[2])] = (
-                        f"tuned: best of {done} trials in [{sp['low']:g}, {sp['high']:g}], tuning section")
-    return out
 
 
 def build_context(sweep: Sweep) -> tuple[dict, list]:
@@ -213,96 +65,133 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     scen_cfgs = scenario_configs(sweep)
     setup = scenario_table(sweep, scen_cfgs)
     ev = build_evidence(sweep, ctrl_cfgs, scen_cfgs, {r.name: r.short for r in setup["rows"]})
+    horizon = ev.horizon
+    # the verdicts' extra runs, when the sweep asks and they are missing: they run meanwhile
+    launch = V.start(sweep.root, max([h for h in horizon.values() if h == h] or [math.nan]),
+                     sweep.verdict_runs and sweep.claims)
     colors, dash = F.colors(sweep.controllers), F.dashes(sweep.controllers)
     look = Look(colors, dash, surfaces(ctrl_cfgs))
     jobs = scenario_jobs(sweep, look, ev.t_transient)
-    workers = J.Workers(str(sweep.root), jobs)
+    pairs, windows = A.window_requests(sweep, horizon, ev.t_transient)
+    reqs, left_out = G.bounded(G.requests(sweep.df, ev, windows))
+    reqs, alias = SP.dedupe(sweep.root, reqs)
+    f_cut = G.f_cut_of(scen_cfgs)
+    chunks = SP.chunks(reqs, ev.t_transient, f_cut, ev.onset_window)
+    # phase 0, the series pass, first; phase 1, the per-scenario figures, drawn while the PDF is made
+    workers = J.Workers(str(sweep.root), chunks, jobs)
     try:
         # meanwhile, in this process: statistics, sweep-level figures, text
-        scen_stats, family = all_scenarios(sweep)
-        results = workers.results()
-    finally:
+        a = A.analyse(sweep, horizon)
+        with F.style():
+            body_figs = lead_figures(a, sweep, colors, dash)
+        series = SP.merge(workers.results(0), alias)
+    except BaseException:
         workers.close()
-    for i, res in enumerate(results):
-        for c, f in res.facts.items():
-            ev.facts[(jobs[i].name, c)] = f
-    claims = evaluate_claims(ev)
+        raise
+    for p in series.problems:
+        sweep.problem(p["run_dir"], p["file"], p["reason"])
+    ev.xi, ev.run_facts = series.xi, series.facts
+    A.add_windows(a, pairs, series.windows)
+    problems = launch.wait()
+    companions = G.companion_evidence(V.load(sweep.root)) if sweep.claims else {}
+    G.companion_series(sweep.root, companions, ev.t_transient, f_cut)
+    claims = (evaluate_claims(ev, companions.get("paper_setup"), companions.get("loops_dt")) if sweep.claims else [])
     by_key = {c.key: c for c in claims}
-    claims_table = number("Table")
 
     findings = [failure_finding(ev)]
     part = parting_finding(ev)
     if part:
         findings.append(part)
+    trans = translation_finding(ev)
+    if trans:
+        findings.append(trans)
+    flips = LD.reversals(a)
+    if flips:
+        findings.append(Finding("both-running", "Failing often is not tracking worse",
+                                f"Where {a.reference} loses the full-horizon test because it fails, but tracks better "
+                                f"than the other controller while both still run (p_Holm < 0.05):", flips))
     axes = _axis_section(ev, number, colors, dash)
-    tests = paired_tests(scen_stats)
+    tests = paired_tests(a.scen_stats)
+    family = a.family
     findings.append(significance_finding(tests, family.size, SIGNIFICANCE, family_note(family)))
 
     body_headline = len(sweep.scenarios) <= MAX_BODY_SCENARIOS
-    headline = headline_tables(scen_stats, sweep.controllers)
-    for t in headline:
-        t["number"] = number("Table")
-        t["see"] = what_to_see(t)
-    setup["number"] = number("Table")
-    setup["body_rows"] = body_headline   # many scenarios: their parameter rows go to appendix D
-    controllers = {"number": number("Table")}
-    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the setup tables
-    sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
-    # the optional sections of tuning studies and factorial sweeps (each its own module and partial),
-    # shown after the setup tables and the providers' sections: numbered here, in that order
+    headline = headline_tables(a.scen_stats, sweep.controllers)
+    controllers = {}
     tuning = tuning_section(sweep.root, sweep.df, sweep.controllers)
     factorial = factorial_section(sweep.df)
-    opt_figs = number_optional(tuning, factorial, number)
-    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
 
-    body_figs = []
     with F.style():
-        dots = O.fig_dots(scen_stats, sweep.controllers, list(DOT_METRICS), colors) if body_headline else None
-        fails = O.fig_failures(sweep.df, sweep.scenarios, sweep.controllers, colors,
-                               max([h for h in ev.horizon.values() if h == h] or [1.0]))
+        dots = O.fig_dots(a.scen_stats, sweep.controllers, list(DOT_METRICS), colors) if body_headline else None
     if dots is not None:
         dots.caption = ("Mean over seeds (open marker: a scenario whose seeds give one run) and 95 % CI of the "
                         "post-transient metrics, per scenario (log scales where the values span more than 30×); the "
                         "runs that diverged or were lost are not in the means (the headline tables count them). What "
                         "to see: the spread between controllers within each scenario row; rows are never pooled.")
-        body_figs.append(dots)
-    if fails is not None:
-        fails.caption = ("Each run that diverged (×) or was lost (○), at the time it stopped tracking, per scenario "
-                         "and controller. What to see: which controllers fail, and how the failure times cluster.")
-        body_figs.append(fails)
-    for a in axes:
-        body_figs += a["figs"]
     paper = paper_section(sweep, ev, by_key) if sweep.name == PAPER_SWEEP else {"figs": [], "note": ""}
-    for f in body_figs + paper["figs"]:   # numbered in the order the page shows them
+    # numbers in the order the page shows them
+    tables = {k: number("Table") for k in ("lead", "verdicts")}
+    for f in body_figs["lead"]:
+        f.number = number("Figure")
+    ref_tables = C.reference_tables(a, TEST_METRICS)
+    for t in ref_tables:
+        t["number"] = number("Table")
+    matrices = C.pair_matrices(a, TEST_METRICS)
+    matrices_number = number("Table")
+    ranking = C.ranking_table(a)
+    ranking["number"] = number("Table")
+    poi = C.poi_matrix(a, LD.primary(a))
+    poi["number"] = number("Table")
+    for f in body_figs["ranking"]:
+        f.number = number("Figure")
+    km = C.km_table(a, sweep.scenarios)
+    km["number"] = number("Table")
+    for f in body_figs["survival"]:
+        f.number = number("Figure")
+    tables["claims"] = number("Table")
+    for ax in axes:
+        ax["table"]["number"] = number("Table")
+        for f in ax["figs"]:
+            f.number = number("Figure")
+    extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the findings
+    sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
+    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
+    opt_figs = number_optional(tuning, factorial, number)
+    for f in paper["figs"]:
+        f.number = number("Figure")
+    setup["number"] = number("Table")
+    setup["body_rows"] = body_headline
+    controllers["number"] = number("Table")
+    for t in headline:
+        t["number"] = number("Table")
+        t["see"] = what_to_see(t)
+    other_figs = [f for f in (dots,) if f is not None]
+    for f in other_figs:
         f.number = number("Figure")
 
     sections = []
-    for i, st in enumerate(scen_stats):
-        sec = {"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
-               "figs": [], "fig_note": "",
-               "table_numbers": [number("Table") for _ in range(3)]}
-        if i < len(results):
-            res = results[i]
-            for p in res.problems:
-                sweep.problem(p["run_dir"], p["file"], p["reason"])
-            for f in res.figs:
-                f.number = number("Figure")
-            sec["figs"] = res.figs
-            parts = [jobs[i].why] if jobs[i].why else []
-            if res.unreadable:
-                parts.append("Series unreadable, left out (see the summary): " + ", ".join(res.unreadable) + ".")
-            if res.missing:
-                parts.append("No readable series for " + ", ".join(res.missing) + ": not in these figures.")
-            sec["fig_note"] = " ".join(parts)
-        sections.append(sec)
+    for i, st in enumerate(a.scen_stats):
+        sections.append({"name": st.name, "slug": section_slug(i, st.name), **scenario_tables(st, colors, family),
+                         "figs": [], "fig_note": "", "table_numbers": [number("Table") for _ in range(3)]})
     if not setup["body_rows"]:
         setup["appendix_number"] = number("Table")
     ctx = {
-        "title": f"wmr_exp report: {sweep.name}",
+        "title": LD.title(sweep, a),
+        "running_title": LD.title(sweep, a, short=True),
         "name": sweep.name,
         "summary": summary(sweep),
+        "lead": {"findings": LD.lead_findings(a, claims), "rows": LD.reference_rows(a), "primary": LD.primary(a),
+                 "figs": body_figs["lead"], "number": tables["lead"]},
+        "verdicts": {"rows": LD.verdict_rows(claims), "number": tables["verdicts"], "problems": problems,
+                     "companions": sorted(companions)},
+        "ref_tables": ref_tables,
+        "matrices": {"tables": matrices, "number": matrices_number},
+        "ranking": ranking, "poi": poi, "km": km,
+        "ranking_figs": body_figs["ranking"], "survival_figs": body_figs["survival"],
+        "families": a.families, "left_out": left_out, "ci_stability": a.ci_stability,
         "claims": claims,
-        "claims_number": claims_table,
+        "claims_number": tables["claims"],
+        "show_claims": sweep.claims,
         "findings": findings,
         "axes": axes,
         "headline": headline,
@@ -310,7 +199,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "setup": setup,
         "controllers": controllers,
         "notes": notes(ev, ctrl_cfgs, scen_cfgs),
-        "body_figs": body_figs,
+        "body_figs": other_figs,
         "sections": sections,
         "more_scenarios": max(0, len(sections) - MAX_FIGURE_SCENARIOS),
         "max_fig_scenarios": MAX_FIGURE_SCENARIOS,
@@ -318,21 +207,24 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "test_metrics": metric_headers(TEST_METRICS),
         "family_note": family_note(family),
         "n_resamples": N_RESAMPLES,
+        "n_boot": IM.N_BOOT,
         "paper": paper,
         "is_paper": sweep.name == PAPER_SWEEP,
         "extra_sections": extra,
         "problems": sweep.problems,
         "provenance": provenance(sweep),
-        "reference": REFERENCE,
+        "reference": sweep.reference,
         "alpha": ALPHA_CVAR,
         "min_pairs": MIN_PAIRS,
         "scenario_keys": sweep.scenario_keys,
         "t_transient": ev.t_transient,
         "family": family,
+        "margin": BR.MARGIN, "min_window": BR.MIN_WINDOW, "print_bad_rows": PRINT_BAD_ROWS,
     }
     ctx["tuning"], ctx["factorial"] = tuning, factorial
-    all_figs = body_figs + opt_figs + paper["figs"] + [f for s in sections for f in s["figs"]]
-    return ctx, all_figs
+    body = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
+            + other_figs + opt_figs + paper["figs"])
+    return ctx, body, Pending(workers, jobs, sections, number, sweep)
 
 
 def wbr(text) -> markupsafe.Markup:
@@ -363,8 +255,9 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def write_figures(out: Path, figs: list) -> None:
-    """The figures as files too (SPEC §7); files of earlier renders that are no longer used are removed."""
+def write_figures(out: Path, figs: list, prune: bool = True) -> None:
+    """The figures as files too (SPEC §7); with ``prune``, files of earlier renders that are no longer used are
+    removed."""
     d = out / FIGURES_DIR
     d.mkdir(parents=True, exist_ok=True)
     keep = set()
@@ -376,6 +269,8 @@ def write_figures(out: Path, figs: list) -> None:
             path = d / name
             if not path.exists() or path.read_bytes() != data:
                 atomic_write_bytes(path, data)
+    if not prune:
+        return
     for p in d.iterdir():
         if p.is_file() and p.suffix in (".svg", ".png") and p.name not in keep:
             p.unlink()
@@ -390,35 +285,47 @@ def render_pdf(html_text: str, base: Path) -> bytes:
     return weasyprint.HTML(string=html_text, base_url=str(base) + os.sep).write_pdf(pdf_identifier=b"wmr_exp-report")
 
 
-def render(sweep_dir, out_dir=None, pdf: bool = True) -> dict:
-    clock = [("start", time.perf_counter(), time.process_time())]
+def render(sweep, out_dir=None, pdf: bool = True, started: float | None = None) -> dict:
+    """Render the report of ``sweep`` (a :class:`.load.Sweep`, or its folder) into ``out_dir``."""
+    clock = [("start", time.perf_counter() if started is None else started, time.process_time())]
 
     def tick(stage):
         clock.append((stage, time.perf_counter(), time.process_time()))
 
-    root = Path(sweep_dir)
-    sweep = load_sweep(root)
+    if not isinstance(sweep, Sweep):
+        sweep = load_sweep(Path(sweep))
+    root = sweep.root
     tick("load")
     env = environment()
     out = Path(out_dir) if out_dir is not None else root
     out.mkdir(parents=True, exist_ok=True)
-    ctx, figs = build_context(sweep)
+    ctx, figs, pending = build_context(sweep)
     tick("tables+figures")
     d = template_dir()
     ctx["css"] = (d / "report.css").read_text(encoding="utf-8")
     ctx["js"] = (d / "report.js").read_text(encoding="utf-8")
     template = env.get_template("report.html.j2")
-    text = template.render(**ctx, src=lambda f: f.uri)
     html_path, pdf_path = out / REPORT_HTML, out / REPORT_PDF
+    result = {"html": html_path, "pdf": None}
+    try:
+        if pdf:   # while the workers draw the per-scenario figures (the PDF points to report.html for them)
+            write_figures(out, figs, prune=False)
+            for_pdf = template.render(**ctx, for_pdf=True, src=lambda f: f"{FIGURES_DIR}/{f.print_filename}")
+            pdf_bytes = render_pdf(for_pdf, out)
+            tick("pdf")
+        figs = figs + pending.collect()
+    except BaseException:
+        pending.cancel()
+        raise
+    tick("scenario figures")
+    text = template.render(**ctx, for_pdf=False, src=lambda f: f.uri)
     atomic_write_bytes(html_path, text.encode("utf-8"))
     write_figures(out, figs)
-    tick("html")
-    result = {"html": html_path, "pdf": None, "problems": list(sweep.problems)}
     if pdf:
-        for_pdf = template.render(**ctx, src=lambda f: f"{FIGURES_DIR}/{f.print_filename}")
-        atomic_write_bytes(pdf_path, render_pdf(for_pdf, out))
+        atomic_write_bytes(pdf_path, pdf_bytes)
         result["pdf"] = pdf_path
-        tick("pdf")
+    tick("html")
+    result["problems"] = list(sweep.problems)
     # wall and CPU seconds of each stage (returned only: the files stay free of times)
     result["timings"] = {b[0]: {"wall": round(b[1] - a[1], 3), "cpu": round(b[2] - a[2], 3)}
                          for a, b in zip(clock, clock[1:])}

@@ -1,5 +1,5 @@
-"""Statistics over seeds (SPEC §6.2): bootstrap CIs, CVaR, paired Wilcoxon tests against
-``paper`` with Holm's correction over the report's family.
+"""Statistics over seeds (SPEC §6.2): bootstrap CIs, CVaR, paired Wilcoxon tests against the
+report's reference controller (``report.reference``) with Holm's correction over their family.
 
 Conventions (stated in the report too):
 
@@ -14,28 +14,33 @@ Conventions (stated in the report too):
   kept. CI of the mean: ``scipy.stats.bootstrap``, BCa, 95 %, 9,999 resamples, seeded.
 * Worst case: CVaR at 0.9 of the metric over seeds (every table metric is lower-is-better),
   the Rockafellar–Uryasev estimate on the empirical distribution; a diverged seed is ``+inf``.
-* Paired test: two-sided ``scipy.stats.wilcoxon`` of ``x - x_paper`` over the seeds, paired by
-  seed (exact distribution for small n, zero differences dropped). A diverged run counts as
+* Paired test: two-sided signed-rank test of ``x - x_ref`` over the seeds, paired by seed (its
+  exact permutation distribution, ties included: :mod:`.signed_rank`; zero differences dropped). A diverged run counts as
   the worst value (``+inf``) of its seed; a pair where both diverged is a tie and dropped. The
   rank test needs only the order, so ``±inf`` differences enter as the largest ranks. Effect:
-  the median paired difference, in the metric's unit, with its BCa CI; and the matched-pairs
-  rank-biserial correlation ``(W+ - W-) / (W+ + W-)`` (-1: lower than ``paper`` on every seed).
-* Holm's step-down correction over every test of the report (the family: all scenarios,
-  controllers and tested metrics); significance is ``p_Holm < 0.05``.
+  the median paired difference, in the metric's unit, with its BCa CI from the exact bootstrap
+  distribution of the median (:func:`.bootstrap.median_ci`: no resampling noise); and the
+  matched-pairs rank-biserial correlation ``(W+ - W-) / (W+ + W-)`` (-1: lower than the
+  reference on every seed).
+* Holm's step-down correction over the family of these tests (every scenario, controller and
+  tested metric against the reference); significance is ``p_Holm < 0.05``.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from ..core.metrics import HEADLINE, METRIC_NAMES
 from ..core.status import COMPLETE, DIVERGED, FAILED, LOST, OK
+from .bootstrap import BOOT_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_ci, mean_cis, median_ci
+from .signed_rank import EXACT_MAX, SIGNIFICANCE, holm, min_p, pairs_needed, rank_signed, signed_rank_p
+
+__all__ = ["BOOT_SEED", "CONFIDENCE", "EXACT_MAX", "N_RESAMPLES", "SIGNIFICANCE", "bootstrap_ci", "holm", "median_ci",
+           "min_p", "pairs_needed", "signed_rank_p"]
 
 #: The comparison table's metrics, in column order; every one is lower-is-better.
 TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
@@ -43,65 +48,8 @@ TABLE_METRICS = (*HEADLINE, "switch_rate", "xi_drift")
 TEST_METRICS = HEADLINE
 #: Metrics of the boxplots.
 BOX_METRICS = TABLE_METRICS
-REFERENCE = "paper"
 ALPHA_CVAR = 0.9
 MIN_PAIRS = 3          # below this no test is run at all
-SIGNIFICANCE = 0.05
-CONFIDENCE = 0.95
-N_RESAMPLES = 9999
-BOOT_SEED = 20200     # every bootstrap starts from this seed: the report is the same on every render
-
-
-def min_p(n: int) -> float:
-    """Smallest two-sided p the exact signed-rank test can give with n nonzero pairs: 2 / 2^n."""
-    return 2.0 ** (1 - n) if n > 0 else 1.0
-
-
-def pairs_needed(alpha: float = SIGNIFICANCE, family: int = 1) -> int:
-    """Fewest pairs with which the signed-rank test can reach ``p < alpha / family``."""
-    n = 1
-    while min_p(n) * family >= alpha:
-        n += 1
-    return n
-
-
-def holm(p) -> np.ndarray:
-    """Holm's step-down adjusted p-values (NaN entries are not tests: left NaN, not counted).
-
-    With the ``m`` p-values sorted, ``p_(1) <= ... <= p_(m)``, the adjusted value of the
-    ``i``-th is ``max_{j <= i} min(1, (m - j + 1) p_(j))``.
-    """
-    p = np.asarray(p, dtype=float)
-    out = np.full(p.shape, np.nan)
-    idx = np.flatnonzero(~np.isnan(p))
-    m = idx.size
-    if not m:
-        return out
-    order = idx[np.argsort(p[idx], kind="stable")]
-    adj = np.minimum(1.0, (m - np.arange(m)) * p[order])
-    out[order] = np.maximum.accumulate(adj)
-    return out
-
-
-def bootstrap_ci(x, statistic=np.mean, confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """BCa bootstrap CI of ``statistic`` of the sample ``x`` (``scipy.stats.bootstrap``, seeded).
-
-    Returns (nan, nan) for fewer than 3 values, non-finite values, or a degenerate sample
-    (all values equal: there is no spread to resample).
-    """
-    x = np.asarray(x, dtype=float)
-    if x.size < 3 or not np.all(np.isfinite(x)) or np.all(x == x[0]):
-        return math.nan, math.nan
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = stats.bootstrap((x,), statistic, n_resamples=N_RESAMPLES, confidence_level=confidence,
-                              method="BCa", vectorized=True, rng=np.random.default_rng(BOOT_SEED))
-    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (math.nan, math.nan)
-
-
-def _median(x, axis=-1):
-    return np.median(x, axis=axis)
 
 
 @dataclass
@@ -115,9 +63,12 @@ class Cell:
     hi: float = math.nan
     single: bool = False     # the same run on every seed: one value, no CI
     best: bool = False
+    sample: np.ndarray | None = field(default=None, repr=False)   # values whose CI is still to compute
 
 
-def mean_ci(values, single: bool = False) -> Cell:
+def mean_ci(values, single: bool = False, ci: bool = True) -> Cell:
+    """The mean of the values (NaN dropped) and, with ``ci``, its BCa CI; ``cell.sample`` keeps the
+    values a CI is computed from when ``ci`` is False (the tables batch them: :func:`fill_cis`)."""
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     if single:
@@ -129,8 +80,21 @@ def mean_ci(values, single: bool = False) -> Cell:
         cell.mean = float(np.mean(x)) if np.all(np.isposinf(x[np.isinf(x)])) else math.nan
         return cell
     cell.mean = float(np.mean(x))
-    cell.lo, cell.hi = bootstrap_ci(x)
+    if ci:
+        cell.lo, cell.hi = mean_cis([x])[0]
+    else:
+        cell.sample = x
     return cell
+
+
+def fill_cis(cells: list[Cell], keep: bool = False) -> None:
+    """The BCa CIs of many cells' means at once (:func:`.bootstrap.mean_cis`); ``keep`` leaves the
+    samples on the cells (for the seed-stability check)."""
+    todo = [c for c in cells if getattr(c, "sample", None) is not None]
+    for c, (lo, hi) in zip(todo, mean_cis([c.sample for c in todo])):
+        c.lo, c.hi = lo, hi
+        if not keep:
+            c.sample = None
 
 
 def cvar(values, alpha: float = ALPHA_CVAR) -> float:
@@ -152,7 +116,7 @@ def cvar(values, alpha: float = ALPHA_CVAR) -> float:
 
 @dataclass
 class Paired:
-    """One controller against ``paper`` on one metric."""
+    """One controller against the reference on one metric."""
 
     n: int = 0              # pairs compared (both values known, not both diverged)
     n_nonzero: int = 0
@@ -162,9 +126,9 @@ class Paired:
     p_holm: float = math.nan
     r: float = math.nan     # rank-biserial correlation of x - x_paper
     median_diff: float = math.nan
-    lo: float = math.nan    # BCa CI of the median difference
+    lo: float = math.nan    # BCa CI of the median difference (exact bootstrap)
     hi: float = math.nan
-    rel_diff: float = math.nan  # median difference / |median of paper|
+    rel_diff: float = math.nan  # median difference / |median of the reference|
     note: str = ""
 
     @property
@@ -176,26 +140,32 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
     """Wilcoxon signed-rank of ``x - ref`` over the seeds (index) in both; ``+inf`` = diverged."""
     x, ref = x[~x.index.duplicated()], ref[~ref.index.duplicated()]  # one run per seed (scenarios ensure it)
     both = pd.concat([x.rename("x"), ref.rename("ref")], axis=1, join="inner").astype(float).sort_index()
-    both = both[both["x"].notna() & both["ref"].notna()]
-    tied = np.isposinf(both["x"]) & np.isposinf(both["ref"])  # both diverged / never: a tie
-    both = both[~tied]
-    out = Paired(n=len(both), n_tied=int(tied.sum()))
+    return paired_arrays(both["x"].to_numpy(), both["ref"].to_numpy())
+
+
+def paired_arrays(xv: np.ndarray, rv: np.ndarray) -> Paired:
+    """:func:`paired_test` on two arrays already paired element by element (NaN: no value)."""
+    keep = ~np.isnan(xv) & ~np.isnan(rv)
+    xv, rv = xv[keep], rv[keep]
+    tied = np.isposinf(xv) & np.isposinf(rv)  # both diverged / never: a tie
+    xv, rv = xv[~tied], rv[~tied]
+    out = Paired(n=int(xv.size), n_tied=int(tied.sum()))
     if out.n == 0:
         out.note = ("every pair is a tie at ∞ (both diverged or never)" if out.n_tied
                     else "no seed with a value in both")
         return out
     with np.errstate(invalid="ignore"):
-        d = (both["x"] - both["ref"]).to_numpy()
+        d = xv - rv
     if np.isnan(d).any():  # -inf vs -inf cannot occur (every metric is >= 0); guard anyway
         d = d[~np.isnan(d)]
         out.n = d.size
     out.n_worst = int(np.isinf(d).sum())
     out.median_diff = float(np.median(d))
-    ref_fin = both["ref"][np.isfinite(both["ref"])]
+    ref_fin = rv[np.isfinite(rv)]
     med_ref = float(np.median(ref_fin)) if len(ref_fin) else math.nan
     out.rel_diff = out.median_diff / abs(med_ref) if med_ref and math.isfinite(med_ref) else math.nan
     if not out.n_worst:
-        out.lo, out.hi = bootstrap_ci(d, _median)
+        out.lo, out.hi = median_ci(d)
     nz = d[d != 0]
     out.n_nonzero = int(nz.size)
     if out.n < MIN_PAIRS:
@@ -205,45 +175,13 @@ def paired_test(x: pd.Series, ref: pd.Series) -> Paired:
         out.r = 0.0
         out.note = "identical on every seed: not tested"
         return out
-    finite_abs = np.abs(nz[np.isfinite(nz)])
-    big = 2.0 * float(finite_abs.max()) + 1.0 if finite_abs.size else 1.0
-    ranked = np.where(np.isinf(nz), np.sign(nz) * big, nz)  # the same ranks, finite numbers
-    ranks = stats.rankdata(np.abs(ranked))
+    ranked, ranks = rank_signed(nz)
     w_plus, w_minus = float(ranks[ranked > 0].sum()), float(ranks[ranked < 0].sum())
     out.r = (w_plus - w_minus) / (w_plus + w_minus)
     out.p = signed_rank_p(ranked, ranks)
     if min_p(out.n_nonzero) > SIGNIFICANCE:
         out.note = f"too few seeds for p < {SIGNIFICANCE:g} (smallest possible p = {min_p(out.n_nonzero):.3g})"
     return out
-
-
-EXACT_MAX = 50  # pairs: beyond, the normal approximation (as scipy.stats.wilcoxon's 'auto')
-
-
-def _w_plus(signs, axis=-1, *, ranks):
-    return np.sum(ranks * (signs > 0), axis=axis)
-
-
-def signed_rank_p(d: np.ndarray, ranks: np.ndarray) -> float:
-    """Two-sided p of the signed-rank test of the nonzero differences ``d`` (their ``ranks``).
-
-    Without ties, or beyond EXACT_MAX pairs: ``scipy.stats.wilcoxon`` (exact for n <= 50, else
-    its normal approximation, with the tie correction). With ties (e.g. several diverged seeds,
-    all the worst) and n <= EXACT_MAX, scipy runs its exact permutation test one sign pattern
-    at a time; the same test is done here by ``scipy.stats.permutation_test`` with the
-    statistic ``W+`` vectorized (the ranks of ``|d|`` do not change when signs flip): exact
-    enumeration of the 2^n sign patterns up to n = 16, 2^16 seeded random ones beyond.
-    """
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if np.unique(ranks).size == ranks.size:
-            return float(stats.wilcoxon(d).pvalue)
-        if ranks.size > EXACT_MAX:
-            return float(stats.wilcoxon(d, method="approx").pvalue)
-        res = stats.permutation_test((np.sign(d),), lambda s, axis: _w_plus(s, axis, ranks=ranks),
-                                     permutation_type="samples", vectorized=True, n_resamples=2 ** 16,
-                                     alternative="two-sided", rng=np.random.default_rng(BOOT_SEED))
-    return float(res.pvalue)
 
 
 @dataclass
@@ -259,6 +197,14 @@ class ScenarioStats:
     stochastic: bool = True
     copies: list[str] = field(default_factory=list)   # controllers whose runs are the same on every seed
     drawn: dict[str, tuple[float, float]] = field(default_factory=dict)  # drawn_* column -> (min, max) over seeds
+    reference: str = ""
+    n_seeds: int = 0          # distinct seeds of the scenario
+    star_min: int = 0         # fewest finished runs a cell needs for ★ (a majority of the seeds)
+
+
+def majority(n: int) -> int:
+    """Fewest of ``n`` that are more than half."""
+    return n // 2 + 1
 
 
 def _mark_best(values: dict[str, float]) -> set[str]:
@@ -273,40 +219,76 @@ def _mark_best(values: dict[str, float]) -> set[str]:
 def identical_runs(g: pd.DataFrame) -> bool:
     """True when every run of ``g`` (one controller in one scenario) has the same status and
     metrics: the seed did not change the run."""
-    if len(g) < 2:
-        return True
     cols = [c for c in METRIC_NAMES if c in g]
-    vals = g[cols].to_numpy(dtype=float)
+    return _identical(g[cols].to_numpy(dtype=float), g["status"].to_numpy())
+
+
+def _identical(vals: np.ndarray, status: np.ndarray) -> bool:
+    if len(vals) < 2:
+        return True
     same = np.all((vals == vals[0]) | (np.isnan(vals) & np.isnan(vals[0])))
-    return bool(same and g["status"].nunique() == 1)
+    return bool(same and len(set(status)) == 1)
 
 
-def _per_seed(g: pd.DataFrame, metric: str) -> pd.Series:
-    """The metric of each seed's run for the paired test: +inf for a diverged run, none for a failed one."""
-    g = g[g["status"] != FAILED]
-    v = g[metric].astype(float).where(g["status"] != DIVERGED, np.inf)
-    return pd.Series(v.to_numpy(), index=g["seed"].to_numpy())
+def per_seed(g: pd.DataFrame, metrics) -> pd.DataFrame:
+    """The metrics of each seed's run for the paired tests (index: seed): +inf for a diverged run,
+    none for a failed one."""
+    out = _per_seed(g[list(metrics)].to_numpy(dtype=float), g["status"].to_numpy(), g["seed"].to_numpy())
+    return pd.DataFrame(out[1], index=out[0], columns=list(metrics))
 
 
-def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> ScenarioStats:
-    """Tables of one scenario (``df`` holds its rows only)."""
-    present = [c for c in controllers if c in set(df["controller_label"])]
-    counts, table, worst = {}, {}, {}
-    by_ctrl = {c: g.sort_values("seed", kind="stable") for c, g in df.groupby("controller_label", sort=False)}
+def _per_seed(vals: np.ndarray, status: np.ndarray, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    keep = status != FAILED
+    v = vals[keep].copy()
+    v[status[keep] == DIVERGED] = np.inf
+    sd = seeds[keep]
+    _, first = np.unique(sd, return_index=True)   # one run per seed
+    first = np.sort(first)
+    return sd[first], v[first]
+
+
+def _paired_by_seed(a: tuple, b: tuple, metrics) -> dict[str, "Paired"]:
+    common, ia, ib = np.intersect1d(a[0], b[0], return_indices=True)
+    return {m: paired_arrays(a[1][ia, j], b[1][ib, j]) for j, m in enumerate(metrics)}
+
+
+def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str], reference: str = "paper") -> ScenarioStats:
+    """Tables of one scenario (``df`` holds its rows only), and the paired tests against ``reference``.
+
+    A cell is marked best (★) only among the controllers whose mean covers a majority of the
+    scenario's seeds (a run shown once because it is the same on every seed covers them all): a
+    mean over the few runs of a controller that mostly failed is not a win."""
+    df = df.sort_values("seed", kind="stable")
+    labels = df["controller_label"].to_numpy()
+    present = [c for c in controllers if c in set(labels)]
+    cols = list(dict.fromkeys([*TABLE_METRICS, *[c for c in METRIC_NAMES if c in df]]))
+    allv = df[cols].to_numpy(dtype=float)
+    status = df["status"].to_numpy()
+    seeds = df["seed"].to_numpy(dtype=float)
+    rows = {c: np.flatnonzero(labels == c) for c in present}
+    tcols = [cols.index(m) for m in TABLE_METRICS]
+    test_cols = [cols.index(m) for m in TEST_METRICS]
     flagged = ("stochastic" in df and df["stochastic"].notna().any()
                and not bool(df["stochastic"].fillna(False).astype(bool).any()))
-    copies = [c for c in present if flagged or identical_runs(by_ctrl[c])]
+    copies = [c for c in present if flagged or _identical(allv[rows[c]], status[rows[c]])]
+    counts, table, worst = {}, {}, {}
     for c in present:
-        g = by_ctrl[c]
-        st = g["status"]
-        counts[c] = {"runs": len(g), **{s: int((st == s).sum()) for s in (OK, LOST, DIVERGED, FAILED)}}
-        done = g[st.isin(COMPLETE)]
+        st, vals = status[rows[c]], allv[rows[c]][:, tcols]
+        counts[c] = {"runs": len(st), **{s: int((st == s).sum()) for s in (OK, LOST, DIVERGED, FAILED)}}
+        done = np.isin(st, COMPLETE)
         single = c in copies
-        table[c] = {m: mean_ci(done[m], single) for m in TABLE_METRICS}
-        tail = g[st.isin([*COMPLETE, DIVERGED])].head(1 if single else None)
-        worst[c] = {m: cvar(np.where(tail["status"] == DIVERGED, np.inf, tail[m])) for m in TABLE_METRICS}
-    for m in TABLE_METRICS:  # a best needs something to beat
-        for c in _mark_best({c: table[c][m].mean for c in present}):
+        table[c] = {m: mean_ci(vals[done, j], single, ci=False) for j, m in enumerate(TABLE_METRICS)}
+        tail_rows = np.flatnonzero(np.isin(st, [*COMPLETE, DIVERGED]))[:1 if single else None]
+        tail = np.where((st[tail_rows] == DIVERGED)[:, None], np.inf, vals[tail_rows])
+        worst[c] = {m: cvar(tail[:, j]) for j, m in enumerate(TABLE_METRICS)}
+    fill_cis([cell for by in table.values() for cell in by.values()], keep=True)
+    n_seeds = int(pd.Series(seeds).nunique())
+    star_min = majority(n_seeds)
+    for m in TABLE_METRICS:  # a best needs something to beat, and a majority of the seeds behind it
+        eligible = {c: table[c][m].mean for c in present
+                    if table[c][m].n >= star_min or (table[c][m].single and table[c][m].n
+                                                     and counts[c]["ok"] + counts[c]["lost"] == counts[c]["runs"])}
+        for c in _mark_best(eligible):
             table[c][m].best = len(present) > 1
     worst_best = {m: _mark_best({c: worst[c][m] for c in present}) if len(present) > 1 else set()
                   for m in TABLE_METRICS}
@@ -314,21 +296,22 @@ def scenario_stats(df: pd.DataFrame, name: str, controllers: list[str]) -> Scena
     drawn = {c[len("drawn_"):]: (float(df[c].min()), float(df[c].max())) for c in sorted(df.columns)
              if c.startswith("drawn_") and df[c].notna().any()}
     out = ScenarioStats(name, present, counts, table, worst, worst_best, stochastic=stochastic, copies=copies,
-                        drawn=drawn)
-    if REFERENCE in by_ctrl and stochastic and REFERENCE not in copies:
-        ref = by_ctrl[REFERENCE]
+                        drawn=drawn, reference=reference, n_seeds=n_seeds, star_min=star_min)
+    if reference in rows and stochastic and reference not in copies:
+        r = rows[reference]
+        ref = _per_seed(allv[r][:, test_cols], status[r], seeds[r])
         for c in present:
-            if c == REFERENCE or c in copies:
+            if c == reference or c in copies:
                 continue
-            g = by_ctrl[c]
-            out.tests[c] = {m: paired_test(_per_seed(g, m), _per_seed(ref, m)) for m in TEST_METRICS}
+            mine = _per_seed(allv[rows[c]][:, test_cols], status[rows[c]], seeds[rows[c]])
+            out.tests[c] = _paired_by_seed(mine, ref, TEST_METRICS)
             out.max_pairs = max([out.max_pairs, *(t.n for t in out.tests[c].values())])
     return out
 
 
 @dataclass
 class Family:
-    """Every test of one report, corrected together (Holm)."""
+    """A family of tests corrected together (Holm)."""
 
     size: int = 0
     significant: int = 0
@@ -352,7 +335,7 @@ def correct(scenarios: list[ScenarioStats]) -> Family:
     return fam
 
 
-def all_scenarios(sweep) -> tuple[list[ScenarioStats], Family]:
+def all_scenarios(sweep, reference: str) -> tuple[list[ScenarioStats], Family]:
     groups = {s: g for s, g in sweep.df.groupby("scenario", sort=False)}
-    out = [scenario_stats(groups[s], s, sweep.controllers) for s in sweep.scenarios if s in groups]
+    out = [scenario_stats(groups[s], s, sweep.controllers, reference) for s in sweep.scenarios if s in groups]
     return out, correct(out)
