@@ -11,7 +11,7 @@ import pandas as pd
 
 from ..core.metrics import METRIC_UNITS, METRICS
 from ..names import PROVENANCE
-from .load import Sweep, finite, one_line, run_config, run_provenance
+from .load import Sweep, finite, one_line, read_provenance, run_config
 from .stats import (MIN_PAIRS, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
                     pairs_needed)
 
@@ -236,11 +236,11 @@ def provenance(sweep: Sweep) -> dict:
     keys: dict[str, Counter] = {}
     unreadable = 0
     for rd in sweep.df["run_dir"]:
-        p = run_provenance(sweep.root, rd)
+        p, why = read_provenance(sweep.root, rd)
         if p is None:
             unreadable += 1
-            if (sweep.root / rd / PROVENANCE).exists():
-                sweep.problem(rd, f"{rd}/{PROVENANCE}", "unreadable (not a JSON object)")
+            if why:
+                sweep.problem(rd, f"{rd}/{PROVENANCE}", f"unreadable: {why}")
             continue
         for k, v in p.items():
             if k in ("run_id", "overrides", "seed"):

@@ -7,7 +7,6 @@ files cannot be read is recorded (``Sweep.problems``) and shown in the report in
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -15,22 +14,20 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
-import yaml
-
-from .errors import ReportInputError
-
-try:  # the C loader is ~10x faster; the pure-Python one gives the same result
-    _YamlLoader = yaml.CSafeLoader
-except AttributeError:  # pragma: no cover - depends on how PyYAML was built
-    _YamlLoader = yaml.SafeLoader
 
 from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
 from ..names import TIMESERIES as SERIES_FILE
+from ..untrusted import (MiB, Missing, Unsafe, check_rel, load_yaml_bounded, read_inside, read_parquet_bounded,
+                         read_run_json, read_run_yaml)
+from .errors import ReportInputError
+
+#: what the report reads of a sweep folder at most (it is untrusted: wmr_exp.untrusted)
+MAX_METRICS_BYTES, MAX_METRICS_ROWS = 256 * MiB, 1_000_000
+MAX_RUN_FILE = MiB           # a run's config.yaml or provenance.json
+MAX_SERIES_BYTES = 256 * MiB
 REQUIRED = ("run_dir", "status")
-MAX_MULTIRUN_BYTES = 4 << 20
+MAX_MULTIRUN_BYTES = 16 * MiB
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
                 "dist_frac"}
@@ -102,20 +99,28 @@ def check_input(root: Path) -> Path:
         raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.experiment.sweep.collect {root})")
     if path.stat().st_size == 0:
         raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.experiment.sweep.collect {root})")
-    try:
-        pq.read_metadata(path)
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    _read_metrics_file(root, columns=["run_dir"])
     return path
+
+
+def _read_metrics_file(root: Path, columns=None) -> pd.DataFrame:
+    path = root / METRICS_FILE
+    try:
+        return read_parquet_bounded(METRICS_FILE, str(path), root=root, columns=columns, max_rows=MAX_METRICS_ROWS,
+                                    max_bytes=MAX_METRICS_BYTES, pandas=True)
+    except Unsafe as exc:
+        raise ReportInputError(f"{path}: {one_line(_without(exc, str(path)), 200)}") from None
+
+
+def _without(exc: Exception, prefix: str) -> str:
+    text = str(exc)
+    return text[len(prefix) + 2:] if text.startswith(prefix + ": ") else text
 
 
 def read_metrics(root: Path) -> pd.DataFrame:
     """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
     path = check_input(root)
-    try:
-        df = pq.read_table(path).to_pandas()
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    df = _read_metrics_file(Path(root))
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ReportInputError(f"{path}: missing column(s) {', '.join(missing)}")
@@ -139,12 +144,9 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
 
 def read_multirun(root: Path) -> dict:
     """The sweep's multirun.yaml (the config of the command that last ran it); {} if unreadable."""
-    path = root / MULTIRUN
     try:
-        if not path.is_file() or path.stat().st_size > MAX_MULTIRUN_BYTES:
-            return {}
-        cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        cfg = load_yaml_bounded(read_inside(root, MULTIRUN, MAX_MULTIRUN_BYTES), MULTIRUN) or {}
+    except (Unsafe, ValueError):  # absent, not a regular file, too large, a bomb, not YAML
         return {}
     return cfg if isinstance(cfg, dict) else {}
 
@@ -266,20 +268,15 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
                  problems=problems)
 
 
-def read_yaml(path: Path):
-    return yaml.load(path.read_text(), Loader=_YamlLoader)
-
-
 def run_config(root: Path, run_dir: str) -> dict | None:
-    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``)."""
+    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``), read
+    bounded (wmr_exp.untrusted: inside the sweep, a regular file, no alias bomb); None if unreadable."""
     for rel in (CONFIG, f"{HYDRA_DIR}/config.yaml"):
-        path = root / run_dir / rel
-        if path.exists():
-            try:
-                cfg = read_yaml(path)
-                return cfg if isinstance(cfg, dict) else None
-            except (OSError, yaml.YAMLError):
-                continue
+        try:
+            cfg = read_run_yaml(Path(root), run_dir, rel, cap=MAX_RUN_FILE)
+        except (Unsafe, ValueError):
+            continue
+        return cfg if isinstance(cfg, dict) else None
     return None
 
 
@@ -293,13 +290,16 @@ def sweep_name(root: Path, df: pd.DataFrame) -> str:
     return root.resolve().name
 
 
-def run_provenance(root: Path, run_dir: str) -> dict | None:
-    path = root / run_dir / PROVENANCE
+def read_provenance(root: Path, run_dir: str) -> tuple[dict | None, str]:
+    """(the run's provenance.json, read bounded like :func:`run_config`, "") or (None, why not:
+    one line; "" when it is absent)."""
     try:
-        data = json.loads(path.read_text())
-        return data if isinstance(data, dict) else None
-    except (OSError, ValueError):
-        return None
+        data = read_run_json(Path(root), run_dir, PROVENANCE, cap=MAX_RUN_FILE)
+    except Missing:
+        return None, ""
+    except (Unsafe, ValueError) as exc:
+        return None, one_line(exc, 200)
+    return (data, "") if isinstance(data, dict) else (None, "not a JSON object")
 
 
 class SeriesError(Exception):
@@ -310,28 +310,43 @@ class SeriesError(Exception):
         self.file, self.reason = file, reason
 
 
-def read_series(root: Path, run_dir: str) -> pd.DataFrame:
-    """The run's series (the columns the figures need, float64); SeriesError if unreadable."""
-    path = Path(root) / run_dir / SERIES_FILE
+def read_series_table(root: Path, run_dir: str, columns):
+    """The ``columns`` of the run's series that exist, as a ``pyarrow.Table`` with ``t``, read
+    bounded (inside the sweep, a regular file, rows, bytes and strings capped: wmr_exp.untrusted);
+    SeriesError naming why not."""
     rel = f"{run_dir}/{SERIES_FILE}"
+    try:
+        check_rel(run_dir)
+    except Unsafe as exc:
+        raise SeriesError(rel, f"not read: the run folder is not inside the sweep ({exc})") from None
+    path = Path(root) / run_dir / SERIES_FILE
     if not path.exists():
         raise SeriesError(rel, "missing")
     if path.stat().st_size == 0:
         raise SeriesError(rel, "empty file")
     try:
-        schema = pq.read_schema(path)
-        cols = [c for c in SERIES_COLUMNS if c in schema.names]
-        if "t" not in cols:
-            raise SeriesError(rel, "no column t")
-        df = pq.read_table(path, columns=cols, use_threads=False).to_pandas()
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise SeriesError(rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
-    if not len(df):
+        table = read_parquet_bounded(rel, rel, root=Path(root), columns=list(columns), max_bytes=MAX_SERIES_BYTES,
+                                     use_threads=False)  # 2x cheaper for small files
+    except Unsafe as exc:
+        raise SeriesError(rel, _without(exc, rel)) from None
+    if "t" not in table.column_names:
+        raise SeriesError(rel, "no column t")
+    if not table.num_rows:
         raise SeriesError(rel, "no rows")
-    for c in SERIES_COLUMNS:
-        if c not in df:
-            df[c] = np.nan
-    return df.astype("float64")
+    return table
+
+
+def read_series(root: Path, run_dir: str) -> pd.DataFrame:
+    """The run's series (the columns the figures need, float64; :func:`read_series_table`)."""
+    table = read_series_table(root, run_dir, SERIES_COLUMNS)
+    try:
+        df = table.to_pandas()
+        for c in SERIES_COLUMNS:
+            if c not in df:
+                df[c] = np.nan
+        return df.astype("float64")
+    except (TypeError, ValueError) as exc:
+        raise SeriesError(f"{run_dir}/{SERIES_FILE}", f"a column is not numeric ({one_line(exc, 100)})") from None
 
 
 def finite(x) -> bool:

@@ -57,29 +57,16 @@ class SeriesResult:
     problems: list[dict] = field(default_factory=list)
 
 
-def read_columns(path: Path, columns) -> tuple[dict[str, np.ndarray] | None, str]:
-    """The columns of a run's series that exist, as float64; or None and why (the reasons of
-    :func:`.load.read_series`)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+def read_columns(root: Path, run_dir: str, columns) -> tuple[dict[str, np.ndarray] | None, str]:
+    """The columns of a run's series that exist, as float64, read bounded as
+    :func:`.load.read_series` reads them; or None and why (its reasons)."""
+    from .load import SeriesError, read_series_table
 
-    from .load import one_line
-
-    if not path.is_file():
-        return None, "missing"
-    if path.stat().st_size == 0:
-        return None, "empty file"
     try:
-        names = pq.read_schema(path).names
-        cols = [c for c in columns if c in names]
-        if "t" not in cols:
-            return None, "no column t"
-        table = pq.read_table(path, columns=cols, use_threads=False)   # 2x cheaper for small files
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        return None, f"corrupt, not a readable parquet file ({one_line(exc, 120)})"
-    if not table.num_rows:
-        return None, "no rows"
-    return {c: table.column(c).to_numpy().astype(np.float64, copy=False) for c in cols}, ""
+        table = read_series_table(root, run_dir, columns)
+    except SeriesError as exc:
+        return None, exc.reason
+    return {c: table.column(c).to_numpy().astype(np.float64, copy=False) for c in table.column_names}, ""
 
 
 def run_series_job(root: str, job: SeriesJob) -> SeriesResult:
@@ -90,8 +77,7 @@ def run_series_job(root: str, job: SeriesJob) -> SeriesResult:
     out = SeriesResult()
     for r in job.runs:
         cols = BASE_COLUMNS + (LAW_COLUMNS if r.law else ())
-        path = Path(root) / r.run_dir / TIMESERIES
-        data, why = read_columns(path, cols)
+        data, why = read_columns(Path(root), r.run_dir, cols)
         if data is None:
             out.problems.append({"run_dir": r.run_dir, "file": f"{r.run_dir}/{TIMESERIES}", "reason": why})
             continue

@@ -9,8 +9,8 @@ chattering (``chatter_rms``).
 
 from __future__ import annotations
 
-import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +20,11 @@ from ..experiment.tune.objective import run_objective
 from ..experiment.tune.preset import HISTORY, RECORD
 from ..experiment.tune.protocol import Objective
 from ..names import TUNING_DIR
+from ..untrusted import Unsafe, check_rel, load_json_bounded, read_inside, read_parquet_bounded
 from . import figures as F
 
 TRACKING, EFFORT, CHATTER = "iae_pos_post", "control_effort", "chatter_rms"
+MAX_RECORD, MAX_TRIALS = 16 * 2**20, 1_000_000
 MIN_TEST_PAIRS = 6  # a two-sided signed-rank test cannot reach p < 0.05 with fewer
 
 
@@ -30,10 +32,15 @@ def load_records(root: Path) -> list[dict]:
     """The tuning records in ``root/tuning`` (each with its trial history as ``trials``)."""
     d = Path(root) / TUNING_DIR
     out = []
-    for path in sorted(d.glob(f"*{RECORD}")) if d.is_dir() else []:
-        rec = json.loads(path.read_text())
-        hist = d / f"{rec['controller']}{HISTORY}"
-        rec["trials"] = pd.read_parquet(hist) if hist.is_file() else pd.DataFrame()
+    for path in sorted(d.glob(f"*{RECORD}")) if d.is_dir() and not d.is_symlink() else []:
+        try:  # untrusted: bounded, a regular file inside the folder, a plain controller name
+            rec = load_json_bounded(read_inside(d, path.name, MAX_RECORD), path.name)
+            name = check_rel(str(rec["controller"])) if isinstance(rec, dict) else ""
+            hist = f"{name}{HISTORY}"
+            rec["trials"] = (read_parquet_bounded(hist, hist, root=d, max_rows=MAX_TRIALS, pandas=True)
+                             if "/" not in name and os.path.lexists(d / hist) else pd.DataFrame())
+        except (Unsafe, KeyError, TypeError, ValueError):
+            continue  # not a record this report can read: the tuning section leaves it out
         out.append(rec)
     return out
 

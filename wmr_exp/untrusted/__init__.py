@@ -16,6 +16,7 @@ dictionary before one string is materialised (:mod:`.parquet`). Every refusal is
 from .files import (  # noqa: F401 - one API
     SHOWN,
     MiB,
+    Missing,
     TooLarge,
     Unsafe,
     check_rel,

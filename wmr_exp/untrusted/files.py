@@ -4,6 +4,7 @@ see the package docstring."""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
@@ -20,6 +21,10 @@ class Unsafe(ValueError):
     def __init__(self, message: str, *, key: str | None = None, value=None, limit=None):
         super().__init__(message)
         self.key, self.value, self.limit = key, value, limit
+
+
+class Missing(Unsafe):
+    """A file or folder that is not there (``str()``: its name, then "missing")."""
 
 
 class TooLarge(Unsafe):
@@ -94,7 +99,8 @@ def open_regular(name: str, dir_fd: int | None, shown_as: str) -> int:
     try:
         st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
     except OSError as exc:
-        raise Unsafe(f"{shown_as}: {'missing' if exc.errno == 2 else exc.strerror}") from None
+        raise (Missing if exc.errno == errno.ENOENT else Unsafe)(
+            f"{shown_as}: {'missing' if exc.errno == errno.ENOENT else exc.strerror}") from None
     if not stat.S_ISREG(st.st_mode):
         raise Unsafe(f"{shown_as}: {_kind(st.st_mode)}")
     try:
@@ -125,8 +131,9 @@ def open_inside(root: Path, name: str) -> int:
                 try:
                     why = _kind(os.stat(part, dir_fd=fd, follow_symlinks=False).st_mode)
                 except OSError:
-                    why = "missing" if exc.errno == 2 else exc.strerror
-                raise Unsafe(f"{shown('/'.join(folders[: i + 1]), 80)}: {why}") from None
+                    why = "missing" if exc.errno == errno.ENOENT else exc.strerror
+                raise (Missing if why == "missing" else Unsafe)(
+                    f"{shown('/'.join(folders[: i + 1]), 80)}: {why}") from None
             os.close(fd)
             fd = nfd
         return open_regular(leaf, fd, shown(name, 80))

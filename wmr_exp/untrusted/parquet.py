@@ -136,13 +136,14 @@ def _is_text(t) -> bool:
 
 def read_parquet_bounded(path, what: str | None = None, *, root: Path | None = None, columns=None,
                          max_rows: int = 10_000_000, max_columns: int = 10_000, max_bytes: int = 256 * MiB,
-                         pandas: bool = False):
+                         pandas: bool = False, use_threads: bool = True):
     """A parquet file as a ``pyarrow.Table`` (``columns``: those only; ``pandas``: as a DataFrame,
     its pandas metadata applied, which may be damaged too), bounded: the file is a
     regular one (``root``: ``path`` is a name inside it, :func:`open_inside`), its size, rows,
     columns and uncompressed bytes are checked on the footer (:func:`check_parquet_metadata`),
     its string columns are read as dictionaries and their decoded size (each row's string,
-    however often a dictionary repeats it) is checked before they are decoded. Unsafe otherwise."""
+    however often a dictionary repeats it) is checked before they are decoded; ``use_threads``:
+    pyarrow's thread pool (False is cheaper for a small file). Unsafe otherwise."""
     import pyarrow as pa
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
@@ -165,7 +166,7 @@ def read_parquet_bounded(path, what: str | None = None, *, root: Path | None = N
         text = [f.name for f in schema if _is_text(f.type) and (columns is None or f.name in columns)]
         try:
             table = pq.ParquetFile(fh, metadata=meta, read_dictionary=text).read(
-                columns=columns, use_pandas_metadata=True)
+                columns=columns, use_pandas_metadata=True, use_threads=use_threads)
         except (pa.ArrowException, OSError, ValueError) as exc:
             raise Unsafe(f"{what}: not a readable parquet file ({shown(exc, 100)})") from None
     for i, name in enumerate(table.column_names):
