@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -113,6 +114,11 @@ def test_a_real_full_disk_ends_cleanly(tmp_path):
     _no_traceback(proc)
     assert "No space left on device" in proc.stderr + proc.stdout
     assert proc.stdout.strip().splitlines()[-1] == "0"  # no temporary file left behind
+    # the sweep's summary all the same: what was recorded, what could not be, what to run after
+    summary = [ln for ln in proc.stderr.splitlines() if ln.startswith("wmr_exp: s: ")]
+    assert len(summary) == 1 and re.search(r"\d+ runs: .*could not be recorded.*metrics\.parquet cannot be "
+                                           r"written.*retry with python -m wmr_exp\.experiment\.sweep\.collect",
+                                           summary[0]), proc.stderr[-2000:]
 
 
 @pytest.mark.slow

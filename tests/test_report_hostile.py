@@ -53,3 +53,20 @@ def test_the_report_on_a_hostile_sweep_folder(tmp_path_factory, tmp_path):
                  f"{str(victim)}/timeseries.parquet", "../victim/timeseries.parquet"):
         assert name in html, f"{name} is not listed as a problem"
     assert "a FIFO (not read)" in html and "a symbolic link (not followed)" in html
+
+
+def test_a_sweep_of_1200_controllers_is_refused_in_one_line(tmp_path):
+    """More controllers than a report compares: exit 2, one line naming the count and the limit,
+    before any series is read (the folder has none)."""
+    from wmr_exp.report.load import MAX_CONTROLLERS
+
+    n = 1200
+    rows = [{"run_dir": f"controller=c{i},seed={s}", "controller": f"c{i}", "seed": s, "run_id": f"{i}-{s}",
+             "status": "ok", "iae_pos_post": 0.1} for i in range(n) for s in range(2)]
+    pd.DataFrame(rows).to_parquet(tmp_path / "metrics.parquet", index=False)
+    proc = subprocess.run([sys.executable, "-m", "wmr_exp.report", str(tmp_path), "--no-pdf"], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{n} controllers, more than a report compares ({MAX_CONTROLLERS}" in lines[0], lines
+    assert not (tmp_path / "report.html").exists()

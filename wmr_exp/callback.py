@@ -22,6 +22,9 @@ from .experiment.tune.attach import attach_tuning
 from .names import REPORT_HTML, REPORT_PDF, SUMMARY
 
 
+NOT_WRITTEN = 3  # finish's exit status when the runs ended but metrics.parquet cannot be written
+
+
 def sweep_settings(config, sweep_dir: Path) -> tuple[str, bool]:
     """The sweep's name (its sweep file's, else the folder's) and whether to render a report."""
     node = config.get("sweep") or {}
@@ -39,17 +42,25 @@ def finish(sweep_dir: Path, name: str, report: bool, reused: int | None = None,
     """Stop ``progress``, aggregate, print the summary, render the report. Returns the exit status.
 
     ``reused`` given means nothing ran: the report is then rendered only when it is older
-    than metrics.parquet (``python -m wmr_exp.report DIR`` re-renders on demand)."""
+    than metrics.parquet (``python -m wmr_exp.report DIR`` re-renders on demand). Exit status:
+    0, 1 when every run failed, :data:`NOT_WRITTEN` when metrics.parquet cannot be written."""
     if progress is not None:
         progress.stop()
-    df = collect(sweep_dir)
+    lost = progress.unrecorded if progress is not None else 0
+    unwritten = f"; {lost} could not be recorded (their folders cannot be written, see above)" if lost else ""
+    try:
+        df = collect(sweep_dir)
+    except OSError as exc:  # a full disk: the summary still, from what the runs wrote
+        df = collect(sweep_dir, write=False)
+        print(f"wmr_exp: {summary_line(df, name)}{unwritten}; {SUMMARY} cannot be written ({exc.strerror or exc}), "
+              f"no file is left half-written; retry with python -m wmr_exp.experiment.sweep.collect {sweep_dir}",
+              file=sys.stderr, flush=True)
+        return NOT_WRITTEN
     attach_tuning(sweep_dir, df)
     n_ok = int((df["status"] != "failed").sum())
     nothing_ran = reused is not None
     if reused is None:
         reused = progress.reused if progress is not None else 0
-    lost = progress.unrecorded if progress is not None else 0
-    unwritten = f"; {lost} could not be recorded (their folders cannot be written, see above)" if lost else ""
     print(f"wmr_exp: {summary_line(df, name)}; {reused} reused{unwritten} -> {sweep_dir / SUMMARY}", flush=True)
     if nothing_ran and report and _report_is_fresh(sweep_dir):
         print(f"wmr_exp: report up to date -> {sweep_dir / REPORT_HTML}", flush=True)
@@ -157,5 +168,6 @@ class SweepCallback(Callback):
                       f"(the runs are on disk; retry with python -m wmr_exp.experiment.sweep.collect DIR)", file=sys.stderr)
                 sys.exit(1)
             if code:
-                print("wmr_exp: every run failed", file=sys.stderr)
+                if code != NOT_WRITTEN:
+                    print("wmr_exp: every run failed", file=sys.stderr)
                 sys.exit(code)

@@ -26,6 +26,9 @@ from .errors import ReportInputError
 MAX_METRICS_BYTES, MAX_METRICS_ROWS = 256 * MiB, 1_000_000
 MAX_RUN_FILE = MiB           # a run's config.yaml or provenance.json
 MAX_SERIES_BYTES = 256 * MiB
+#: the most controllers and scenarios one report compares (its pairs grow as the square; a larger
+#: sweep is refused with one line before any work: report a part of it, or split it)
+MAX_CONTROLLERS, MAX_SCENARIOS = 60, 400
 REQUIRED = ("run_dir", "status")
 MAX_MULTIRUN_BYTES = 16 * MiB
 #: Columns collect() writes that are not overrides (besides the metrics).
@@ -244,6 +247,11 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
         df["scenario"] = "all runs"
 
     controllers = _ordered(df["controller_label"], declared.get("controller"))
+    for what, n, limit in (("controllers", len(controllers), MAX_CONTROLLERS),
+                           ("scenarios", df["scenario"].nunique(), MAX_SCENARIOS)):
+        if n > limit:
+            raise ReportInputError(f"{root / METRICS_FILE}: {n} {what}, more than a report compares ({limit}, "
+                                   f"wmr_exp.report.load.MAX_{what.upper()}): render a sweep of fewer")
     ref = choose_reference(settings.reference, controllers)
     controllers.remove(ref)   # the reference first
     controllers.insert(0, ref)
