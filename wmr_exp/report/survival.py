@@ -120,12 +120,14 @@ def logrank(x: tuple, y: tuple) -> tuple[float, float]:
 
 
 def run_times(g: pd.DataFrame, horizon: float) -> tuple[np.ndarray, np.ndarray]:
-    """(times, events) of a table's runs: t_fail for a run that diverged or was lost, the horizon else."""
+    """(times, events) of a table's runs: t_fail for a run that diverged or was lost, the horizon
+    else; a run whose time is unknown (no t_fail, no horizon recorded) is left out."""
     g = g[g["status"] != "failed"]
     ev = g["status"].isin(FAILED).to_numpy()
-    t = pd.to_numeric(g["t_fail"], errors="coerce").to_numpy(dtype=float)
+    t = pd.to_numeric(g["t_fail"], errors="coerce").to_numpy(dtype=float) if "t_fail" in g else np.full(len(g), np.nan)
     t = np.where(ev & np.isfinite(t), t, horizon)
-    return t, ev
+    known = np.isfinite(t)
+    return t[known], ev[known]
 
 
 @dataclass
