@@ -382,6 +382,11 @@ ONE_LINE = {
     "n_jobs_negative": (["-m", "seed=0,1", "hydra.launcher.n_jobs=-5"], "hydra.launcher.n_jobs = -5"),
     "batch_size_zero": (["-m", "seed=0,1", "hydra.launcher.batch_size=0"], "hydra.launcher.batch_size = 0"),
     "cache_force_not_boolean": (["cache.force=maybe"], "cache.force = 'maybe': must be true or false"),
+    "report_claims_unknown": (["report.claims=maybe"], "report.claims = 'maybe': allowed: auto, on, off"),
+    "report_verdict_runs_not_boolean": (["report.verdict_runs=2"], "report.verdict_runs = 2: must be true or false"),
+    "report_reference_not_swept": (["-m", "controller=paper,no_adapt", "report.reference=classic_smc"],
+                                   "report.reference = 'classic_smc': not a controller of this sweep; allowed: "
+                                   "no_adapt, paper"),
     "report_not_boolean": (["-m", "seed=0,1", "sweep.report=sometimes"], "sweep.report = 'sometimes'"),
     "part_chosen_twice": (["disturbance=[step,step]"], "an option chosen twice"),
     "run_folder_name_too_long": (["controller.name=" + "x" * 300], "a folder name of"),

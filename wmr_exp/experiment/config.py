@@ -60,6 +60,15 @@ class CacheConfig:
 
 
 @dataclass
+class ReportConfig:
+    """The sweep report's settings (read by wmr_exp.report.settings; they change no run)."""
+
+    reference: str | None = None  # the controller the report centres on; None: paper when swept, else the first
+    claims: str = choice("auto", ("auto", "on", "off"))  # the paper's claims section
+    verdict_runs: bool = field(default=False, metadata=dict(boolean=True))  # run the verdicts' extra runs
+
+
+@dataclass
 class ControllerConfig:
     """The two loops (:class:`wmr_exp.core.controllers.loop.Loop`) and their validated parameters."""
 
@@ -262,6 +271,9 @@ def validate(cfg: dict) -> tuple[RunConfig, Any]:
     scenario = check_dataclass(ScenarioConfig, cfg.get("scenario"), "scenario")
     metrics = _check_metrics(check_dataclass(MetricsConfig, cfg.get("metrics"), "metrics"), sim)
     check_dataclass(CacheConfig, cfg.get("cache"), "cache")
+    report = check_dataclass(ReportConfig, cfg.get("report"), "report")
+    if report.reference is not None and not isinstance(report.reference, str):
+        raise ConfigError("report.reference", report.reference, "must be a controller's name (text) or null")
     _check_sweep_node(cfg.get("sweep"))
     extra = {k: cfg[k] for k in ("sweep", "run", "cache", "limits") if k in cfg}
     run = RunConfig(controller, traj_kind, traj_params, parts, plant, sim, output, seed, scenario=scenario,

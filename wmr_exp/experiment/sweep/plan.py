@@ -126,20 +126,26 @@ def check_jobs(jobs: list[list[str]], composer: Composer | None = None, tolerate
     ``compile_loops``: compile (or load) each job's engine, so that a loop Numba cannot compile
     stops the command before any run."""
     composer = composer or conf_composer()
-    seen = set()
+    seen, names, reference = set(), set(), None
     for job in jobs:
         values = tuple(o for o in job if not is_non_run_key(o.partition("=")[0]))
         if values in seen:
             continue
         seen.add(values)
         try:
-            run_cfg, _ = validate(composer.plain(job_config_overrides(job)))
+            plain = composer.plain(job_config_overrides(job))
+            run_cfg, _ = validate(plain)
         except InterpolationError:
             if not tolerate_interpolation:
                 raise
             continue
+        names.add(run_cfg.controller.name)
+        reference = (plain.get("report") or {}).get("reference")
         if compile_loops:
             compile_check(run_cfg)
+    if reference is not None and names and str(reference).split(" [")[0] not in names:
+        raise ConfigError("report.reference", reference, f"not a controller of this sweep; allowed: "
+                                                         f"{', '.join(sorted(names))}")
 
 
 def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
