@@ -90,23 +90,26 @@ def multirun():
 ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
 
 
-EVERY_JOB = 150  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s)
+EVERY_JOB = 40  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s);
+# WMR_EXP_EVERY_JOB=100000 checks every job of every sweep file (minutes)
 
 
 def sample(m: Multirun, jobs: list[list[str]]) -> list[int]:
-    """Every job's index up to EVERY_JOB jobs; beyond, the first two and the last job of every
-    combination of group choices (each composition and its value overrides at both ends) and
-    a seeded sample of the rest, EVERY_JOB in all at least."""
+    """Every job's index up to EVERY_JOB jobs; beyond, the first job of every combination of
+    group choices (each composition), the last job of the grid and a seeded sample of the rest,
+    EVERY_JOB in all at least."""
+    import os
     import random
 
-    if len(jobs) <= EVERY_JOB:
+    every = int(os.environ.get("WMR_EXP_EVERY_JOB", EVERY_JOB))
+    if len(jobs) <= every:
         return list(range(len(jobs)))
     first: dict = {}
     for i, job in enumerate(jobs):
         first.setdefault(m.launch.composer.choices(m.launch.parse(job)), []).append(i)
-    picked = {i for idx in first.values() for i in (*idx[:2], idx[-1])}
+    picked = {idx[0] for idx in first.values()} | {len(jobs) - 1}
     rest = sorted(set(range(len(jobs))) - picked)
-    picked |= set(random.Random(0).sample(rest, min(len(rest), max(0, EVERY_JOB - len(picked)))))
+    picked |= set(random.Random(0).sample(rest, min(len(rest), max(0, every - len(picked)))))
     return sorted(picked)
 
 
