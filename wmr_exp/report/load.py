@@ -1,13 +1,15 @@
 """Reading a sweep folder: ``metrics.parquet``, the runs' configs, provenance and series.
 
-Only files the sweep wrote are read. A missing, empty or corrupt *sweep-level* file raises
+Only files the sweep wrote are read, and only through the bounded readers of
+:mod:`wmr_exp.untrusted` (a sweep folder is untrusted: regular files only, run folders inside
+the sweep's, bytes, rows and parse depth capped). This is the one reader of a sweep folder:
+the report and the workbench (:func:`wmr_exp.load_sweep`) both use it. A missing, empty or corrupt *sweep-level* file raises
 :class:`ReportInputError` whose message is one line naming the file; a run whose own
 files cannot be read is recorded (``Sweep.problems``) and shown in the report instead.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -15,22 +17,18 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
-import yaml
-
-from .errors import ReportInputError
-
-try:  # the C loader is ~10x faster; the pure-Python one gives the same result
-    _YamlLoader = yaml.CSafeLoader
-except AttributeError:  # pragma: no cover - depends on how PyYAML was built
-    _YamlLoader = yaml.SafeLoader
 
 from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
 from ..names import TIMESERIES as SERIES_FILE
+from ..untrusted import MiB, TooLarge, Unsafe, load_yaml_bounded, read_bounded, read_parquet_bounded, read_run_json, \
+    read_run_yaml
+from .errors import ReportInputError
+
 REQUIRED = ("run_dir", "status")
-MAX_MULTIRUN_BYTES = 4 << 20
+MAX_MULTIRUN_BYTES = 4 * MiB
+MAX_METRICS_BYTES = 512 * MiB   # metrics.parquet: one row a run
+MAX_SERIES_BYTES = 1024 * MiB   # a run's timeseries.parquet (the columns read), uncompressed
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
                 "dist_frac"}
@@ -102,20 +100,20 @@ def check_input(root: Path) -> Path:
         raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.experiment.sweep.collect {root})")
     if path.stat().st_size == 0:
         raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.experiment.sweep.collect {root})")
-    try:
-        pq.read_metadata(path)
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
     return path
 
 
 def read_metrics(root: Path) -> pd.DataFrame:
-    """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
+    """``metrics.parquet`` of a sweep (bounded: :func:`wmr_exp.untrusted.read_parquet_bounded`),
+    or ReportInputError naming what is wrong with it."""
     path = check_input(root)
     try:
-        df = pq.read_table(path).to_pandas()
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise ReportInputError(f"{path}: corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+        df = read_parquet_bounded(path, str(path), max_bytes=MAX_METRICS_BYTES, pandas=True)
+    except TooLarge as exc:
+        raise ReportInputError(one_line(exc)) from None
+    except Unsafe as exc:
+        why = str(exc).removeprefix(f"{path}: ")
+        raise ReportInputError(f"{path}: corrupt, {one_line(why, 160)}") from None
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ReportInputError(f"{path}: missing column(s) {', '.join(missing)}")
@@ -139,12 +137,10 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
 
 def read_multirun(root: Path) -> dict:
     """The sweep's multirun.yaml (the config of the command that last ran it); {} if unreadable."""
-    path = root / MULTIRUN
+    path = Path(root) / MULTIRUN
     try:
-        if not path.is_file() or path.stat().st_size > MAX_MULTIRUN_BYTES:
-            return {}
-        cfg = yaml.load(path.read_text(), Loader=_YamlLoader) or {}
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        cfg = load_yaml_bounded(read_bounded(path, MAX_MULTIRUN_BYTES), MULTIRUN) or {}
+    except Unsafe:
         return {}
     return cfg if isinstance(cfg, dict) else {}
 
@@ -266,20 +262,15 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
                  problems=problems)
 
 
-def read_yaml(path: Path):
-    return yaml.load(path.read_text(), Loader=_YamlLoader)
-
-
 def run_config(root: Path, run_dir: str) -> dict | None:
-    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``)."""
+    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``), bounded;
+    None when neither is a readable mapping inside the sweep folder."""
     for rel in (CONFIG, f"{HYDRA_DIR}/config.yaml"):
-        path = root / run_dir / rel
-        if path.exists():
-            try:
-                cfg = read_yaml(path)
-                return cfg if isinstance(cfg, dict) else None
-            except (OSError, yaml.YAMLError):
-                continue
+        try:
+            cfg = read_run_yaml(root, run_dir, rel)
+        except Unsafe:
+            continue
+        return cfg if isinstance(cfg, dict) else None
     return None
 
 
@@ -294,12 +285,12 @@ def sweep_name(root: Path, df: pd.DataFrame) -> str:
 
 
 def run_provenance(root: Path, run_dir: str) -> dict | None:
-    path = root / run_dir / PROVENANCE
+    """The run's ``provenance.json`` (bounded); None when it is not a readable JSON object."""
     try:
-        data = json.loads(path.read_text())
-        return data if isinstance(data, dict) else None
-    except (OSError, ValueError):
+        data = read_run_json(root, run_dir, PROVENANCE)
+    except Unsafe:
         return None
+    return data if isinstance(data, dict) else None
 
 
 class SeriesError(Exception):
@@ -312,26 +303,36 @@ class SeriesError(Exception):
 
 def read_series(root: Path, run_dir: str) -> pd.DataFrame:
     """The run's series (the columns the figures need, float64); SeriesError if unreadable."""
-    path = Path(root) / run_dir / SERIES_FILE
-    rel = f"{run_dir}/{SERIES_FILE}"
-    if not path.exists():
-        raise SeriesError(rel, "missing")
-    if path.stat().st_size == 0:
-        raise SeriesError(rel, "empty file")
-    try:
-        schema = pq.read_schema(path)
-        cols = [c for c in SERIES_COLUMNS if c in schema.names]
-        if "t" not in cols:
-            raise SeriesError(rel, "no column t")
-        df = pq.read_table(path, columns=cols, use_threads=False).to_pandas()
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise SeriesError(rel, f"corrupt, not a readable parquet file ({one_line(exc, 120)})") from None
+    df = read_run_series(root, run_dir, SERIES_COLUMNS)
     if not len(df):
-        raise SeriesError(rel, "no rows")
+        raise SeriesError(f"{run_dir}/{SERIES_FILE}", "no rows")
     for c in SERIES_COLUMNS:
         if c not in df:
             df[c] = np.nan
     return df.astype("float64")
+
+
+def read_run_series(root: Path, run_dir: str, columns=None) -> pd.DataFrame:
+    """The run's series, ``columns`` only (those present; all when None), bounded
+    (:func:`wmr_exp.untrusted.read_parquet_bounded`: the file inside the sweep folder, its bytes
+    capped); SeriesError naming the file when it is missing, empty, corrupt, too large or has no ``t``."""
+    rel = f"{run_dir}/{SERIES_FILE}"
+    try:
+        table = read_parquet_bounded(rel, rel, root=Path(root), columns=None if columns is None else list(columns),
+                                     max_bytes=MAX_SERIES_BYTES)
+    except Unsafe as exc:
+        why = str(exc).removeprefix(f"{rel}: ")
+        path = Path(root) / rel
+        if why.endswith("missing"):
+            why = "missing"
+        elif path.is_file() and not path.is_symlink() and path.stat().st_size == 0:
+            why = "empty file"
+        elif why.startswith("not a readable parquet file"):
+            why = f"corrupt, {why}"
+        raise SeriesError(rel, one_line(why, 160)) from None
+    if "t" not in table.column_names:
+        raise SeriesError(rel, "no column t")
+    return table.to_pandas()
 
 
 def finite(x) -> bool:
