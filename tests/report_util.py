@@ -35,6 +35,17 @@ def make_sweep(path: Path, *overrides) -> Path:
     return path
 
 
+def build_sweep3(d: Path) -> None:
+    """3 controllers x 2 disturbances x 3 seeds, 3 s runs, the report rendered: the session's
+    ``shared(..., "s3", build_sweep3)`` of tests/test_report.py and tests/test_workbench.py."""
+    from wmr_exp.report import render_report
+
+    make_sweep(d, "controller=paper,no_adapt,classic_smc", "disturbance=none,random", "seed=0,1,2", "sim.duration=3",
+               "metrics.t_transient=1")
+    assert not (d / "report.html").exists(), "sweep.report=false must not render the report"
+    render_report(d)
+
+
 def shared(tmp_path_factory, name: str, build) -> Path:
     """``build(path)`` once for the whole session, also across pytest-xdist workers (a file lock)."""
     base = tmp_path_factory.getbasetemp()

@@ -177,11 +177,7 @@ def shared(tmp_path_factory, name: str, build) -> Path:
     return path
 
 
-def _sweep3(d):
-    make_sweep(d, "controller=paper,no_adapt,classic_smc", "disturbance=none,random", "seed=0,1,2", "sim.duration=3",
-               "metrics.t_transient=1")
-    assert not (d / "report.html").exists(), "sweep.report=false must not render the report"
-    render_report(d)
+from report_util import build_sweep3 as _sweep3  # noqa: E402 - shared as "s3" with tests/test_workbench.py
 
 
 SMALL = ["controller=paper,no_adapt", "disturbance=random", "seed=0,1", "sim.duration=2", "metrics.t_transient=0.5",

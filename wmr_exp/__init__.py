@@ -9,7 +9,11 @@ def __getattr__(name):
         from .experiment import runner as app
 
         return getattr(app, name)
+    if name in ("load_sweep", "Sweep"):  # the workbench (wmr_exp.workbench), also loaded on first use
+        from . import workbench
+
+        return getattr(workbench, name)
     raise AttributeError(f"module 'wmr_exp' has no attribute {name!r}")
 
 
-__all__ = ["run", "RunResult", "__version__"]
+__all__ = ["run", "RunResult", "load_sweep", "Sweep", "__version__"]

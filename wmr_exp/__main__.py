@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .cli import main
-
+from .workbench.cli import COMMANDS
 
 
 def _no_child_left() -> bool:
@@ -26,7 +26,13 @@ def run() -> None:
     # the collector's full passes (one in the up-front check of the default sweep: 0.10-0.15 s,
     # with this 0.01-0.02 s).
     gc.freeze()
-    code = main()
+    argv = sys.argv[1:]
+    if argv and argv[0] in COMMANDS:  # wmr-exp runs / compare / export: the workbench, not Hydra
+        from .workbench.cli import main as workbench
+
+        code = workbench(argv)
+    else:
+        code = main()
     # Everything a command writes has been written and renamed into place by now. With no child
     # process left, skip the interpreter's teardown of the numerical stack (~0.3 s at every exit).
     if isinstance(code, int) and _no_child_left():

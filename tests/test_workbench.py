@@ -1,0 +1,188 @@
+"""The workbench across sweeps (issue 23, point 3): ``wmr_exp.load_sweep``, ``wmr-exp runs``,
+``wmr-exp compare`` and the documented DuckDB query, on real small sweeps.
+
+Sweep A is the session's "s3" sweep of tests/test_report.py (made once: report_util.shared);
+sweep B runs two of its controllers on the same scenarios and seeds with a heavier robot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+import wmr_exp
+from report_util import ROOT, build_sweep3, make_sweep, shared
+from wmr_exp.report.load import SeriesError
+from wmr_exp.report.load import load_sweep as report_load
+
+B_OVERRIDES = ("controller=paper,no_adapt", "disturbance=none,random", "seed=0,1,2", "sim.duration=3",
+               "metrics.t_transient=1", "plant.m=4.4")
+
+
+@pytest.fixture(scope="module")
+def sweep_a(tmp_path_factory) -> Path:
+    return shared(tmp_path_factory, "s3", build_sweep3)
+
+
+@pytest.fixture(scope="module")
+def sweep_b(tmp_path_factory) -> Path:
+    return shared(tmp_path_factory, "wb-heavier", lambda d: make_sweep(d, *B_OVERRIDES))
+
+
+def linked_copy(src: Path, dst: Path) -> Path:
+    """A copy of a sweep folder made of hard links (no data copied; the original is not touched)."""
+    shutil.copytree(src, dst, copy_function=os.link)
+    return dst
+
+
+def workbench(*args, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "wmr_exp", *map(str, args)], cwd=cwd, capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_load_sweep_is_the_reports_reader_with_each_runs_folder(sweep_a):
+    s = wmr_exp.load_sweep(sweep_a)
+    ref = report_load(sweep_a)
+    pd.testing.assert_frame_equal(s.metrics, ref.df)
+    assert (s.controllers, s.scenarios, s.seeds) == (ref.controllers, ref.scenarios, ref.seeds)
+    raw = pd.read_parquet(sweep_a / "metrics.parquet")
+    assert len(s) == len(raw) == 18 and s.status_counts == {"ok": 18}
+    runs = s.runs(controller="classic_smc", disturbance="random", seed=[1, 2])
+    assert [r.seed for r in runs] == [1, 2] and all(r.scenario == "random" for r in runs)
+    run = runs[0]
+    assert run.config()["controller"]["name"] == "classic_smc" and run.config()["disturbance"]["random"]["kind"] == "random"
+    assert run.provenance()["run_id"] == run.run_id == s.run(run.run_id).run_id
+    row = raw.set_index("run_dir").loc[run.run_dir]
+    assert run.metrics["iae_pos_post"] == row["iae_pos_post"]
+    ts = run.timeseries(["t", "x_e", "no_such_column"])
+    want = pd.read_parquet(sweep_a / run.run_dir / "timeseries.parquet", columns=["t", "x_e"])
+    pd.testing.assert_frame_equal(ts, want)
+    assert s.commit() == run.provenance()["git_commit"]
+
+
+def test_a_run_folder_outside_the_sweep_is_not_read(sweep_a, tmp_path):
+    d = tmp_path / "hostile"
+    d.mkdir()
+    df = pd.read_parquet(sweep_a / "metrics.parquet")
+    first = df["run_dir"].iloc[0]
+    (tmp_path / "outside").symlink_to(sweep_a / first)
+    df.loc[0, "run_dir"] = "../outside"
+    df.loc[1, "run_dir"] = "link"
+    (d / "link").symlink_to(sweep_a / df["run_dir"].iloc[2])
+    df.to_parquet(d / "metrics.parquet")
+    s = wmr_exp.load_sweep(d)
+    for rd in ("../outside", "link"):
+        run = s.run(rd)
+        assert run.config() == {} and run.provenance() == {}
+        with pytest.raises(SeriesError):
+            run.timeseries()
+
+
+def _study(d: Path, sweep: Path) -> Path:
+    """A tuning study's folder as the tuner leaves it: trial_<n>/trial.json and the training runs."""
+    df = pd.read_parquet(sweep / "metrics.parquet")
+    for n, status in enumerate(("ok", "diverged")):
+        t = d / f"trial_{n}"
+        t.mkdir(parents=True)
+        runs = []
+        for rd in df["run_dir"].iloc[[0, 3]]:
+            name = rd.replace(",seed=", ",x=") + f",seed={1000 + n}"
+            linked_copy(sweep / rd, t / name)
+            runs.append({"run": name, "status": status, "run_id": "r"})
+        (t / "trial.json").write_text(json.dumps({"trial": n, "controller": "classic_smc", "params": {},
+                                                  "objective": 1.0, "runs": runs}))
+    (d / "study.log").write_text("")
+    return d
+
+
+def test_runs_lists_every_sweep_and_study_with_filters(sweep_a, sweep_b, tmp_path, capsys, monkeypatch):
+    from wmr_exp.workbench.cli import main
+
+    out = tmp_path / "outputs"
+    linked_copy(sweep_a, out / "sweeps" / "s3")
+    linked_copy(sweep_b, out / "multirun" / "heavier")
+    _study(out / "tune" / "classic_smc", sweep_a)
+    (out / "sweeps" / "broken").mkdir()
+    (out / "sweeps" / "broken" / "metrics.parquet").write_bytes(b"PAR1 not parquet")
+    (out / "sweeps" / "elsewhere").symlink_to(sweep_a)  # not followed
+    proc = workbench("runs", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    got = {e["path"]: e for e in map(json.loads, proc.stdout.splitlines())}
+    assert sorted(got) == ["multirun/heavier", "sweeps/broken", "sweeps/s3", "tune/classic_smc"]
+    a, b, study = got["sweeps/s3"], got["multirun/heavier"], got["tune/classic_smc"]
+    assert (a["kind"], a["runs"], a["status"], a["controllers"], a["scenarios"]) == \
+        ("sweep", 18, {"ok": 18}, ["paper", "no_adapt", "classic_smc"], ["none", "random"])
+    commit = json.loads((sweep_a / pd.read_parquet(sweep_a / "metrics.parquet")["run_dir"][0] /
+                         "provenance.json").read_text())["git_commit"]
+    assert a["commit"] == b["commit"] == study["commit"] == commit
+    assert (study["kind"], study["status"], study["controllers"]) == ("study", {"diverged": 2, "ok": 2},
+                                                                       ["classic_smc"])
+    assert len(study["scenarios"]) == 2 and "corrupt" in got["sweeps/broken"]["problem"]
+    monkeypatch.chdir(tmp_path)
+    assert main(["runs", "outputs", "--controller", "classic*", "--kind", "sweep"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 and "sweeps/s3" in lines[1] and "ok=18" in lines[1]
+    assert main(["runs", "--since", "not-a-date"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--since" in err
+
+
+def test_compare_names_the_change_and_tests_the_matching_runs(sweep_a, sweep_b, tmp_path):
+    from wmr_exp.workbench.compare import compare
+
+    cmp = compare(sweep_a, sweep_b)
+    assert cmp.only["controllers"] == (["classic_smc"], []) and cmp.only["seeds"] == ([], [])
+    assert ("plant.m", ["4.0"], ["4.4"]) in cmp.config
+    assert all(k.split(".")[0] not in ("controller", "disturbance", "seed") for k, _, _ in cmp.config)
+    assert set(cmp.code["code_hash"][0]) == set(cmp.code["code_hash"][1])
+    frame = cmp.frame()
+    a, b = (pd.read_parquet(p / "metrics.parquet") for p in (sweep_a, sweep_b))
+    n_tests = 0
+    for ctrl in ("paper", "no_adapt"):
+        xa = a[(a.controller == ctrl) & (a.disturbance == "random")].sort_values("seed")
+        xb = b[(b.controller == ctrl) & (b.disturbance == "random")].sort_values("seed")
+        for m in ("iae_pos_post", "control_effort"):
+            row = frame[(frame.controller == ctrl) & (frame.scenario == "random") & (frame.metric == m)].iloc[0]
+            assert row.mean_a == pytest.approx(xa[m].mean()) and row.mean_b == pytest.approx(xb[m].mean())
+            d = xb[m].to_numpy() - xa[m].to_numpy()
+            assert row.median_diff == pytest.approx(np.median(d)) and row.pairs == 3
+            assert row.p == pytest.approx(stats.wilcoxon(d, method="exact").pvalue)
+            n_tests += 1
+        # the disturbance-free scenario's runs do not depend on the seed: one run each, no test
+        none = frame[(frame.controller == ctrl) & (frame.scenario == "none")]
+        assert none.p.isna().all() and none.note.str.contains("seeds do not change").all()
+    assert cmp.family.size >= n_tests and not math.isnan(frame.p_holm.dropna().min())
+    assert (frame.p_holm.dropna() >= frame.p.dropna()).all()
+    proc = workbench("compare", sweep_a, sweep_b, "--csv", tmp_path / "cmp.csv", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "plant.m: 4.0 -> 4.4" in proc.stdout and "only in A: classic_smc" in proc.stdout
+    csv = pd.read_csv(tmp_path / "cmp.csv", keep_default_na=False, na_values=["NaN", "nan", ""])
+    pd.testing.assert_frame_equal(csv.drop(columns="note"), frame.drop(columns="note"), check_dtype=False)
+    assert csv.note.fillna("").tolist() == frame.note.tolist()
+
+
+def test_the_documented_duckdb_query_reads_every_sweep(sweep_a, sweep_b, tmp_path, monkeypatch):
+    import duckdb
+
+    from wmr_exp.workbench import DUCKDB_QUERY
+
+    linked_copy(sweep_a, tmp_path / "outputs" / "sweeps" / "a")
+    linked_copy(sweep_b, tmp_path / "outputs" / "sweeps" / "b")  # one more column (plant.m): union_by_name
+    monkeypatch.chdir(tmp_path)
+    got = duckdb.sql(DUCKDB_QUERY).df()
+    want = pd.concat([pd.read_parquet(p / "metrics.parquet").assign(sweep=n) for n, p in (("a", sweep_a), ("b", sweep_b))])
+    want = want[want.status == "ok"].groupby(["sweep", "controller"])["iae_pos_post"].agg(["count", "median"])
+    assert len(got) == len(want) == 5
+    for r in got.itertuples():
+        assert r.runs == want.loc[(r.sweep, r.controller), "count"]
+        assert r.median_iae_pos_post == pytest.approx(want.loc[(r.sweep, r.controller), "median"])
