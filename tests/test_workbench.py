@@ -186,3 +186,55 @@ def test_the_documented_duckdb_query_reads_every_sweep(sweep_a, sweep_b, tmp_pat
     for r in got.itertuples():
         assert r.runs == want.loc[(r.sweep, r.controller), "count"]
         assert r.median_iae_pos_post == pytest.approx(want.loc[(r.sweep, r.controller), "median"])
+
+
+def test_export_mlflow_writes_one_run_per_run_folder_under_a_parent(sweep_a, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("mlflow")
+    from mlflow import MlflowClient
+
+    from wmr_exp.workbench.compare import flatten
+    from wmr_exp.workbench.mlflow_export import export_mlflow
+
+    monkeypatch.setenv("MLFLOW_ALLOW_FILE_STORE", "true")  # MLflow 3 asks for it before it opens a file store
+    uri = (tmp_path / "mlruns").as_uri()
+    out = export_mlflow(sweep_a, tracking_uri=uri)
+    client = MlflowClient(tracking_uri=uri)
+    runs = client.search_runs([out["experiment_id"]], max_results=1000)
+    assert len(runs) == 19 and out["runs"] == 18
+    children = {r.data.tags["run_id"]: r for r in runs if r.data.tags.get("mlflow.parentRunId") == out["parent_run_id"]}
+    raw = pd.read_parquet(sweep_a / "metrics.parquet")
+    assert len(children) == 18 and set(children) == set(raw["run_id"])
+    for row in raw.itertuples():
+        r = children[row.run_id]
+        folder = sweep_a / row.run_dir
+        assert r.data.tags["status"] == row.status and r.data.tags["controller"] == row.controller
+        assert r.data.tags["scenario"] == row.disturbance and r.data.tags["wmr.run_folder"] == folder.resolve().as_uri()
+        assert r.data.metrics["iae_pos_post"] == row.iae_pos_post
+        assert ("onset_peak" in r.data.metrics) == (not math.isnan(row.onset_peak))
+        cfg = flatten(wmr_exp.load_sweep(sweep_a).config(row.run_dir))
+        assert r.data.params == {k: v for k, v in cfg.items()} and r.data.params["plant.m"] == "4.0"
+        assert r.info.status == "FINISHED"
+    one = next(iter(children.values()))
+    assert {a.path for a in client.list_artifacts(one.info.run_id)} == {"config.yaml", "metrics.json", "provenance.json"}
+    # the command line does the same (in this process: python -m wmr_exp dispatches to this main)
+    from wmr_exp.workbench.cli import main
+
+    assert main(["export", "mlflow", str(sweep_a), "--tracking-uri", uri, "--experiment", "again"]) == 0
+    assert "18 runs" in capsys.readouterr().out and client.get_experiment_by_name("again") is not None
+
+
+def test_the_notebook_runs_on_a_sweep(sweep_b, tmp_path, monkeypatch):
+    jupytext = pytest.importorskip("jupytext")
+    nbclient = pytest.importorskip("nbclient")
+
+    nb = jupytext.read(ROOT / "examples" / "notebooks" / "compare_sweep.py")
+    monkeypatch.setenv("WMR_SWEEP", str(sweep_b))
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    nbclient.NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+                            ).execute()
+    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    images = [o for o in outputs if "image/png" in o.get("data", {})]
+    assert len(images) == 2  # the custom comparison and the run's series
+    text = "".join(o.get("text", "") for o in outputs)
+    assert "controller=paper" in text and " ok paper" in text
