@@ -8,6 +8,7 @@ sweep B runs two of its controllers on the same scenarios and seeds with a heavi
 from __future__ import annotations
 
 import json
+import re
 import math
 import os
 import shutil
@@ -238,3 +239,72 @@ def test_the_notebook_runs_on_a_sweep(sweep_b, tmp_path, monkeypatch):
     assert len(images) == 2  # the custom comparison and the run's series
     text = "".join(o.get("text", "") for o in outputs)
     assert "controller=paper" in text and " ok paper" in text
+
+
+# --------------------------------------------------------------------------- point 5: tables and figures for a paper
+def _tex_rows(text: str) -> tuple[int, list[list[str]]]:
+    """A booktabs tabular's column count and its rows' cells; AssertionError when it is not one."""
+    lines = [ln for ln in text.splitlines() if ln and not ln.startswith("%")]
+    assert lines[0].startswith(r"\begin{tabular}{") and lines[-1] == r"\end{tabular}"
+    cols = len(lines[0][len(r"\begin{tabular}{"):-1])
+    assert [ln for ln in lines if ln in (r"\toprule", r"\midrule", r"\bottomrule")] == \
+        [r"\toprule", r"\midrule", r"\bottomrule"]
+    rows = []
+    for ln in lines[1:-1]:
+        if ln.startswith("\\") and ln.endswith("rule"):
+            continue
+        assert ln.endswith(r" \\")
+        body = ln[:-3]
+        assert body.count("{") == body.count("}")
+        assert not re.search(r"(?<!\\)[_%&#]", body.replace(" & ", " ")), ln  # every special character escaped
+        rows.append(body.split(" & "))
+        assert len(rows[-1]) == cols
+    return cols, rows
+
+
+def test_tables_and_figures_for_a_paper(sweep_a):
+    html = (sweep_a / "report.html").read_text()
+    tables = sweep_a / "tables"
+    names = sorted(p.name for p in tables.iterdir())
+    assert names and all(f'href="tables/{n}"' in html for n in names)
+    metrics = re.findall(r'<table class="headline metrics" id="headline-(\w+)"', html)
+    assert metrics and all(f"headline_{m}.csv" in names and f"headline_{m}.tex" in names for m in metrics)
+    for m in metrics:  # the CSV's numbers are the HTML cells' (data-mean/lo/hi at full precision)
+        block = html.split(f'id="headline-{m}"')[1].split("</table>")[0]
+        csv = pd.read_csv(tables / f"headline_{m}.csv")
+        assert len(csv) == 6
+        mean, lo, hi = (next(c for c in csv.columns if c.startswith(p)) for p in ("mean (", "ci_lo (", "ci_hi ("))
+        for _, r in csv.iterrows():
+            row = html_row(block, r["scenario"], r["controller"])
+            np.testing.assert_array_equal(np.array([r[mean], r[lo], r[hi]], float), np.array(row[:3], float))
+            assert r["n"] == row[3]
+        cols, rows = _tex_rows((tables / f"headline_{m}.tex").read_text())
+        assert cols == 4 and rows[0][1:] == ["paper", r"no\_adapt", r"classic\_smc"] and "(" in rows[0][0]
+        assert [r[0] for r in rows[1:]] == ["none", "random"]
+    # all pairs: the pooled signed-rank test of log(a / b) over the scenario x seed blocks (a deterministic scenario
+    # is one block), recomputed here with scipy
+    pairs = pd.read_csv(tables / "pairs_iae_pos_post.csv")
+    raw = pd.read_parquet(sweep_a / "metrics.parquet")
+    row = pairs[(pairs.a == "paper") & (pairs.b == "classic_smc")].iloc[0]
+    blocks = lambda c: np.r_[raw[(raw.controller == c) & (raw.disturbance == "none")].iae_pos_post.iloc[:1],  # noqa: E731
+                             raw[(raw.controller == c) & (raw.disturbance == "random")].sort_values("seed").iae_pos_post]
+    d = np.log(blocks("paper")) - np.log(blocks("classic_smc"))
+    assert row.blocks == len(d) == 4 and row.median_ratio_a_over_b == pytest.approx(math.exp(np.median(d)))
+    assert row.p == pytest.approx(stats.wilcoxon(d, method="exact").pvalue)
+    cols, rows = _tex_rows((tables / "pairs_iae_pos_post.tex").read_text())
+    assert cols == 4 and "(m\\,s)" in rows[0][0] and [r[1 + r_i] for r_i, r in enumerate(rows[1:])] == ["--"] * 3
+    # every figure also as a vector PDF beside it
+    figs = sweep_a / "report_figures"
+    shown = [p for p in figs.iterdir() if p.suffix in (".svg", ".png") and not p.name.endswith(".print.png")]
+    assert shown
+    for p in shown:
+        pdf = (figs / f"{p.stem}.pdf").read_bytes()
+        assert pdf.startswith(b"%PDF-") and pdf.rstrip().endswith(b"%%EOF")
+
+
+def html_row(block: str, scenario: str, controller: str) -> tuple[float, float, float, int]:
+    """The data-* numbers of one headline cell in the HTML."""
+    part = block.split(f'<tr data-scenario="{scenario}">')[1].split("</tr>")[0]
+    m = re.search(rf'data-controller="{re.escape(controller)}" data-mean="([^"]*)" data-lo="([^"]*)" '
+                  rf'data-hi="([^"]*)" data-n="(\d+)"', part)
+    return float(m[1]), float(m[2]), float(m[3]), int(m[4])

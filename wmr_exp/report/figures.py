@@ -99,6 +99,7 @@ class Fig:
     axes: list[dict] = field(default_factory=list)  # per axes: limits and the shown data's range (see finish)
     number: str = ""  # "Figure 3", set when the report places it
     overlaps: list[str] = field(default_factory=list)  # texts whose boxes overlap (should be none)
+    vector: bytes | None = None  # the figure as a PDF, for a paper (report_figures/KEY.pdf)
 
     @property
     def uri(self) -> str:
@@ -107,6 +108,10 @@ class Fig:
     @property
     def filename(self) -> str:
         return f"{self.key}.{'svg' if self.mime.endswith('svg+xml') else 'png'}"
+
+    @property
+    def vector_filename(self) -> str:
+        return f"{self.key}.pdf"
 
     @property
     def print_filename(self) -> str:
@@ -187,6 +192,9 @@ def finish(fig: Figure, key: str, title: str, caption: str, png: bool = False, p
             overlaps = text_overlaps(fig, canvas.get_renderer())
     out.axes = meta
     out.overlaps = overlaps
+    buf = io.BytesIO()  # vector, for a paper; no dates: the same bytes at every render
+    fig.savefig(buf, format="pdf", metadata={"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None})
+    out.vector = buf.getvalue()
     return out
 
 

@@ -37,6 +37,7 @@ from .evidence import build as build_evidence
 from .factorial import factorial_section
 from .findings import Finding, failure_finding, parting_finding, significance_finding
 from .headline import headline_tables, what_to_see
+from .paper_tables import TABLES_DIR, paper_tables
 from .load import Sweep, load_sweep
 from .notes import notes
 from .scenario_figs import Look
@@ -222,6 +223,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "margin": BR.MARGIN, "min_window": BR.MIN_WINDOW, "print_bad_rows": PRINT_BAD_ROWS,
     }
     ctx["tuning"], ctx["factorial"] = tuning, factorial
+    ctx["paper_tables"] = paper_tables(headline, a, TEST_METRICS)   # written to tables/ (render)
     body = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
             + other_figs + opt_figs + paper["figs"])
     return ctx, body, Pending(workers, jobs, sections, number, sweep)
@@ -262,7 +264,8 @@ def write_figures(out: Path, figs: list, prune: bool = True) -> None:
     d.mkdir(parents=True, exist_ok=True)
     keep = set()
     for f in figs:
-        for name, data in ((f.filename, f.data), (f.print_filename, f.print_data)):
+        for name, data in ((f.filename, f.data), (f.print_filename, f.print_data),
+                           (f.vector_filename, getattr(f, "vector", None))):
             if data is None or name in keep:
                 continue
             keep.add(name)
@@ -272,7 +275,20 @@ def write_figures(out: Path, figs: list, prune: bool = True) -> None:
     if not prune:
         return
     for p in d.iterdir():
-        if p.is_file() and p.suffix in (".svg", ".png") and p.name not in keep:
+        if p.is_file() and p.suffix in (".svg", ".png", ".pdf") and p.name not in keep:
+            p.unlink()
+
+
+def write_tables(out: Path, tables: dict[str, str]) -> None:
+    """The paper's tables (:mod:`.paper_tables`) in ``tables/``; older ones no longer made are removed."""
+    d = out / TABLES_DIR
+    d.mkdir(parents=True, exist_ok=True)
+    for name, text in tables.items():
+        path, data = d / name, text.encode("utf-8")
+        if not path.exists() or path.read_bytes() != data:
+            atomic_write_bytes(path, data)
+    for p in d.iterdir():
+        if p.is_file() and p.suffix in (".csv", ".tex") and p.name not in tables:
             p.unlink()
 
 
@@ -321,6 +337,7 @@ def render(sweep, out_dir=None, pdf: bool = True, started: float | None = None) 
     text = template.render(**ctx, for_pdf=False, src=lambda f: f.uri)
     atomic_write_bytes(html_path, text.encode("utf-8"))
     write_figures(out, figs)
+    write_tables(out, ctx["paper_tables"])
     if pdf:
         atomic_write_bytes(pdf_path, pdf_bytes)
         result["pdf"] = pdf_path
