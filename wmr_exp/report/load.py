@@ -1,9 +1,6 @@
 """Reading a sweep folder: ``metrics.parquet``, the runs' configs, provenance and series.
 
-Only files the sweep wrote are read, and only through the bounded readers of
-:mod:`wmr_exp.untrusted` (a sweep folder is untrusted: regular files only, run folders inside
-the sweep's, bytes, rows and parse depth capped). This is the one reader of a sweep folder:
-the report and the workbench (:func:`wmr_exp.load_sweep`) both use it. A missing, empty or corrupt *sweep-level* file raises
+Only files the sweep wrote are read. A missing, empty or corrupt *sweep-level* file raises
 :class:`ReportInputError` whose message is one line naming the file; a run whose own
 files cannot be read is recorded (``Sweep.problems``) and shown in the report instead.
 """
@@ -21,14 +18,19 @@ import pandas as pd
 from ..names import CONFIG, HYDRA_DIR, MULTIRUN, PROVENANCE
 from ..names import SUMMARY as METRICS_FILE
 from ..names import TIMESERIES as SERIES_FILE
-from ..untrusted import MiB, TooLarge, Unsafe, load_yaml_bounded, read_bounded, read_parquet_bounded, read_run_json, \
-    read_run_yaml
+from ..untrusted import (MiB, Missing, Unsafe, check_rel, load_yaml_bounded, read_inside, read_parquet_bounded,
+                         read_run_json, read_run_yaml)
 from .errors import ReportInputError
 
+#: what the report reads of a sweep folder at most (it is untrusted: wmr_exp.untrusted)
+MAX_METRICS_BYTES, MAX_METRICS_ROWS = 256 * MiB, 1_000_000
+MAX_RUN_FILE = MiB           # a run's config.yaml or provenance.json
+MAX_SERIES_BYTES = 256 * MiB
+#: the most controllers and scenarios one report compares (its pairs grow as the square; a larger
+#: sweep is refused with one line before any work: report a part of it, or split it)
+MAX_CONTROLLERS, MAX_SCENARIOS = 60, 400
 REQUIRED = ("run_dir", "status")
-MAX_MULTIRUN_BYTES = 4 * MiB
-MAX_METRICS_BYTES = 512 * MiB   # metrics.parquet: one row a run
-MAX_SERIES_BYTES = 1024 * MiB   # a run's timeseries.parquet (the columns read), uncompressed
+MAX_MULTIRUN_BYTES = 16 * MiB
 #: Columns collect() writes that are not overrides (besides the metrics).
 NON_OVERRIDE = {"run_dir", "run_id", "status", "error", "controller_name", "wall_time", "stochastic", "t_onset",
                 "dist_frac"}
@@ -100,20 +102,28 @@ def check_input(root: Path) -> Path:
         raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.experiment.sweep.collect {root})")
     if path.stat().st_size == 0:
         raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.experiment.sweep.collect {root})")
+    _read_metrics_file(root, columns=["run_dir"])
     return path
 
 
-def read_metrics(root: Path) -> pd.DataFrame:
-    """``metrics.parquet`` of a sweep (bounded: :func:`wmr_exp.untrusted.read_parquet_bounded`),
-    or ReportInputError naming what is wrong with it."""
-    path = check_input(root)
+def _read_metrics_file(root: Path, columns=None) -> pd.DataFrame:
+    path = root / METRICS_FILE
     try:
-        df = read_parquet_bounded(path, str(path), max_bytes=MAX_METRICS_BYTES, pandas=True)
-    except TooLarge as exc:
-        raise ReportInputError(one_line(exc)) from None
+        return read_parquet_bounded(METRICS_FILE, str(path), root=root, columns=columns, max_rows=MAX_METRICS_ROWS,
+                                    max_bytes=MAX_METRICS_BYTES, pandas=True)
     except Unsafe as exc:
-        why = str(exc).removeprefix(f"{path}: ")
-        raise ReportInputError(f"{path}: corrupt, {one_line(why, 160)}") from None
+        raise ReportInputError(f"{path}: {one_line(_without(exc, str(path)), 200)}") from None
+
+
+def _without(exc: Exception, prefix: str) -> str:
+    text = str(exc)
+    return text[len(prefix) + 2:] if text.startswith(prefix + ": ") else text
+
+
+def read_metrics(root: Path) -> pd.DataFrame:
+    """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
+    path = check_input(root)
+    df = _read_metrics_file(Path(root))
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ReportInputError(f"{path}: missing column(s) {', '.join(missing)}")
@@ -137,10 +147,9 @@ def _override_keys(df: pd.DataFrame) -> list[str]:
 
 def read_multirun(root: Path) -> dict:
     """The sweep's multirun.yaml (the config of the command that last ran it); {} if unreadable."""
-    path = Path(root) / MULTIRUN
     try:
-        cfg = load_yaml_bounded(read_bounded(path, MAX_MULTIRUN_BYTES), MULTIRUN) or {}
-    except Unsafe:
+        cfg = load_yaml_bounded(read_inside(root, MULTIRUN, MAX_MULTIRUN_BYTES), MULTIRUN) or {}
+    except (Unsafe, ValueError):  # absent, not a regular file, too large, a bomb, not YAML
         return {}
     return cfg if isinstance(cfg, dict) else {}
 
@@ -238,6 +247,11 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
         df["scenario"] = "all runs"
 
     controllers = _ordered(df["controller_label"], declared.get("controller"))
+    for what, n, limit in (("controllers", len(controllers), MAX_CONTROLLERS),
+                           ("scenarios", df["scenario"].nunique(), MAX_SCENARIOS)):
+        if n > limit:
+            raise ReportInputError(f"{root / METRICS_FILE}: {n} {what}, more than a report compares ({limit}, "
+                                   f"wmr_exp.report.load.MAX_{what.upper()}): render a sweep of fewer")
     ref = choose_reference(settings.reference, controllers)
     controllers.remove(ref)   # the reference first
     controllers.insert(0, ref)
@@ -263,12 +277,12 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
 
 
 def run_config(root: Path, run_dir: str) -> dict | None:
-    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``), bounded;
-    None when neither is a readable mapping inside the sweep folder."""
+    """The run's resolved config (``config.yaml``, else Hydra's ``.hydra/config.yaml``), read
+    bounded (wmr_exp.untrusted: inside the sweep, a regular file, no alias bomb); None if unreadable."""
     for rel in (CONFIG, f"{HYDRA_DIR}/config.yaml"):
         try:
-            cfg = read_run_yaml(root, run_dir, rel)
-        except Unsafe:
+            cfg = read_run_yaml(Path(root), run_dir, rel, cap=MAX_RUN_FILE)
+        except (Unsafe, ValueError):
             continue
         return cfg if isinstance(cfg, dict) else None
     return None
@@ -284,13 +298,16 @@ def sweep_name(root: Path, df: pd.DataFrame) -> str:
     return root.resolve().name
 
 
-def run_provenance(root: Path, run_dir: str) -> dict | None:
-    """The run's ``provenance.json`` (bounded); None when it is not a readable JSON object."""
+def read_provenance(root: Path, run_dir: str) -> tuple[dict | None, str]:
+    """(the run's provenance.json, read bounded like :func:`run_config`, "") or (None, why not:
+    one line; "" when it is absent)."""
     try:
-        data = read_run_json(root, run_dir, PROVENANCE)
-    except Unsafe:
-        return None
-    return data if isinstance(data, dict) else None
+        data = read_run_json(Path(root), run_dir, PROVENANCE, cap=MAX_RUN_FILE)
+    except Missing:
+        return None, ""
+    except (Unsafe, ValueError) as exc:
+        return None, one_line(exc, 200)
+    return (data, "") if isinstance(data, dict) else (None, "not a JSON object")
 
 
 class SeriesError(Exception):
@@ -301,38 +318,44 @@ class SeriesError(Exception):
         self.file, self.reason = file, reason
 
 
-def read_series(root: Path, run_dir: str) -> pd.DataFrame:
-    """The run's series (the columns the figures need, float64); SeriesError if unreadable."""
-    df = read_run_series(root, run_dir, SERIES_COLUMNS)
-    if not len(df):
-        raise SeriesError(f"{run_dir}/{SERIES_FILE}", "no rows")
-    for c in SERIES_COLUMNS:
-        if c not in df:
-            df[c] = np.nan
-    return df.astype("float64")
-
-
-def read_run_series(root: Path, run_dir: str, columns=None) -> pd.DataFrame:
-    """The run's series, ``columns`` only (those present; all when None), bounded
-    (:func:`wmr_exp.untrusted.read_parquet_bounded`: the file inside the sweep folder, its bytes
-    capped); SeriesError naming the file when it is missing, empty, corrupt, too large or has no ``t``."""
+def read_series_table(root: Path, run_dir: str, columns=None):
+    """The ``columns`` of the run's series that exist (all when None), as a ``pyarrow.Table`` with ``t``, read
+    bounded (inside the sweep, a regular file, rows, bytes and strings capped: wmr_exp.untrusted);
+    SeriesError naming why not."""
     rel = f"{run_dir}/{SERIES_FILE}"
     try:
-        table = read_parquet_bounded(rel, rel, root=Path(root), columns=None if columns is None else list(columns),
-                                     max_bytes=MAX_SERIES_BYTES)
+        check_rel(run_dir)
     except Unsafe as exc:
-        why = str(exc).removeprefix(f"{rel}: ")
-        path = Path(root) / rel
-        if why.endswith("missing"):
-            why = "missing"
-        elif path.is_file() and not path.is_symlink() and path.stat().st_size == 0:
-            why = "empty file"
-        elif why.startswith("not a readable parquet file"):
-            why = f"corrupt, {why}"
-        raise SeriesError(rel, one_line(why, 160)) from None
+        raise SeriesError(rel, f"not read: the run folder is not inside the sweep ({exc})") from None
+    path = Path(root) / run_dir / SERIES_FILE
+    if not path.exists():
+        raise SeriesError(rel, "missing")
+    if path.stat().st_size == 0:
+        raise SeriesError(rel, "empty file")
+    try:
+        table = read_parquet_bounded(rel, rel, root=Path(root), columns=None if columns is None else list(columns),
+                                     max_bytes=MAX_SERIES_BYTES,
+                                     use_threads=False)  # 2x cheaper for small files
+    except Unsafe as exc:
+        raise SeriesError(rel, _without(exc, rel)) from None
     if "t" not in table.column_names:
         raise SeriesError(rel, "no column t")
-    return table.to_pandas()
+    if not table.num_rows:
+        raise SeriesError(rel, "no rows")
+    return table
+
+
+def read_series(root: Path, run_dir: str) -> pd.DataFrame:
+    """The run's series (the columns the figures need, float64; :func:`read_series_table`)."""
+    table = read_series_table(root, run_dir, SERIES_COLUMNS)
+    try:
+        df = table.to_pandas()
+        for c in SERIES_COLUMNS:
+            if c not in df:
+                df[c] = np.nan
+        return df.astype("float64")
+    except (TypeError, ValueError) as exc:
+        raise SeriesError(f"{run_dir}/{SERIES_FILE}", f"a column is not numeric ({one_line(exc, 100)})") from None
 
 
 def finite(x) -> bool:

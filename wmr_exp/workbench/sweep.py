@@ -73,7 +73,7 @@ class Run:
         wmr_exp.report.load.SeriesError
             The file is missing, empty, corrupt, too large or outside the sweep folder.
         """
-        return load.read_run_series(self.sweep.root, self.run_dir, columns)
+        return load.read_series_table(self.sweep.root, self.run_dir, columns).to_pandas()
 
     def __repr__(self) -> str:
         return f"Run({self.run_dir!r}, {self.status})"
@@ -176,7 +176,7 @@ class Sweep(load.Sweep):
         """``provenance.json`` of run ``run_dir`` (read once; {} when unreadable)."""
         key = ("provenance", run_dir)
         if key not in self.cache:
-            self.cache[key] = load.run_provenance(self.root, run_dir) or {}
+            self.cache[key] = load.read_provenance(self.root, run_dir)[0] or {}
         return self.cache[key]
 
     def __iter__(self):
