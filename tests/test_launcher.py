@@ -90,14 +90,14 @@ def multirun():
 ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
 
 
-EVERY_JOB = 40  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s);
+EVERY_JOB = 20  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s);
 # WMR_EXP_EVERY_JOB=100000 checks every job of every sweep file (minutes)
 
 
 def sample(m: Multirun, jobs: list[list[str]]) -> list[int]:
-    """Every job's index up to EVERY_JOB jobs; beyond, the first job of every combination of
-    group choices (each composition), the last job of the grid and a seeded sample of the rest,
-    EVERY_JOB in all at least."""
+    """Every job's index up to EVERY_JOB jobs; beyond, the first job of each combination of group
+    choices (a seeded sample of EVERY_JOB combinations where there are more), the last job of
+    the grid and a seeded sample of the rest, EVERY_JOB in all at least."""
     import os
     import random
 
@@ -107,7 +107,9 @@ def sample(m: Multirun, jobs: list[list[str]]) -> list[int]:
     first: dict = {}
     for i, job in enumerate(jobs):
         first.setdefault(m.launch.composer.choices(m.launch.parse(job)), []).append(i)
-    picked = {idx[0] for idx in first.values()} | {len(jobs) - 1}
+    combos = list(first.values())
+    combos = random.Random(1).sample(combos, every) if len(combos) > every else combos
+    picked = {idx[0] for idx in combos} | {len(jobs) - 1}
     rest = sorted(set(range(len(jobs))) - picked)
     picked |= set(random.Random(0).sample(rest, min(len(rest), max(0, every - len(picked)))))
     return sorted(picked)

@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from hostile_util import run_py
-from wmr_exp.untrusted import (TooLarge, Unsafe, load_json_bounded, load_yaml_bounded, read_bounded, read_inside,
+from wmr_exp.untrusted import (TooLarge, Unsafe, load_json_bounded, load_yaml_bounded, read_bounded, read_inside, shown,
                                read_parquet_bounded, read_run_file)
 
 # an alias bomb: 9 aliases a level, 6 levels: 9**6 = 531441 strings from 300 bytes
@@ -229,8 +229,8 @@ def test_a_hostile_sweep_folder_through_the_report_readers(tmp_path):
         "problem linked/provenance.json: a symbolic link (not followed)",
         "problem bomb/config.yaml: YAML values (aliases expanded) 141,170, more than the limit 100,000",
         "read bomb provenance.json {}",
-        f"problem unsafe path '{victim}' (absolute, '..', or empty parts)",
-        f"problem unsafe path '{victim}' (absolute, '..', or empty parts)",
+        f"problem unsafe path {shown(repr(str(victim)), 80)} (absolute, '..', or empty parts)",
+        f"problem unsafe path {shown(repr(str(victim)), 80)} (absolute, '..', or empty parts)",
         "problem unsafe path '../victim' (absolute, '..', or empty parts)",
         "problem unsafe path '../victim' (absolute, '..', or empty parts)",
         "problem bomb.parquet: bytes of strings decoded (column run_dir, its dictionary's values repeated) "

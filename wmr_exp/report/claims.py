@@ -26,15 +26,15 @@ are stated in the report's method section:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
+from .claim import (NOT_REPRODUCED, NOT_TESTED, REPRODUCED, Claim, Verdict, fmt3, horizon_text,  # noqa: F401
+                    missing, no_law, runs_text, unit_of)
 from .claims_xi import fig8, remark2
 from .evidence import Evidence, fail_text, failures
 
-REPRODUCED, NOT_REPRODUCED, NOT_TESTED = "reproduced", "not reproduced", "not tested here"
 BAND_SHARE = 0.99
 VEL_TOL = 0.02       # m/s and rad/s
 ENV_GROWTH = 2.0
@@ -42,89 +42,23 @@ ENV_FLOOR = 0.05     # N m
 MAX_NAMED = 2        # scenarios named in a deciding number (the findings name them all)
 
 
-@dataclass
-class Verdict:
-    verdict: str = NOT_TESTED
-    number: str = ""
-    runs: str = ""
-
-    @property
-    def css(self) -> str:
-        return {REPRODUCED: "yes", NOT_REPRODUCED: "no"}.get(self.verdict, "untested")
-
-
-@dataclass
-class Claim:
-    key: str
-    source: str       # "Theorem 1", "Fig. 8"
-    statement: str    # the paper's claim, in short
-    test: str         # what is measured here, and the criterion
-    verdict: str      # under the sweep's conditions
-    number: str       # the number that decides it
-    runs: str = ""    # which runs
-    setup: Verdict | None = None   # on the paper's own setup (its 20 s, q(0), disturbance), when run
-    causes: list = field(default_factory=list)   # why it fails, from the ablations in the data
-    part: str = ""                 # the part of the system it is decided on
-
-    @property
-    def css(self) -> str:
-        return {REPRODUCED: "yes", NOT_REPRODUCED: "no"}.get(self.verdict, "untested")
-
-
-def _fmt(x, d=3):
-    from .content import fmt
-
-    return fmt(x, d)
-
-
-def _runs_text(rows: pd.DataFrame, ev: Evidence | None = None) -> str:
-    ctrls = list(dict.fromkeys(rows["controller_label"]))
-    n_s = rows["scenario"].nunique()
-    out = f"{', '.join(ctrls)}: {len(rows)} run(s), {n_s} scenario(s)"
-    if ev is not None and ev.out_of_scope:
-        out += f"; {len(ev.out_of_scope)} with torque saturation left out"
-    return out
-
-
-def _no_law(ev: Evidence, law: str) -> str:
-    what = {"paper": "the paper's law (15) + (23) with adaptation (22)",
-            "deadzone": "(15) + (23) with the dead-zone adaptation (31)–(33)"}[law]
-    return f"no controller in this sweep runs {what}"
-
-
-def _missing(col: str) -> str:
-    return f"this sweep's metrics.parquet has no {col} (SPEC §6.1)"
-
-
-def _unit(col: str) -> str:
-    from .figures import metric_units
-
-    return metric_units().get(col, "")
-
-
-def _horizon(ev: Evidence, rows: pd.DataFrame) -> str:
-    hs = sorted({ev.horizon.get(s, math.nan) for s in rows["scenario"].unique()})
-    hs = [h for h in hs if math.isfinite(h)]
-    return " / ".join(f"{_fmt(h)} s" for h in hs) if hs else "?"
-
-
 # --------------------------------------------------------------------------- the claims
 def theorem1(ev: Evidence) -> Claim:
     c = Claim("thm1", "Theorem 1", "with (22) and (23), the sliding variable s reaches zero in finite time, "
               "despite uncertainties and disturbances",
-              f"|s₁|, |s₂| ≤ {_fmt(ev.tol_s)} on ≥ {BAND_SHARE:.0%} of t ≥ {_fmt(ev.t_transient)} s "
+              f"|s₁|, |s₂| ≤ {fmt3(ev.tol_s)} on ≥ {BAND_SHARE:.0%} of t ≥ {fmt3(ev.t_transient)} s "
               f"(s_band_frac) in every run, none diverged or lost", NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
-        c.number = _no_law(ev, "paper")
+        c.number = no_law(ev, "paper")
         return c
     rows = ev.rows(ctrls)
     f = failures(rows)
     ok = rows[rows["status"] == "ok"]
     if not ev.has("s_band_frac") and not f["bad"]:
-        c.number = _missing("s_band_frac")
+        c.number = missing("s_band_frac")
         return c
-    c.runs = _runs_text(rows, ev)
+    c.runs = runs_text(rows, ev)
     band = pd.to_numeric(ok.get("s_band_frac", pd.Series(dtype=float)), errors="coerce").dropna()
     parts = []
     if len(band):
@@ -133,7 +67,7 @@ def theorem1(ev: Evidence) -> Claim:
         s1 = pd.to_numeric(ok.get("s1_max_post"), errors="coerce").max() if "s1_max_post" in ok else math.nan
         s2 = pd.to_numeric(ok.get("s2_max_post"), errors="coerce").max() if "s2_max_post" in ok else math.nan
         if math.isfinite(s1) and math.isfinite(s2):
-            parts.append(f"max |s₁| = {_fmt(s1)} {_unit('s1_max_post')}, max |s₂| = {_fmt(s2)} {_unit('s2_max_post')}")
+            parts.append(f"max |s₁| = {fmt3(s1)} {unit_of('s1_max_post')}, max |s₂| = {fmt3(s2)} {unit_of('s2_max_post')}")
     if f["bad"]:
         parts.append(fail_text(f))
     c.number = "; ".join(parts)
@@ -147,7 +81,7 @@ def theorem2(ev: Evidence, scenarios=None) -> Claim:
     undisturbed = [s for s in ev.scope if not ev.disturbed.get(s, True)] if scenarios is None else list(scenarios)
     where = "the undisturbed scenario(s)" if undisturbed else "every scenario (none is undisturbed)"
     c = Claim("thm2", "Theorem 2, Figs. 3–4", "with (15), the tracking errors x_e, y_e, θ_e converge to zero",
-              f"conv_time finite (e_pos ≤ {_fmt(ev.tol_pos)} m and |θ_e| ≤ {_fmt(ev.tol_theta)} rad held to the "
+              f"conv_time finite (e_pos ≤ {fmt3(ev.tol_pos)} m and |θ_e| ≤ {fmt3(ev.tol_theta)} rad held to the "
               f"end) in every run on {where}, none diverged or lost", NOT_TESTED, "")
     for law, part in (("ideal", "(15) with the ideal inner loop μ = μ_c"),
                       ("frozen", "(15) + (23) with ξ̂ frozen"), ("paper", "the full law (15) + (23) + (22)")):
@@ -155,22 +89,22 @@ def theorem2(ev: Evidence, scenarios=None) -> Claim:
         if ctrls:
             break
     else:
-        c.number = _no_law(ev, "paper")
+        c.number = no_law(ev, "paper")
         return c
     c.part = f"{part} ({', '.join(ctrls)})"
     rows = ev.rows(ctrls, undisturbed or ev.scope)
     f = failures(rows)
     ok = rows[rows["status"] == "ok"]
     conv = pd.to_numeric(ok["conv_time"], errors="coerce")
-    c.runs = _runs_text(rows, ev)
+    c.runs = runs_text(rows, ev)
     n_conv = int(np.isfinite(conv).sum())
     parts = [f"{part}: converged in {n_conv} of {len(rows)} runs"
-             + (f" by t = {_fmt(conv[np.isfinite(conv)].max())} s" if n_conv else "")]
+             + (f" by t = {fmt3(conv[np.isfinite(conv)].max())} s" if n_conv else "")]
     if "ss_err_pos" in ok and len(ok):
-        parts.append(f"s.s. error ≤ {_fmt(pd.to_numeric(ok['ss_err_pos'], errors='coerce').max())} m")
+        parts.append(f"s.s. error ≤ {fmt3(pd.to_numeric(ok['ss_err_pos'], errors='coerce').max())} m")
     if f["bad"]:
         parts.append(fail_text(f))
-    parts.append(f"horizon {_horizon(ev, rows)}")
+    parts.append(f"horizon {horizon_text(ev, rows)}")
     c.number = "; ".join(parts)
     c.verdict = REPRODUCED if len(rows) and n_conv == len(rows) else NOT_REPRODUCED
     return c
@@ -191,12 +125,12 @@ def _drawn(ev: Evidence, ctrls, scenarios=None) -> list[tuple[str, str, dict]]:
 
 def fig5(ev: Evidence) -> Claim:
     c = Claim("fig5", "Fig. 5", "the linear and angular velocities track the commanded ones",
-              f"|v_c − v| ≤ {_fmt(VEL_TOL)} m/s and |ω_c − ω| ≤ {_fmt(VEL_TOL)} rad/s for t ≥ "
-              f"{_fmt(ev.t_transient)} s in every run (its series), none diverged or lost",
+              f"|v_c − v| ≤ {fmt3(VEL_TOL)} m/s and |ω_c − ω| ≤ {fmt3(VEL_TOL)} rad/s for t ≥ "
+              f"{fmt3(ev.t_transient)} s in every run (its series), none diverged or lost",
               NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
-        c.number = _no_law(ev, "paper")
+        c.number = no_law(ev, "paper")
         return c
     drawn = _drawn(ev, ctrls)
     if not drawn:
@@ -211,12 +145,12 @@ def fig5(ev: Evidence) -> Claim:
     c.runs = f"{len(drawn)} run(s) of {', '.join(ctrls)}"
     parts = []
     if ok:
-        parts.append(f"max |v_c − v| = {_fmt(v)} m/s, |ω_c − ω| = {_fmt(w)} rad/s in {len(ok)} run(s) that kept "
-                     f"tracking (at t = {_fmt(fv.get('v_err_t'))} s and {_fmt(fw.get('omega_err_t'))} s)")
+        parts.append(f"max |v_c − v| = {fmt3(v)} m/s, |ω_c − ω| = {fmt3(w)} rad/s in {len(ok)} run(s) that kept "
+                     f"tracking (at t = {fmt3(fv.get('v_err_t'))} s and {fmt3(fw.get('omega_err_t'))} s)")
     if bad:
         parts.append(f"{len(bad)} of {len(drawn)} runs " + " or ".join(sorted({b for _, b in bad})))
     if not ok and not bad:
-        c.number = f"no run is longer than T_tr = {_fmt(ev.t_transient)} s"
+        c.number = f"no run is longer than T_tr = {fmt3(ev.t_transient)} s"
         return c
     c.number = "; ".join(parts)
     good = bool(ok) and not bad and v <= VEL_TOL and w <= VEL_TOL
@@ -227,12 +161,12 @@ def fig5(ev: Evidence) -> Claim:
 def fig6(ev: Evidence) -> Claim:
     disturbed = [s for s in ev.scope if ev.disturbed.get(s, False)]
     c = Claim("fig6", "Fig. 6", "the torques of (23) under the disturbance settle (no growing chattering)",
-              f"chattering envelope in the last second ≤ {_fmt(ENV_GROWTH)}× that in the first second after "
-              f"{_fmt(ev.t_transient)} s (+{_fmt(ENV_FLOOR)} N·m) in every run with a disturbance",
+              f"chattering envelope in the last second ≤ {fmt3(ENV_GROWTH)}× that in the first second after "
+              f"{fmt3(ev.t_transient)} s (+{fmt3(ENV_FLOOR)} N·m) in every run with a disturbance",
               NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
-        c.number = _no_law(ev, "paper")
+        c.number = no_law(ev, "paper")
         return c
     if not disturbed:
         c.number = "no scenario of this sweep has a disturbance"
@@ -246,8 +180,8 @@ def fig6(ev: Evidence) -> Claim:
             or f["tau_env_last"] > ENV_GROWTH * f["tau_env_first"] + ENV_FLOOR]
     worst = max(drawn, key=lambda d: d[2]["tau_env_last"] - d[2]["tau_env_first"])
     s, _, f = worst
-    worst_text = (f"envelope ±{_fmt(f['tau_env_first'], 2)} N·m after the transient → ±{_fmt(f['tau_env_last'], 2)} "
-                  f"N·m at t = {_fmt(f['t_end'])} s ({s}" + (f", {f['status']}" if f["status"] != "ok" else "") + ")")
+    worst_text = (f"envelope ±{fmt3(f['tau_env_first'], 2)} N·m after the transient → ±{fmt3(f['tau_env_last'], 2)} "
+                  f"N·m at t = {fmt3(f['t_end'])} s ({s}" + (f", {f['status']}" if f["status"] != "ok" else "") + ")")
     c.number = (f"grows in {len(grow)} of {len(drawn)} runs; the most: {worst_text}" if grow else
                 f"settles in all {len(drawn)} runs; the most growth: {worst_text}")
     c.verdict = NOT_REPRODUCED if grow else REPRODUCED
@@ -261,13 +195,13 @@ def robustness(ev: Evidence) -> Claim:
               "and converges (as for Theorem 2)", NOT_TESTED, "")
     ctrls = ev.laws["paper"]
     if not ctrls:
-        c.number = _no_law(ev, "paper")
+        c.number = no_law(ev, "paper")
         return c
     if not disturbed:
         c.number = "no scenario of this sweep has a disturbance or uncertainty"
         return c
     rows = ev.rows(ctrls, disturbed)
-    c.runs = _runs_text(rows, ev)
+    c.runs = runs_text(rows, ev)
     bad = []
     for s, g in rows.groupby("scenario", sort=False):
         f = failures(g)

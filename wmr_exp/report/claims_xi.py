@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .claim import NOT_REPRODUCED, NOT_TESTED, REPRODUCED, Claim, horizon_text, missing, no_law, runs_text
 from .evidence import Evidence, fail_text, failures
 
 XI_STABLE = 0.01
@@ -21,13 +22,13 @@ XI_FLOOR = 1e-9
 SUBSCRIPT = {"0": "₀", "1": "₁", "2": "₂"}
 
 
-def _fmt(x, d=3):
+def fmt3(x, d=3):
     from .content import fmt
 
     return fmt(x, d)
 
 
-def _unit(col: str) -> str:
+def unit_of(col: str) -> str:
     from .figures import metric_units
 
     return metric_units().get(col, "")
@@ -59,11 +60,10 @@ def motion(ev: Evidence, rows: pd.DataFrame) -> tuple[pd.DataFrame, list[str], i
 
 
 def xi_claim(ev: Evidence, c, law: str):
-    from .claims import NOT_REPRODUCED, REPRODUCED, _missing, _no_law, _runs_text, _horizon
 
     ctrls = ev.laws[law]
     if not ctrls:
-        c.number = _no_law(ev, law)
+        c.number = no_law(ev, law)
         return c
     rows = ev.rows(ctrls)
     f = failures(rows)
@@ -71,9 +71,9 @@ def xi_claim(ev: Evidence, c, law: str):
     ok_idx = [i for i in g.index if rows.at[i, "status"] == "ok"] if len(g) else []
     bad_idx = [i for i in g.index if rows.at[i, "status"] != "ok"] if len(g) else []
     if not used and not f["bad"]:
-        c.number = _missing("xi_0_rate, xi_1_rate, xi_2_rate")
+        c.number = missing("xi_0_rate, xi_1_rate, xi_2_rate")
         return c
-    c.runs = _runs_text(rows, ev)
+    c.runs = runs_text(rows, ev)
     parts, stable = [], True
     ok = g.loc[ok_idx] if ok_idx else g.iloc[:0]
     if used and len(ok):
@@ -89,9 +89,9 @@ def xi_claim(ev: Evidence, c, law: str):
             r = ok.loc[sel, f"rate{worst}"].to_numpy(dtype=float)
             med = float(np.nanmedian(r))
             word = "still rising" if med > 0 else "still falling"
-            parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {_fmt(med)} {_unit(f'xi_{worst}_rate')} at "
-                         f"{_horizon(ev, rows)} (median over the {moving[worst]} of {len(ok)} finished run(s) where it "
-                         f"changed by > {XI_STABLE:.0%} over the second half; up to {_fmt(np.nanmax(np.abs(r)))})")
+            parts.append(f"ξ̂{SUBSCRIPT[worst]} {word} at {fmt3(med)} {unit_of(f'xi_{worst}_rate')} at "
+                         f"{horizon_text(ev, rows)} (median over the {moving[worst]} of {len(ok)} finished run(s) where it "
+                         f"changed by > {XI_STABLE:.0%} over the second half; up to {fmt3(np.nanmax(np.abs(r)))})")
     if f["bad"]:
         parts.append(fail_text(f))
         bad = g.loc[bad_idx] if bad_idx else g.iloc[:0]
@@ -104,18 +104,17 @@ def xi_claim(ev: Evidence, c, law: str):
                     best = (i, float(np.median(r)), r.size)
             if best and best[1] > 0:
                 i, med, n = best
-                parts.append(f"before failing, ξ̂{SUBSCRIPT[i]} rose at {_fmt(med)} {_unit(f'xi_{i}_rate')} (median of "
+                parts.append(f"before failing, ξ̂{SUBSCRIPT[i]} rose at {fmt3(med)} {unit_of(f'xi_{i}_rate')} (median of "
                              f"{n} failed run(s), measured to 0.5 s before the failure)")
     if n_series:
         parts.append(f"{n_series} of {len(rows)} run(s) measured on their series, steps within "
-                     f"{_fmt(ev.onset_window)} s after a disturbance onset not counted")
+                     f"{fmt3(ev.onset_window)} s after a disturbance onset not counted")
     c.number = "; ".join(parts)
     c.verdict = REPRODUCED if stable and not f["bad"] and used and len(ok) else NOT_REPRODUCED
     return c
 
 
 def fig8(ev: Evidence):
-    from .claims import NOT_TESTED, Claim
 
     c = Claim("fig8", "Fig. 8", "the adaptive estimates ξ̂₀, ξ̂₁, ξ̂₂ reach a stable state in finite time",
               f"each ξ̂_i changes by ≤ {XI_STABLE:.0%} of its final value over the second half in every run, "
@@ -124,7 +123,6 @@ def fig8(ev: Evidence):
 
 
 def remark2(ev: Evidence):
-    from .claims import NOT_TESTED, Claim
 
     c = Claim("remark2", "Remark 2, (31)–(33)", "the dead-zone adaptation stops ξ̂ from rising all the time",
               "as for Fig. 8, for the dead-zone variant (ι in the controller table)", NOT_TESTED, "")
