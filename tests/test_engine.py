@@ -232,6 +232,25 @@ def test_plain_adaptation_diverges_over_60s_without_raising():
     assert len(r.timeseries) < 60000
 
 
+def test_rows_the_kinematic_engine_does_not_write_never_make_a_run_diverge(monkeypatch):
+    """The ideal inner loop writes no torque: whatever its uninitialised rows hold (here inf), the
+    float32 overflow check reads only the rows the engine wrote, and the run stays ok."""
+    import wmr_exp.core.simulate as simulate_module
+
+    class Numpy:
+        def __getattr__(self, name):
+            return getattr(np, name)
+
+        @staticmethod
+        def empty(shape, *args, **kwargs):
+            return np.full(shape, np.inf)
+
+    monkeypatch.setattr(simulate_module, "np", Numpy())
+    r = run(["controller/inner=ideal", "sim.duration=1"])
+    assert r.status == "ok" and len(r.timeseries) == 1000
+    assert np.isnan(col(r, "tau_1")).all() and np.isfinite(col(r, "x")).all()
+
+
 def test_deadzone_adaptation_stays_ok_over_60s():
     r = run(["controller=paper_deadzone", "sim.duration=60"])
     assert r.status == "ok"

@@ -18,6 +18,7 @@ from .status import DIVERGED, LOST, OK
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 RECORDED = [COLUMNS.index(c) for c in ("x", "y", "theta", "v", "omega", "tau_1", "tau_2")]
+RECORDED_KINEMATIC = [j for j in RECORDED if COLUMNS[j] not in TORQUE_COLUMNS]  # no torque rows
 #: the metrics that are +inf in a run that ran well ("never": converged, reached, recovered, failed)
 MAY_BE_INFINITE = frozenset({"conv_time", "reach_time", "recovery_time", "t_diverge"})
 
@@ -152,7 +153,8 @@ def simulate(run, traj) -> SimResult:
     n_done, status = engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
                                        _engine_args(run, ref, sc, out, largs, state0), largs)
     if not status:  # a state or torque too large for timeseries.parquet's float32 is exploding too
-        big = np.flatnonzero(np.nanmax(np.abs(out[RECORDED, :n]), axis=0) > FLOAT32_MAX)
+        rows = RECORDED_KINEMATIC if ctrl.inner_loop.kinematic else RECORDED  # the rows the engine wrote
+        big = np.flatnonzero(np.nanmax(np.abs(out[rows, :n]), axis=0) > FLOAT32_MAX)
         if big.size:
             n_done, status = int(big[0]), 1
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
