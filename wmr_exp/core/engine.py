@@ -2,8 +2,10 @@
 
 This file is not imported: :mod:`wmr_exp.core.engine_build` generates one engine per
 (outer loop, inner loop) from its text, binding the line marked ``@bind`` to the two loops'
-step functions and tuple types and expanding the line marked ``@record`` into one store per
-column the inner loop fills (:mod:`wmr_exp.core.controllers.loop`). The engine is generic
+step functions and tuple types, expanding the line marked ``@record`` into one store per
+column the inner loop fills and per signal either loop declares (rows after the columns),
+and taking the outer loop's signals (``o_rec``) from the call marked ``@outer`` when it
+declares some (:mod:`wmr_exp.core.controllers.loop`). The engine is generic
 over the loops: it knows no loop by name, and reaches parameters, state and columns only
 by name (named tuples and the row constants of :mod:`wmr_exp.core.columns`, which Numba
 folds into the compiled code).
@@ -62,7 +64,7 @@ def simulate_kernel(n, dt, ref, d_ext, m_true, i_true, b_true, r_true,
         x_e, y_e, th_e = tracking_error(xm, ym, thm, ref[k, 0], ref[k, 1], ref[k, 2])
         u_o = OuterIn(xm, ym, thm, vm, wm, x_e, y_e, th_e, ref[k, 0], ref[k, 1], ref[k, 2],
                       ref[k, 3], ref[k, 4], ref[k, 5], ref[k, 6], ref[k, 7], k, dt)
-        v_c, w_c, dv_c, dw_c, z_o_next = outer_step(p_o, z_o, u_o)
+        v_c, w_c, dv_c, dw_c, z_o_next = outer_step(p_o, z_o, u_o)  # @outer
         if mu_c_dot_mode == MU_C_DOT_BACKWARD:
             if k == 0:
                 dv_c, dw_c = 0.0, 0.0

@@ -1,5 +1,7 @@
 """The kinematic engine: the ideal inner loop mu = mu_c, so the robot obeys (4) under the
-outer loop. A template, generated per outer loop like :mod:`wmr_exp.core.engine`.
+outer loop. A template, generated per outer loop like :mod:`wmr_exp.core.engine` (``@bind``,
+``@outer`` and ``@record``: the outer loop's signals are those of the call at the sample
+along the measured motion).
 
 `simulate_ideal_kernel` advances the posture q by classical RK4 on q' = S(theta) mu_c(t, q)
 with the outer loop evaluated at every stage (no zero-order hold: mu is mu_c exactly; the
@@ -31,7 +33,7 @@ def _outer(p_o, z_o, ref, j, x, y, th, v, w, k, dt):
 @scalar
 def _kinematics(p_o, z_o, ref, j, x, y, th, k, dt):
     """q' of (4) with mu = mu_c at reference row j (v, omega enter the loop only via mu_c')."""
-    v_c, w_c, _, _, _ = _outer(p_o, z_o, ref, j, x, y, th, 0.0, 0.0, k, dt)
+    v_c, w_c, _, _, _ = _outer(p_o, z_o, ref, j, x, y, th, 0.0, 0.0, k, dt)  # @outer
     return v_c * cos(th), v_c * sin(th), w_c
 
 
@@ -52,8 +54,8 @@ def simulate_ideal_kernel(n, dt, ref, noise, use_noise, op, oz0, state0, limit, 
             xm += noise[k, 0]
             ym += noise[k, 1]
             thm += noise[k, 2]
-        v, w, _, _, _ = _outer(p_o, z_o, ref, j, xm, ym, thm, 0.0, 0.0, k, dt)
-        v_c, w_c, dv_c, dw_c, z_o_next = _outer(p_o, z_o, ref, j, xm, ym, thm, v, w, k, dt)
+        v, w, _, _, _ = _outer(p_o, z_o, ref, j, xm, ym, thm, 0.0, 0.0, k, dt)  # @outer
+        v_c, w_c, dv_c, dw_c, z_o_next = _outer(p_o, z_o, ref, j, xm, ym, thm, v, w, k, dt)  # @outer
         # written inline, as in the torque engine: a routine that takes the arrays would
         # add ~0.2 s to every cold compile
         ex, ey, eth = tracking_error(x, y, th, ref[j, 0], ref[j, 1], ref[j, 2])
@@ -69,6 +71,7 @@ def simulate_ideal_kernel(n, dt, ref, noise, use_noise, op, oz0, state0, limit, 
         out[OMEGA_C, k] = w_c
         out[DV_C, k] = dv_c
         out[DOMEGA_C, k] = dw_c
+        # @record
         if not (isfinite(x) and isfinite(y) and isfinite(th) and isfinite(v) and isfinite(w)
                 and abs(ex) < limit and abs(ey) < limit and abs(v) < limit and abs(w) < limit):
             return k, 1

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import engine_build
 from .columns import COLUMNS, D_1, D_2, LOOP_COLUMNS, OMEGA, T, TORQUE_COLUMNS, V, X_REF
-from .controllers.loop import MU_C_DOT, param_values
+from .controllers.loop import MU_C_DOT, loop_outputs, pair_signals, param_values
 from .fields import choice, num
 from .disturbances import Scenario, apply_disturbances
 from .initial import initial_offsets, initial_state, shift_reference
@@ -42,11 +42,13 @@ class SimConfig:
 
 @dataclass
 class SimResult:
-    """Series at every control sample (keys: columns.COLUMNS), status and metrics.
+    """Series at every control sample (keys: columns.COLUMNS, then the loops' own signals),
+    status and metrics.
 
     ``drawn``: the values this seed drew (disturbance parameters ``part_param``, initial
     offsets ``ic_dx, ic_dy, ic_dtheta``); ``info``: what the run's scenario was
-    (``stochastic``: whether a seed changes it; ``t_onset``; ``dist_frac``).
+    (``stochastic``: whether a seed changes it; ``t_onset``; ``dist_frac``); ``loops``: what
+    each loop filled, :func:`wmr_exp.core.controllers.loop.loop_outputs`.
     """
 
     series: dict
@@ -55,6 +57,7 @@ class SimResult:
     drawn: dict = field(default_factory=dict)
     n_steps: int = 0
     info: dict = field(default_factory=dict)
+    loops: dict = field(default_factory=dict)
 
 
 def reference_array(traj, dt: float, n: int, stride: int) -> np.ndarray:
@@ -89,6 +92,11 @@ def fill_absent_columns(out: np.ndarray, keep: int, inner) -> None:
         out[COLUMNS.index(name), :keep] = LOOP_COLUMNS.get(name, np.nan)
 
 
+def output_rows(ctrl) -> int:
+    """Rows of the engines' ``out``: the columns, then one a signal of either loop."""
+    return len(COLUMNS) + len(pair_signals(ctrl.outer_loop, ctrl.inner_loop))
+
+
 def loop_args(ctrl) -> tuple:
     """(op, oz0, ip, iz0): the outer and inner loop's parameters and initial states as the
     plain tuples the engines take."""
@@ -119,7 +127,7 @@ def compile_engine(run) -> None:
     ref = np.zeros((1, 8))
     largs = loop_args(ctrl)
     engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
-                      _engine_args(run, ref, sc, np.empty((len(COLUMNS), 0)), largs,
+                      _engine_args(run, ref, sc, np.empty((output_rows(ctrl), 0)), largs,
                                    initial_state(plant.q0, plant.mu0, {}, (0.0, 0.0))), largs)
 
 
@@ -148,7 +156,7 @@ def simulate(run, traj) -> SimResult:
     ic = initial_offsets(run.seed, scen.ic_pos, scen.ic_heading)
     drawn = {**sc.drawn, **{f"ic_{k}": v for k, v in ic.items()}}
     state0 = initial_state(plant.q0, plant.mu0, ic, frame)
-    out = np.empty((len(COLUMNS), n))
+    out = np.empty((output_rows(ctrl), n))
     largs = loop_args(ctrl)
     n_done, status = engine_build.call(ctrl.outer_loop, ctrl.inner_loop,
                                        _engine_args(run, ref, sc, out, largs, state0), largs)
@@ -160,18 +168,20 @@ def simulate(run, traj) -> SimResult:
     keep = n_done + 1 if status else n  # a diverged run keeps the sample that diverged
     fill_input_columns(out, keep, dt, ref[::stride], sc.d_ext, sc.friction)
     fill_absent_columns(out, keep, ctrl.inner_loop)
-    series = {name: out[j, :keep] for j, name in enumerate(COLUMNS)}
+    names = [*COLUMNS, *(name for _, name, _ in pair_signals(ctrl.outer_loop, ctrl.inner_loop))]
+    series = {name: out[j, :keep] for j, name in enumerate(names)}
+    loops = loop_outputs(ctrl.outer_loop, ctrl.inner_loop)
     f_a, t_a = authority(min(scen.tau_authority, sc.tau_max), plant.b, plant.r)
     info = {"stochastic": bool(sc.stochastic or ic),
             "t_onset": min(sc.onsets) if sc.onsets else math.nan,
             "dist_frac": dist_fraction(series[COLUMNS[D_1]], series[COLUMNS[D_2]], f_a, t_a)}
     if status:
-        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info)
+        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info, loops)
     metrics = run_metrics(series, dt, tol_pos=sim.tol_pos, tol_theta=sim.tol_theta, tol_s=sim.tol_s,
                           t_transient=mcfg.t_transient, onset_window=mcfg.onset_window,
                           hf_cutoff_hz=mcfg.hf_cutoff_hz, lost_pos=mcfg.lost_pos, onsets=sc.onsets)
     overflow = [k for k, v in metrics.items() if math.isinf(v) and k not in MAY_BE_INFINITE]
     if overflow:  # e.g. the effort of torques whose squares overflow: never an ok run
         info["non_finite"] = ",".join(overflow)
-        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info)
-    return SimResult(series, LOST if math.isfinite(metrics["t_diverge"]) else OK, metrics, drawn, n, info)
+        return SimResult(series, DIVERGED, diverged_metrics(float(series["t"][-1])), drawn, n, info, loops)
+    return SimResult(series, LOST if math.isfinite(metrics["t_diverge"]) else OK, metrics, drawn, n, info, loops)

@@ -16,7 +16,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..core.controllers.loop import PARTS
+from ..core.controllers.loop import PARTS, pair_signals
 from ..core.controllers.registry import LoopError, find
 from ..core.disturbances import DISTURBANCES
 from ..core.engine_build import LoopCompileError
@@ -195,6 +195,10 @@ def _check_controller(ctrl: dict) -> ControllerConfig:
                               "unknown key; allowed keys in controller: name, outer, inner, tuned")
     outer_loop, outer = _check_loop(ctrl, "outer")
     inner_loop, inner = _check_loop(ctrl, "inner")
+    try:
+        pair_signals(outer_loop, inner_loop)
+    except ValueError as exc:
+        raise ConfigError("controller", f"{outer_loop.name}+{inner_loop.name}", str(exc)) from None
     name = str(ctrl.get("name", f"{outer_loop.name}+{inner_loop.name}"))
     return ControllerConfig(name, outer_loop.name, outer, inner_loop.name, inner, outer_loop, inner_loop)
 
