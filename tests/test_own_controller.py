@@ -88,6 +88,15 @@ def test_own_loop_runs_from_outside_the_package(site, outside):
         t_reach = abs(s[0]) ** (1 - ALPHA) / (K * (1 - ALPHA))
         outside_band = np.nonzero(np.abs(s) > 1e-5)[0]
         assert abs(t[outside_band[-1] + 1] - t_reach) < 0.1 * t_reach, s_name
+    # the loop's own signals (signals=): the reaching time left from each sample's s
+    for s_name, sig in (("s_1", "t_reach_v"), ("s_2", "t_reach_omega")):
+        s = ts[s_name].to_numpy()
+        np.testing.assert_allclose(ts[sig], np.abs(s) ** (1 - ALPHA) / (K * (1 - ALPHA)), rtol=1e-12, atol=0)
+    from wmr_exp.experiment.io.run_files import read_loop_outputs
+
+    assert read_loop_outputs(run_dir / "timeseries.parquet")["inner"] == {
+        "name": "power_rate", "module": "my_controller.power_rate", "columns": ["s_1", "s_2"],
+        "signals": [{"name": "t_reach_v", "unit": "s"}, {"name": "t_reach_omega", "unit": "s"}]}
 
 
 def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_the_package(site, outside):
@@ -198,6 +207,11 @@ def step_class(p, z, u):
     class A:
         pass
     return p.k_p, p.k_p, z, ()
+
+
+@inner_loop("bad_signals", Gains, columns=("d_hat",), signals=(("a_v", "m/s^2"),))
+def step_signals(p, z, u):
+    return p.k_p * u.v_e, p.k_p * u.omega_e, z, (0.0,)
 '''
 
 
@@ -212,6 +226,8 @@ BROKEN = [
     ("bad_torques", "bad_loops.step_torques", "it returns (float64, (), ()): 3 values, where an inner loop returns 4"),
     ("bad_try", "bad_loops.step_try", "try/except is not supported in a compiled step"),
     ("bad_class", "bad_loops.step_class", "a class defined in a compiled step is not supported"),
+    ("bad_signals", "bad_loops.step_signals", "a record of 1 value, where the loop declares 1 column (d_hat) and "
+                                              "1 signal (a_v): 2 values, the columns first"),
 ]
 
 

@@ -9,6 +9,7 @@ with a ``metrics.json`` is complete. The CLI and the sweep launchers call these 
 from __future__ import annotations
 
 import functools
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -83,25 +84,26 @@ def write_run(out_dir: Path, cfg: dict, run_cfg: RunConfig, sim: SimResult,
     atomic_write_bytes(out_dir / CONFIG, cfg_yaml.encode())
     prov = {**provenance(run_cfg.seed, list(overrides)), "run_id": rid, "code_hash": run_code_hash(cfg)}
     prov.update(external_loop_provenance(cfg))
-    write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
+    write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype, sim.loops)
     if run_cfg.output.mcap:
         from .io.mcap_writer import write_run_mcap
 
         write_run_mcap(out_dir / MCAP, sim.series,
                        config_yaml=cfg_yaml, provenance=prov,
-                       log_rate_hz=run_cfg.output.log_rate_hz)
-        atomic_write_bytes(out_dir / LAYOUT, _layout_bytes())
+                       log_rate_hz=run_cfg.output.log_rate_hz, loops=sim.loops)
+        atomic_write_bytes(out_dir / LAYOUT, _layout_bytes(json_bytes(sim.loops)))
     write_json(out_dir / PROVENANCE, prov)
     rec = {**metrics_record(run_cfg, sim, wall_time), "run_id": rid}
     write_json(out_dir / METRICS, rec)
     return rec
 
 
-@functools.lru_cache(maxsize=1)
-def _layout_bytes() -> bytes:
+@functools.lru_cache(maxsize=8)
+def _layout_bytes(loops_json: bytes) -> bytes:
     from .io.foxglove_layout import foxglove_layout
+    from .io.plain_topics import loop_topics
 
-    return json_bytes(foxglove_layout())
+    return json_bytes(foxglove_layout(loop_topics(json.loads(loops_json))))
 
 
 def failed_record(cfg: dict, error: str, wall_time: float) -> dict:

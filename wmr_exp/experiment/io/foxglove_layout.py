@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, Mapping
 
 ROBOT_FRAME = "robot"
 
@@ -95,13 +95,28 @@ _LAYOUT: dict[str, Any] = {
 }
 
 
-def foxglove_layout() -> dict[str, Any]:
+def foxglove_layout(loop_topics: Mapping[str, tuple] | None = None) -> dict[str, Any]:
     """A Foxglove layout for ``run.mcap`` files (a fresh copy, safe to modify).
 
     The classic Foxglove layout JSON ("Import layout from file"): ``configById`` /
     ``layout`` / ``globalVariables`` / ``userNodes`` / ``playbackConfig``.  A 3D panel rendered
     relative to the ``robot`` frame (``followTf``, ``followMode = "follow-position"``) showing
     ``/paths``, ``/robot/pose`` and ``/reference/pose``; Plot panels for ``/errors``,
-    ``/torque`` and ``/adaptive`` against receive time (= MCAP log time = simulated time).
+    ``/torque`` and ``/adaptive`` against receive time (= MCAP log time = simulated time),
+    and one a topic of ``loop_topics`` (:func:`.plain_topics.loop_topics`: the loops' own
+    signals, labelled with their units) below ``/adaptive``.
     """
-    return copy.deepcopy(_LAYOUT)
+    layout = copy.deepcopy(_LAYOUT)
+    leaf, panels = "Plot!wmradaptive", []
+    for topic, (title, _description, fields) in (loop_topics or {}).items():
+        panel = "Plot!wmr" + topic.strip("/").replace("/", "_")
+        layout["configById"][panel] = {
+            "title": f"{title.rpartition('.')[2]} ({topic})",
+            "paths": [{"value": f"{topic}.{name}", "enabled": True, "timestampMethod": "receiveTime",
+                       "label": f"{name} [{unit}]"} for name, unit in fields],
+            "showLegend": True, "isSynced": True, "xAxisVal": "timestamp"}
+        panels.append(panel)
+    for n, panel in enumerate(panels, start=1):  # below /adaptive, in equal rows
+        leaf = {"first": leaf, "second": panel, "direction": "column", "splitPercentage": round(100 * n / (n + 1), 1)}
+    layout["layout"]["second"]["second"]["second"] = leaf
+    return layout

@@ -2,13 +2,14 @@
 
 Public API
 ----------
-``write_run_mcap(path, ts, *, config_yaml, provenance, log_rate_hz=50.0, frame_id="world")``
+``write_run_mcap(path, ts, *, config_yaml, provenance, log_rate_hz=50.0, frame_id="world", loops=None)``
     Write the run's time series ``ts`` (one row per control sample, SI units) to ``path``.
-``foxglove_layout() -> dict``
+``foxglove_layout(loop_topics=None) -> dict``
     A Foxglove layout (3D panel + Plot panels) for these recordings; it is also stored in
     every MCAP as the attachment ``foxglove_layout.json``.
 ``TOPICS``
-    Topic name -> schema name of everything the writer may emit.
+    Topic name -> schema name of everything the writer may emit for any run; a loop with
+    signals of its own adds its topic (:func:`.plain_topics.loop_topics`).
 
 What is in the file
 -------------------
@@ -35,6 +36,9 @@ topic                   schema                    content
 ``/sliding``            wmr_exp.Sliding           s_1, s_2
 ``/adaptive``           wmr_exp.Adaptive          xi_0, xi_1, xi_2, d_hat
 ``/disturbance``        wmr_exp.Disturbance       d_1 [N], d_2 [N m]
+``/loop/outer``,        wmr_exp.LoopSignals.NAME  the signals a loop declares of its own, its
+``/loop/inner``                                   units in the fields' descriptions (only for
+                                                  a loop with signals; NAME: the loop's name)
 ======================  ========================  ==========================================
 
 The ``foxglove.*`` schemas are Foxglove's published JSON schemas, vendored byte for byte in
@@ -64,7 +68,6 @@ moved onto ``path`` with :func:`os.replace`.
 
 from __future__ import annotations
 
-import copy
 import functools
 import json
 import math
@@ -77,6 +80,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
+from .plain_topics import PLAIN_TOPICS, loop_topics, plain_topic_schema
 from .run_files import temp_path
 
 __all__ = [
@@ -96,61 +100,14 @@ FOXGLOVE_SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
 _PATH_MESSAGES = 4  # number of growing /paths messages (plus the first one at t0)
 _MAX_PATH_POINTS = 600  # cap on the points of one path line / of /reference/path
 
-# plain topics: topic -> (schema title, description, [(field, source column or None, unit)])
-_PLAIN_TOPICS: dict[str, tuple[str, str, list[tuple[str, str]]]] = {
-    "/errors": (
-        "wmr_exp.Errors",
-        "Tracking errors in the robot frame and the position error norm",
-        [("x_e", "m"), ("y_e", "m"), ("theta_e", "rad"), ("e_pos", "m, hypot(x_e, y_e)")],
-    ),
-    "/velocity": (
-        "wmr_exp.Velocity",
-        "Actual (v, omega) and commanded (v_c, omega_c) velocities",
-        [("v", "m/s"), ("omega", "rad/s"), ("v_c", "m/s"), ("omega_c", "rad/s")],
-    ),
-    "/torque": (
-        "wmr_exp.Torque",
-        "Wheel torques applied by the controller",
-        [("tau_1", "N m"), ("tau_2", "N m")],
-    ),
-    "/sliding": (
-        "wmr_exp.Sliding",
-        "Sliding variables of the sliding-mode controller",
-        [("s_1", "sliding variable 1"), ("s_2", "sliding variable 2")],
-    ),
-    "/adaptive": (
-        "wmr_exp.Adaptive",
-        "Adaptive gains and disturbance-bound estimate",
-        [("xi_0", "adaptive gain"), ("xi_1", "adaptive gain"), ("xi_2", "adaptive gain"),
-         ("d_hat", "disturbance estimate")],
-    ),
-    "/disturbance": (
-        "wmr_exp.Disturbance",
-        "Disturbance applied to the plant",
-        [("d_1", "N (force)"), ("d_2", "N m (torque)")],
-    ),
-}
-
 TOPICS: dict[str, str] = {
     "/robot/pose": "foxglove.PoseInFrame",
     "/reference/pose": "foxglove.PoseInFrame",
     "/tf": "foxglove.FrameTransform",
     "/paths": "foxglove.SceneUpdate",
     "/reference/path": "foxglove.PosesInFrame",
-    **{topic: spec[0] for topic, spec in _PLAIN_TOPICS.items()},
+    **{topic: spec[0] for topic, spec in PLAIN_TOPICS.items()},
 }
-
-_TIME_SCHEMA = {
-    "type": "object",
-    "title": "time",
-    "properties": {
-        "sec": {"type": "integer", "minimum": 0},
-        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
-    },
-    "required": ["sec", "nsec"],
-    "description": "Simulated time of the sample (same as the MCAP log time)",
-}
-
 
 # --------------------------------------------------------------------------- schemas
 @functools.lru_cache(maxsize=None)
@@ -158,25 +115,6 @@ def foxglove_schema_text(name: str) -> bytes:
     """Bytes of the vendored Foxglove JSON schema ``name`` (e.g. ``"PoseInFrame"``)."""
     short = name.removeprefix("foxglove.")
     return (FOXGLOVE_SCHEMA_DIR / f"{short}.json").read_bytes()
-
-
-def plain_topic_schema(topic: str) -> dict[str, Any]:
-    """JSON Schema (a dict) of one of the plain ``wmr_exp.*`` topics."""
-    title, description, fields = _PLAIN_TOPICS[topic]
-    props: dict[str, Any] = {
-        "timestamp": copy.deepcopy(_TIME_SCHEMA),
-        "t": {"type": "number", "description": "Simulated time [s]"},
-    }
-    for name, unit in fields:
-        props[name] = {"type": ["number", "null"], "description": f"{name} [{unit}]; null if not finite"}
-    return {
-        "$schema": "http://json-schema.org/draft-07/schema#",
-        "title": title,
-        "description": description,
-        "type": "object",
-        "properties": props,
-        "required": ["timestamp", "t", *[n for n, _ in fields]],
-    }
 
 
 # --------------------------------------------------------------------------- helpers
@@ -277,12 +215,15 @@ def write_run_mcap(
     provenance: Mapping[str, str],
     log_rate_hz: float | None = 50.0,
     frame_id: str = "world",
+    loops: Mapping[str, Mapping] | None = None,
 ) -> None:
     """Write the run time series ``ts`` (a pandas DataFrame, or a mapping of column name to
     1-D array) as an MCAP file at ``path``.
 
     ``ts`` needs the columns t, x, y, theta, x_ref, y_ref, theta_ref (SI units, t finite,
     >= 0 and non-decreasing); the other columns named in the module docstring are optional.
+    ``loops``: what the loops log (:func:`wmr_exp.core.controllers.loop.loop_outputs`); a loop
+    with signals of its own gets its topic ``/loop/outer`` or ``/loop/inner``.
     See the module docstring for the topics, schemas, attachments and metadata written.
     Raises ValueError for a missing required column or bad times.
     """
@@ -295,7 +236,9 @@ def write_run_mcap(
     ns_list = t_ns.tolist()
     stamps = [_STAMP % p for p in zip((t_ns // 1_000_000_000).tolist(), (t_ns % 1_000_000_000).tolist())]
     foxglove = _foxglove_messages(ts, idx, stamps, frame_id)
-    plain = _plain_messages(ts, idx, stamps, t)
+    own = loop_topics(loops)
+    topics = {**PLAIN_TOPICS, **own}
+    plain = _plain_messages(ts, idx, stamps, t, topics)
     info = {
         "format_version": FORMAT_VERSION,
         "time": "log_time = publish_time = round(t * 1e9) ns of simulated time",
@@ -304,13 +247,14 @@ def write_run_mcap(
         "log_rate_hz": "all" if not log_rate_hz or log_rate_hz <= 0 else repr(float(log_rate_hz)),
         "rows_in": str(len(t_all)),
         "rows_logged": str(n),
-        "omitted_topics": ",".join(tp for tp in _PLAIN_TOPICS if tp not in plain),
+        "omitted_topics": ",".join(tp for tp in topics if tp not in plain),
     }
     tmp = str(temp_path(Path(path)))
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     try:
         with open(tmp, "wb") as fh:
-            _write_records(fh, foxglove, plain, ns_list, config_yaml, provenance, info)
+            _write_records(fh, foxglove, plain, topics, ns_list, config_yaml, provenance, info,
+                           _layout_json(tuple(own.items())))
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -378,17 +322,18 @@ def _foxglove_messages(ts: Any, idx: np.ndarray, stamps: list[str], frame_id: st
     return msgs
 
 
-def _plain_messages(ts: Any, idx: np.ndarray, stamps: list[str], t: np.ndarray) -> dict[str, list[str]]:
+def _plain_messages(ts: Any, idx: np.ndarray, stamps: list[str], t: np.ndarray,
+                    topics: Mapping[str, tuple]) -> dict[str, list[str]]:
     """The plain topics' messages per logged row; a topic whose every field is missing or
     non-finite is left out."""
     plain_msgs: dict[str, list[str]] = {}
     cols: dict[str, np.ndarray | None] = {}
     prefix = ['{"timestamp":%s,"t":%s,' % p for p in zip(stamps, _tokens(t))]
     nulls = ["null"] * len(stamps)
-    for topic, (_title, _desc, fields) in _PLAIN_TOPICS.items():
+    for topic, (_title, _desc, fields) in topics.items():
         arrays: list[np.ndarray | None] = []
         for name, _unit in fields:
-            if name == "e_pos":
+            if topic == "/errors" and name == "e_pos":
                 xe, ye = cols.get("x_e"), cols.get("y_e")
                 arr = np.hypot(xe, ye) if xe is not None and ye is not None else None
             else:
@@ -403,8 +348,8 @@ def _plain_messages(ts: Any, idx: np.ndarray, stamps: list[str], t: np.ndarray) 
     return plain_msgs
 
 
-def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_yaml: str,
-                   provenance: Mapping[str, str], info: dict[str, str]) -> None:
+def _write_records(fh, foxglove: dict, plain: dict, topics: Mapping[str, tuple], ns_list: list[int],
+                   config_yaml: str, provenance: Mapping[str, str], info: dict[str, str], layout: bytes) -> None:
     """Schemas, channels, the messages in time order (sequence = logged row), the config and
     layout attachments and the metadata records, into the open file ``fh``."""
     writer = Writer(fh, compression=CompressionType.LZ4)  # ZSTD costs ~60 % more a message; Foxglove reads both
@@ -419,7 +364,7 @@ def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_y
         channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sids[name]))
         per_row.append(foxglove[topic])
     for topic, msgs in plain.items():
-        sid = schema(*_plain_schema_record(topic))
+        sid = schema(*_plain_schema_record(topic, topics[topic]))
         channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sid))
         per_row.append(msgs)
     add = writer.add_message
@@ -431,7 +376,7 @@ def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_y
     writer.add_attachment(create_time=0, log_time=first_ns, name="config.yaml",
                           media_type="application/yaml", data=config_yaml.encode("utf-8"))
     writer.add_attachment(create_time=0, log_time=first_ns, name="foxglove_layout.json",
-                          media_type="application/json", data=_layout_json())
+                          media_type="application/json", data=layout)
     writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
     writer.add_metadata("wmr_exp", info)
     writer.finish()
@@ -439,14 +384,14 @@ def _write_records(fh, foxglove: dict, plain: dict, ns_list: list[int], config_y
 
 # the same bytes every run: made once a process (a run's MCAP costs ~1/3 less)
 @functools.lru_cache(maxsize=None)
-def _plain_schema_record(topic: str) -> tuple[str, bytes]:
-    sch = plain_topic_schema(topic)
+def _plain_schema_record(topic: str, spec: tuple) -> tuple[str, bytes]:
+    sch = plain_topic_schema(topic, spec)
     return sch["title"], json.dumps(sch, indent=2).encode()
 
 
-@functools.lru_cache(maxsize=1)
-def _layout_json() -> bytes:
-    return json.dumps(foxglove_layout(), indent=2).encode("utf-8")
+@functools.lru_cache(maxsize=8)
+def _layout_json(loop_topics: tuple = ()) -> bytes:
+    return json.dumps(foxglove_layout(dict(loop_topics)), indent=2).encode("utf-8")
 
 
 @functools.lru_cache(maxsize=1)

@@ -27,6 +27,10 @@ import pyarrow.parquet as pq
 from ...core.status import FINISHED
 from ...names import HYDRA_DIR, METRICS, RUN_LOCK, TIMESERIES, TMP_SUFFIX
 
+#: timeseries.parquet's key-value metadata key of what the loops logged (:func:`write_timeseries`)
+LOOPS_KEY = "wmr_exp.loops"
+MAX_LOOPS_BYTES = 1 << 16
+
 
 def run_dirs(sweep_dir: Path) -> list[Path]:
     """Folders below ``sweep_dir`` holding a run record (``metrics.json``), sorted; symbolic
@@ -106,15 +110,48 @@ def write_json(path: Path, obj) -> None:
     atomic_write_bytes(Path(path), json_bytes(obj))
 
 
-def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
+def write_timeseries(path: Path, series: dict, dtype: str = "float32", loops: dict | None = None) -> None:
     """Full-rate series as parquet (LZ4, byte-stream-split: read by pandas, polars and DuckDB);
-    ``t`` always float64."""
+    ``t`` always float64. ``loops`` (:func:`wmr_exp.core.controllers.loop.loop_outputs`: the
+    shared columns each loop filled, its own signals and their units) goes into the file's
+    key-value metadata as JSON under :data:`LOOPS_KEY` (:func:`read_loop_outputs`)."""
     with np.errstate(over="ignore"):  # a diverged run's last sample may exceed float32: inf, as it diverged
         table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
                           for k, v in series.items()})
+    if loops:
+        table = table.replace_schema_metadata({LOOPS_KEY: json.dumps(loops, sort_keys=True)})
     with atomic_target(Path(path)) as tmp:
         pq.write_table(table, tmp, compression="lz4", use_byte_stream_split=True,
                        use_dictionary=False)
+
+
+def read_loop_outputs(path: Path) -> dict:
+    """What the loops of a run logged, from its timeseries.parquet at ``path`` (the footer only):
+    ``{part: {"name", "module", "columns": [...], "signals": [{"name", "unit"}, ...]}}`` as
+    :func:`write_timeseries` stored it, ``{}`` for a file written without it. The file is
+    untrusted: ValueError for a record that is too large or not of that shape."""
+    raw = (pq.read_schema(path).metadata or {}).get(LOOPS_KEY.encode())
+    if not raw:
+        return {}
+    if len(raw) > MAX_LOOPS_BYTES:
+        raise ValueError(f"{path}: {LOOPS_KEY} is {len(raw)} bytes, more than a run writes ({MAX_LOOPS_BYTES})")
+    try:
+        loops = json.loads(raw)
+    except (ValueError, RecursionError) as exc:
+        raise ValueError(f"{path}: {LOOPS_KEY} is not JSON ({type(exc).__name__})") from None
+
+    def strings(items, keys=None) -> bool:
+        return isinstance(items, list) and all(
+            isinstance(x, str) if keys is None else
+            isinstance(x, dict) and set(x) == keys and all(isinstance(v, str) for v in x.values()) for x in items)
+
+    ok = isinstance(loops, dict) and set(loops) <= {"outer", "inner"} and all(
+        isinstance(rec, dict) and set(rec) == {"name", "module", "columns", "signals"}
+        and isinstance(rec["name"], str) and isinstance(rec["module"], str) and strings(rec["columns"])
+        and strings(rec["signals"], {"name", "unit"}) for rec in loops.values())
+    if not ok:
+        raise ValueError(f"{path}: {LOOPS_KEY} is not a record of the loops' columns and signals")
+    return loops
 
 
 def _has_parquet_footer(path: Path) -> bool:
