@@ -12,7 +12,7 @@ import pandas as pd
 from ..core.metrics import METRIC_UNITS, METRICS
 from ..names import PROVENANCE
 from .load import Sweep, finite, one_line, run_config, run_provenance
-from .stats import (MIN_PAIRS, REFERENCE, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
+from .stats import (MIN_PAIRS, SIGNIFICANCE, TABLE_METRICS, TEST_METRICS, Family, ScenarioStats, min_p,
                     pairs_needed)
 
 MAX_LISTED = 200  # failed/diverged runs listed by name
@@ -133,6 +133,10 @@ def _cell(cell) -> dict:
             ci = f"n = {cell.n}"
         else:
             ci = f"[{fmt(cell.lo, 3)}, {fmt(cell.hi, 3)}]"
+    if cell.best:   # a star names the runs behind it
+        tag = "one run" if cell.single else f"n = {cell.n}"
+        if tag not in ci:
+            ci = f"{ci} · {tag}" if ci else tag
     return {"main": main, "ci": ci, "best": cell.best, "mean": attr(cell.mean), "lo": attr(cell.lo),
             "hi": attr(cell.hi), "n": cell.n, "single": int(cell.single)}
 
@@ -167,16 +171,17 @@ def _test_cell(t, unit: str) -> dict:
 
 def test_note(st: ScenarioStats, family: Family) -> str:
     n = st.max_pairs
-    if REFERENCE not in st.controllers:
-        return f"No {REFERENCE} controller in this scenario: no paired tests."
+    ref = st.reference
+    if ref not in st.controllers:
+        return f"No {ref} controller (the reference) in this scenario: no paired tests."
     if len(st.controllers) == 1:
-        return f"Only {REFERENCE} in this scenario: nothing to compare."
+        return f"Only {ref} in this scenario: nothing to compare."
     if not st.stochastic:
         return ("Deterministic scenario: every seed gives the same run, so each controller is shown once "
                 "(n = 1) and nothing is tested.")
-    if REFERENCE in st.copies:
-        return (f"{REFERENCE}'s runs are the same on every seed here (one run): no paired tests on copies.")
-    copies = [c for c in st.copies if c != REFERENCE]
+    if ref in st.copies:
+        return (f"{ref}'s runs are the same on every seed here (one run): no paired tests on copies.")
+    copies = [c for c in st.copies if c != ref]
     extra = (f" {', '.join(copies)}: the same run on every seed (n = 1), not tested." if copies else "")
     if n < MIN_PAIRS:
         return (f"Too few seeds for a test: at most {n} paired seed(s) per controller. The signed-rank test is not "
@@ -205,7 +210,7 @@ def scenario_tables(st: ScenarioStats, colors: dict, family: Family) -> dict:
              for c, by_metric in st.tests.items()]
     drawn = ", ".join(f"{k} {fmt(lo, 3)}…{fmt(hi, 3)}" for k, (lo, hi) in st.drawn.items())
     return {"rows": rows, "tests": tests, "test_note": test_note(st, family), "has_tests": bool(tests),
-            "stochastic": st.stochastic, "drawn": drawn}
+            "stochastic": st.stochastic, "drawn": drawn, "star_min": st.star_min}
 
 
 def family_note(family: Family) -> str:
