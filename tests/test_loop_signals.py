@@ -268,3 +268,38 @@ def test_a_bad_signal_declaration_is_refused_at_registration(signals, message):
     assert message in str(err.value), str(err.value)
 
 
+
+
+def test_the_report_draws_a_loops_d_hat_and_its_own_signals(written):
+    """The per-scenario figures of a run whose loops declare d_hat and signals of their own, beside
+    one without the loops' record (a series written before it: its d_hat is NaN, so not drawn)."""
+    from wmr_exp.report import figures as F
+    from wmr_exp.report.load import read_series_and_loops
+    from wmr_exp.report.scenario_figs import Look, Run, scenario_figures
+
+    out, result = written
+    series, loops = read_series_and_loops(out.parent, out.name)
+    assert loops == result.sim.loops and {"cos_the", "a_v", "e_sq"} <= set(series)
+    bare = series[[c for c in series if c not in ("cos_the", "a_v", "e_sq")]].assign(d_hat=np.nan)
+    runs = [Run("pi_obs", 0, series, loops=loops), Run("bare", 0, bare)]
+    look = Look({"pi_obs": F.PALETTE[0], "bare": F.PALETTE[1]}, {"pi_obs": "solid", "bare": (0, (5, 2))},
+                {"pi_obs": None, "bare": None})
+    with F.style():
+        figs = {f.key.removeprefix("sc-"): f for f in scenario_figures("const", runs, look, "sc", "seed 0")}
+    assert "xi" not in figs  # neither loop has adaptive estimates
+    dhat = figs["dhat"]
+    assert dhat.caption.endswith("No d̂ (its loop has none): bare.")
+    (ax,) = dhat.axes
+    assert ax["series"] == ["pi_obs"] and ax["ylabel"] == F.label("d_hat")
+    d = series["d_hat"].to_numpy()
+    assert d.min() <= ax["ydata"][0] <= d.min() + 0.01 * np.ptp(d)
+    assert d.max() - 0.01 * np.ptp(d) <= ax["ydata"][1] <= d.max()
+    own = figs["own"]
+    assert own.title == "Loops' own signals"
+    assert "in their declared units: cos_the (kan_sig); a_v (pi_obs); e_sq (pi_obs)." in own.caption
+    assert [a["ylabel"] for a in own.axes] == ["cos_the (1)", "a_v (m/s^2)", "e_sq (m^2)"]
+    for a, name in zip(own.axes, ("cos_the", "a_v", "e_sq")):
+        y = series[name].to_numpy()
+        assert a["series"] == ["pi_obs"]
+        assert y.min() <= a["ydata"][0] <= y.min() + 0.01 * np.ptp(y)
+        assert y.max() - 0.01 * np.ptp(y) <= a["ydata"][1] <= y.max()

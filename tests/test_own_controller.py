@@ -92,7 +92,15 @@ def test_own_loop_runs_from_outside_the_package(site, outside):
     for s_name, sig in (("s_1", "t_reach_v"), ("s_2", "t_reach_omega")):
         s = ts[s_name].to_numpy()
         np.testing.assert_allclose(ts[sig], np.abs(s) ** (1 - ALPHA) / (K * (1 - ALPHA)), rtol=1e-12, atol=0)
+    from mcap.reader import make_reader
+
     from wmr_exp.experiment.io.run_files import read_loop_outputs
+
+    with open(run_dir / "run.mcap", "rb") as fh:  # the signals' own topic, read back with the mcap reader
+        got = [json.loads(m.data) for _s, _c, m in make_reader(fh).iter_messages(topics=["/loop/inner"])]
+    rows = np.searchsorted(t, [m["t"] for m in got])
+    assert len(got) == 41 and rows[-1] == len(t) - 1  # 4 s at the default 10 Hz and the last sample
+    np.testing.assert_allclose([m["t_reach_v"] for m in got], ts["t_reach_v"].to_numpy()[rows], rtol=1e-9)
 
     assert read_loop_outputs(run_dir / "timeseries.parquet")["inner"] == {
         "name": "power_rate", "module": "my_controller.power_rate", "columns": ["s_1", "s_2"],
@@ -110,7 +118,10 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
     assert set(df["status"]) == {"ok"}
     own = df[df["controller_name"] == "power_rate"]
     assert own["iae_pos"].nunique() == 2  # k = 2 and k = 3 are different runs
-    assert "power_rate" in (sweep / "report.html").read_text()
+    html = (sweep / "report.html").read_text()
+    assert "power_rate" in html
+    # the loop's own signals in a per-scenario figure of the report, in their declared unit
+    assert "in their declared units: t_reach_v (power_rate); t_reach_omega (power_rate)." in html
 
     zip_path = outside / "own.zip"
     ok(python(["-m", "wmr_exp.archive", sweep, "-o", zip_path], cwd=outside, pythonpath=[site]))

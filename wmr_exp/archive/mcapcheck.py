@@ -67,9 +67,11 @@ def _sha(fd: int) -> str:
     return h.hexdigest()
 
 
-def check_mcap(root: Path, run_path: str, series: dict, config_yaml: str, prov: dict, log_rate_hz) -> tuple[str, str]:
+def check_mcap(root: Path, run_path: str, series: dict, config_yaml: str, prov: dict, log_rate_hz,
+               loops: dict | None = None) -> tuple[str, str]:
     """("ok" | "fail", why) for the archived ``run.mcap`` of ``run_path`` against one written from
-    the re-run ``series`` with the archived config text and provenance."""
+    the re-run ``series`` (and what its loops log, ``loops``: their topics) with the archived
+    config text and provenance."""
     from ..experiment.io.mcap_writer import write_run_mcap
 
     name = f"{run_path}/{MCAP}"
@@ -84,7 +86,7 @@ def check_mcap(root: Path, run_path: str, series: dict, config_yaml: str, prov: 
         with tempfile.TemporaryDirectory(prefix="wmr_exp_verify_mcap_") as tmp:
             out = Path(tmp) / MCAP
             write_run_mcap(out, series, config_yaml=config_yaml, provenance={k: prov[k] for k in keys},
-                           log_rate_hz=log_rate_hz)
+                           log_rate_hz=log_rate_hz, loops=loops)
             again = os.open(out, os.O_RDONLY)
             try:
                 same = _sha(again) == _sha(fd)

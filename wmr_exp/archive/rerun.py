@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.identity import run_code_hash, run_id
+from ..experiment.io.run_files import LOOPS_KEY, parse_loop_outputs
 from ..names import CONFIG, HYDRA_DIR, INPUT_KEYS, MCAP, METRICS, TIMESERIES
+from ..untrusted import read_parquet_kv
 from .guard import Limits, TooLarge, Unsafe, inside, read_inside, shown
 
 NOT_COMPARED = {"wall_time", "run_id"}  # a re-run takes its own time; run_id carries the code hash
@@ -222,8 +224,9 @@ def _fail_row(row: dict, error: str) -> dict:
 
 
 def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: Limits,
-                files: dict) -> tuple[dict, list]:
-    """The series cells of the row and their problems; ``files`` gets timeseries.parquet's verdict."""
+                files: dict, loops: dict | None = None) -> tuple[dict, list]:
+    """The series cells of the row and their problems; ``files`` gets timeseries.parquet's verdict
+    (its columns, and its record of what the loops log against the re-run's ``loops``)."""
     ts_rel = f"{task['run']['path']}/{TIMESERIES}"
     try:
         inside(root, ts_rel, "file")
@@ -240,10 +243,15 @@ def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: 
         return {"series": "FAIL", "max_diff": math.nan, "column": ""}, ["no series re-run (the run failed)"]
     try:
         s = compare_series(read_series(root, ts_rel, len(series["t"]), limits), series, exact, tol)
+        archived_loops = parse_loop_outputs(read_parquet_kv(ts_rel, LOOPS_KEY, root=root), ts_rel)
+        if archived_loops != (loops or {}):
+            s["ok"] = False
+            s["problems"].append(f"its record of the loops' columns and signals ({LOOPS_KEY}) is not the re-run's")
     except Exception as exc:  # noqa: BLE001 - an unreadable parquet is a mismatch, not a crash
         s = {"ok": False, "within": False, "max_diff": math.nan, "column": "",
              "problems": [f"cannot read {TIMESERIES}: {shown(exc, 160)}"]}
-    files[ts_rel] = ("ok", "every column re-run and compared") if s["ok"] else ("fail", "differs from the re-run")
+    files[ts_rel] = ("ok", "every column and its record of the loops re-run and compared") if s["ok"] \
+        else ("fail", "differs from the re-run")
     problems = [f"series {p}" for p in s["problems"][:8]]
     if len(s["problems"]) > 8:
         problems.append(f"... and {len(s['problems']) - 8} more columns")
@@ -251,7 +259,8 @@ def _series_row(root: Path, task: dict, series, exact: bool, tol: dict, limits: 
             "max_diff": s["max_diff"], "column": s["column"]}, problems
 
 
-def _mcap(root: Path, task: dict, cfg_name: str, series, run_cfg, limits: Limits, identical: bool) -> tuple[str, str]:
+def _mcap(root: Path, task: dict, cfg_name: str, series, run_cfg, limits: Limits, identical: bool,
+          loops: dict | None = None) -> tuple[str, str]:
     """The verdict on the run's archived run.mcap: written again from an identical re-run with the
     same writer (run code and mcap version) and compared byte for byte, else not verified."""
     from importlib.metadata import version
@@ -273,7 +282,7 @@ def _mcap(root: Path, task: dict, cfg_name: str, series, run_cfg, limits: Limits
         text = read_inside(root, cfg_name, limits.max_config).decode("utf-8")
     except (Unsafe, UnicodeDecodeError) as exc:
         return "fail", f"cannot be compared ({shown(exc, 120)})"
-    return check_mcap(root, run["path"], series, text, prov, run_cfg.output.log_rate_hz)
+    return check_mcap(root, run["path"], series, text, prov, run_cfg.output.log_rate_hz, loops)
 
 
 def rerun_one(task: dict) -> dict:
@@ -331,12 +340,12 @@ def rerun_one(task: dict) -> dict:
     if not out_dir.is_relative_to(out_root):  # run["path"] is checked already; a second line of defence
         return _fail_row(row, "the run's path leaves the re-run folder")
     out_dir.mkdir(parents=True, exist_ok=True)
-    series = run_cfg = None
+    series = run_cfg = loops = None
     try:
         run_cfg, sim = execute(quiet_cfg)
         rec = metrics_record(run_cfg, sim, 0.0)
-        series = sim.series
-        write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype)
+        series, loops = sim.series, sim.loops
+        write_timeseries(out_dir / TIMESERIES, sim.series, run_cfg.output.series_dtype, loops)
     except Exception as exc:  # noqa: BLE001 - a run that failed when archived should fail again
         rec = failed_record(cfg, shown(f"{type(exc).__name__}: {exc}", 200), 0.0)
     (out_dir / CONFIG).write_text(yaml.safe_dump(cfg, sort_keys=False))
@@ -359,13 +368,14 @@ def rerun_one(task: dict) -> dict:
         row["metrics"] = "same" if exact_m else "within tol"
     files[f"{run['path']}/{METRICS}"] = ("fail", "differs from the re-run") if mdiff or not status_ok else \
         ("ok", "every value re-run and compared (wall_time: a record of the machine)")
-    cells, series_problems = _series_row(root, task, series, exact, tol, limits, files)
+    cells, series_problems = _series_row(root, task, series, exact, tol, limits, files, loops)
     row.update(cells)
     problems += series_problems
     mcap_rel = f"{run['path']}/{MCAP}"
     if mcap_rel in task.get("listed", ()):
         files[mcap_rel] = _mcap(root, task, cfg_name, series, run_cfg, limits,
-                                identical=cells["series"] == "same" and row["metrics"] == "same" and status_ok)
+                                identical=cells["series"] == "same" and row["metrics"] == "same" and status_ok,
+                                loops=loops)
         if files[mcap_rel][0] == "fail":
             problems.append(f"{MCAP}: {files[mcap_rel][1]}")
     if row["config_note"]:

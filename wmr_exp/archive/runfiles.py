@@ -5,7 +5,8 @@ checkout's ``conf/``, when the archived ``conf/`` is byte for byte the same): so
 which label the run in ``metrics.parquet`` and the report, are those of the config that was run.
 ``.hydra/config.yaml`` (Hydra's, with its interpolations) must resolve to ``config.yaml``;
 ``provenance.json`` must state the run's run_id, seed and overrides (its code hash is the
-re-run's check); ``foxglove_layout.json`` is what the writer writes; ``.hydra/hydra.yaml`` and
+re-run's check); ``foxglove_layout.json`` is what the writer writes for the loops' topics the
+run's series records (``wmr_exp.loops``, checked by its re-run); ``.hydra/hydra.yaml`` and
 ``error.txt`` are records.
 """
 
@@ -14,7 +15,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..names import CONFIG, ERROR, HYDRA_DIR, INPUT_KEYS, LAYOUT, PROVENANCE
+from ..names import CONFIG, ERROR, HYDRA_DIR, INPUT_KEYS, LAYOUT, PROVENANCE, TIMESERIES
+from ..untrusted import read_parquet_kv
 from ..experiment.io.run_files import CHECKSUMS, file_digest
 from .guard import Limits, Unsafe, check_rel, inside, read_inside, shown
 from .index import HYDRA_CONFIG, OVERRIDES, RunView
@@ -185,11 +187,15 @@ def check_run_files(root: Path, v: RunView, limits: Limits, conf_same: str, ledg
         ledger.record(f"{p}/{HYDRA_RECORD}", "Hydra's runtime record of the job (its overrides are checked)")
     if f"{p}/{LAYOUT}" in ledger.files:
         from ..experiment.io.foxglove_layout import foxglove_layout
-        from ..experiment.io.run_files import json_bytes
+        from ..experiment.io.plain_topics import loop_topics
+        from ..experiment.io.run_files import LOOPS_KEY, json_bytes, parse_loop_outputs
 
-        try:
-            same = read_inside(root, f"{p}/{LAYOUT}", 2**20) == json_bytes(foxglove_layout())
-        except Unsafe as exc:
+        try:  # the loops' own topics as the run's series records them (checked by its re-run)
+            ts = f"{p}/{TIMESERIES}"
+            loops = parse_loop_outputs(read_parquet_kv(ts, LOOPS_KEY, root=root), ts) \
+                if ts in ledger.files else {}
+            same = read_inside(root, f"{p}/{LAYOUT}", 2**20) == json_bytes(foxglove_layout(loop_topics(loops)))
+        except (Unsafe, ValueError) as exc:
             ledger.fail(f"{p}/{LAYOUT}", str(exc))
         else:
             (ledger.ok if same else ledger.fail)(f"{p}/{LAYOUT}", "what the writer writes" if same

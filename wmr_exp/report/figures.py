@@ -71,11 +71,12 @@ FAIL_MARK = {"marker": "x", "ms": 6, "mew": 1.6, "zorder": 6, "clip_on": False}
 SYMBOL = {"x_e": "$x_e$", "y_e": "$y_e$", "theta_e": r"$\theta_e$", "v": "$v$", "omega": r"$\omega$",
           "v_c": "$v_c$", "omega_c": r"$\omega_c$", "tau_1": r"$\tau_1$", "tau_2": r"$\tau_2$",
           "s_1": "$s_1$", "s_2": "$s_2$", "xi_0": r"$\hat\xi_0$", "xi_1": r"$\hat\xi_1$", "xi_2": r"$\hat\xi_2$",
-          "d_1": "$d_1$ (force)", "d_2": "$d_2$ (torque)", "e_pos": "$e_{pos}$", "v_e": "$v_c - v$",
-          "omega_e": r"$\omega_c - \omega$"}
+          "d_hat": r"$\hat d$", "d_1": "$d_1$ (force)", "d_2": "$d_2$ (torque)", "e_pos": "$e_{pos}$",
+          "v_e": "$v_c - v$", "omega_e": r"$\omega_c - \omega$"}
 UNIT = {"x_e": "m", "y_e": "m", "theta_e": "rad", "v": "m/s", "omega": "rad/s", "tau_1": "N·m",
         "tau_2": "N·m", "s_1": "m/s", "s_2": "rad/s", "xi_0": "m/s²", "xi_1": "1/s²", "xi_2": "1/m",
-        "d_1": "N", "d_2": "N·m", "e_pos": "m", "v_e": "m/s", "omega_e": "rad/s"}  # the xi units are those of core.metrics (xi_*_final)
+        "d_hat": "m/s²", "d_1": "N", "d_2": "N·m", "e_pos": "m", "v_e": "m/s",
+        "omega_e": "rad/s"}  # the xi units are those of core.metrics (xi_*_final)
 
 
 @contextlib.contextmanager

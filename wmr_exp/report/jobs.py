@@ -48,28 +48,29 @@ class ScenarioFigures:
     unreadable: list[str] = field(default_factory=list)    # run folders whose series could not be read
     missing: list[str] = field(default_factory=list)       # controllers with no readable series
     shown: dict[str, int] = field(default_factory=dict)    # controller -> seed shown
-    facts: dict[str, dict] = field(default_factory=dict)   # controller -> scenario_figs.run_facts
+    facts: dict[str, dict] = field(default_factory=dict)   # controller -> run_facts.run_facts
 
 
 def run_scenario_job(root: str, job: ScenarioJob) -> ScenarioFigures:
     from . import figures as F
     from . import scenario_figs as S
-    from .load import SeriesError, read_series
+    from .load import SeriesError, read_series_and_loops
+    from .run_facts import run_facts
 
     out = ScenarioFigures()
     runs = []
     for controller, cands in job.candidates:
         for run_dir, seed, status, t_fail in cands[:SERIES_TRIES]:
             try:
-                series = read_series(Path(root), run_dir)
+                series, loops = read_series_and_loops(Path(root), run_dir)
             except SeriesError as exc:
                 out.problems.append({"run_dir": run_dir, "file": exc.file, "reason": exc.reason})
                 out.unreadable.append(run_dir)
                 continue
-            run = S.Run(controller, seed, series, status, t_fail)
+            run = S.Run(controller, seed, series, status, t_fail, loops)
             runs.append(run)
             out.shown[controller] = seed
-            out.facts[controller] = S.run_facts(run, job.t_transient)
+            out.facts[controller] = run_facts(run, job.t_transient)
             break
         else:
             out.missing.append(controller)

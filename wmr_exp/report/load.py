@@ -46,6 +46,8 @@ SELF_NAMED = ("disturbance", "trajectory")
 #: Series the figures use.
 SERIES_COLUMNS = ("t", "x", "y", "x_ref", "y_ref", "x_e", "y_e", "theta_e", "v", "omega", "v_c", "omega_c",
                   "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
+#: Signals of the loops' own read for the figures (both loops of a run together).
+MAX_OWN_SIGNALS = 64
 
 
 @dataclass
@@ -312,6 +314,15 @@ class SeriesError(Exception):
 
 def read_series(root: Path, run_dir: str) -> pd.DataFrame:
     """The run's series (the columns the figures need, float64); SeriesError if unreadable."""
+    return read_series_and_loops(root, run_dir)[0]
+
+
+def read_series_and_loops(root: Path, run_dir: str) -> tuple[pd.DataFrame, dict]:
+    """The run's series (the columns the figures need and the signals its loops declare of their
+    own, float64) and what its loops log (:func:`wmr_exp.experiment.io.run_files.read_loop_outputs`:
+    ``{}`` for a series written without that record); SeriesError if unreadable."""
+    from ..experiment.io.run_files import LOOPS_KEY, parse_loop_outputs
+
     path = Path(root) / run_dir / SERIES_FILE
     rel = f"{run_dir}/{SERIES_FILE}"
     if not path.exists():
@@ -320,7 +331,9 @@ def read_series(root: Path, run_dir: str) -> pd.DataFrame:
         raise SeriesError(rel, "empty file")
     try:
         schema = pq.read_schema(path)
-        cols = [c for c in SERIES_COLUMNS if c in schema.names]
+        loops = parse_loop_outputs((schema.metadata or {}).get(LOOPS_KEY.encode()), rel)
+        own = [s["name"] for rec in loops.values() for s in rec["signals"]][:MAX_OWN_SIGNALS]
+        cols = [c for c in SERIES_COLUMNS if c in schema.names] + [c for c in own if c in schema.names]
         if "t" not in cols:
             raise SeriesError(rel, "no column t")
         df = pq.read_table(path, columns=cols, use_threads=False).to_pandas()
@@ -331,7 +344,7 @@ def read_series(root: Path, run_dir: str) -> pd.DataFrame:
     for c in SERIES_COLUMNS:
         if c not in df:
             df[c] = np.nan
-    return df.astype("float64")
+    return df.astype("float64"), loops
 
 
 def finite(x) -> bool:

@@ -7,6 +7,9 @@ Rules every figure here follows (issue 11):
   last point of each inside the axes;
 * no panel of an identically zero signal (no d figure without a disturbance, no ξ̂ of a
   controller without adaptation, no s of a controller without a surface);
+* a shared column a loop declares it fills (``d_hat``, ``xi_*``: the record ``wmr_exp.loops`` of
+  its series) is drawn for that loop, and the signals a loop declares of its own get a figure,
+  one panel a signal in its declared unit;
 * every controller has its own colour *and* dash pattern, and curves that coincide are
   named in the caption;
 * sliding variables are compared only between controllers with the same surface.
@@ -28,7 +31,7 @@ from . import figures as F
 
 ZOOM_SECONDS = 0.05      # full-rate torque window
 COINCIDE = 1e-3          # curves closer than this share of the panel's span are "the same"
-CHATTER_SAMPLES = 25     # moving-mean length that separates the chattering from the torque's slow part
+MAX_OWN_PANELS = 8       # panels of the loops' own signals in one figure
 
 
 @dataclass
@@ -40,6 +43,20 @@ class Run:
     series: pd.DataFrame
     status: str = "ok"
     t_fail: float = math.inf   # t_diverge: when it diverged or was lost
+    loops: dict = field(default_factory=dict)  # what its loops log (io.run_files.read_loop_outputs)
+
+    def declares(self, col: str) -> bool:
+        """Whether its loops fill the shared column ``col``; without their record, whether ``col``
+        is finite and not identically zero."""
+        if self.loops:
+            return any(col in rec["columns"] for rec in self.loops.values())
+        y = self.series[col].to_numpy()
+        return bool(np.isfinite(y).any() and np.nanmax(np.abs(y), initial=0.0) > 0)
+
+    def signals(self) -> list[tuple[str, str, str]]:
+        """(name, unit, loop name) of the signals its loops declare of their own, drawn if in its series."""
+        recs = [self.loops[part] for part in ("outer", "inner") if part in self.loops]  # the series' order
+        return [(g["name"], g["unit"], rec["name"]) for rec in recs for g in rec["signals"] if g["name"] in self.series]
 
     @property
     def failed(self) -> bool:
@@ -197,6 +214,42 @@ def fig_lines(runs: list[Run], look: Look, cols: list[str], key: str, title: str
     return F.finish(fig, key, title, caption, png=True)
 
 
+def fig_signals(runs: list[Run], look: Look, key: str, shown: str):
+    """One panel per signal the runs' loops declare of their own (at most MAX_OWN_PANELS), in its
+    declared unit, with the runs whose loops log it; None when no loop declares any."""
+    declared: dict[str, tuple[str, list[str]]] = {}
+    for r in runs:
+        for name, unit, loop in r.signals():
+            u, loops = declared.setdefault(name, (unit, []))
+            if loop not in loops:
+                loops.append(loop)
+    drawn = {n: d for n, d in declared.items()
+             if any(np.isfinite(r.series[n].to_numpy()).any() for r in runs if n in r.series)}
+    if not drawn:
+        return None
+    names = list(drawn)[:MAX_OWN_PANELS]
+    fig = F.new_figure(F.HALF_WIDTH, 1.0 + 1.3 * len(names), margins=(0.8, 0.15, 0.62, 0.42))
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    with_any = [r for r in runs if any(n in r.series for n in names)]
+    for ax, name in zip(axes, names):
+        for r in with_any:
+            if name in r.series:
+                _curve(ax, r, r.series["t"].to_numpy(), r.series[name].to_numpy(), look)
+        ax.set_ylabel(f"{name} ({drawn[name][0]})", fontsize=6.5)
+        F.fit(ax)
+        F.few_ticks(ax)
+    axes[-1].set_xlabel("t (s)")
+    fig.align_ylabels(axes)
+    _legend(fig, with_any, look)
+    caption = (f"Signals the loops declare of their own ({shown}), in their declared units: "
+               + "; ".join(f"{n} ({', '.join(drawn[n][1])})" for n in names) + ".")
+    if len(drawn) > len(names):
+        caption += f" {len(drawn) - len(names)} more in the runs' timeseries.parquet, not drawn."
+    if set(declared) - set(drawn):
+        caption += " Never finite, not drawn: " + ", ".join(sorted(set(declared) - set(drawn))) + "."
+    return F.finish(fig, key, "Loops' own signals", caption + _fail_note(with_any), png=True)
+
+
 def zoom_window(t: np.ndarray) -> tuple[float, float]:
     """A short full-rate window in the settled part (from 75 % of the horizon)."""
     t0 = t[0] + 0.75 * (t[-1] - t[0])
@@ -298,64 +351,22 @@ def scenario_figures(scenario: str, runs: list[Run], look: Look, slug: str, show
                                   "omega_e": lambda s: (s["omega_c"] - s["omega"]).to_numpy()}),
             fig_torques(runs, look, f"{slug}-tau", shown),
             fig_sliding(runs, look, f"{slug}-s", shown)]
-    adaptive = [r for r in runs if not _zero([r], "xi_0") or not _zero([r], "xi_1") or not _zero([r], "xi_2")]
+    adaptive = [r for r in runs if any(r.declares(f"xi_{i}") for i in range(3))]
     if adaptive:
         fixed = [r.controller for r in runs if r not in adaptive]
         figs.append(fig_lines(adaptive, look, ["xi_0", "xi_1", "xi_2"], f"{slug}-xi", "Adaptive estimates",
                               f"Adaptive estimates ξ̂ ({shown})."
-                              + (f" ξ̂ stays at 0 for {', '.join(fixed)}: not drawn." if fixed else ""), height=1.2))
+                              + (f" No ξ̂ (its loop has none): {', '.join(fixed)}." if fixed else ""), height=1.2))
+    estimating = [r for r in runs if r.declares("d_hat")]
+    if estimating:
+        none = [r.controller for r in runs if r not in estimating]
+        figs.append(fig_lines(estimating, look, ["d_hat"], f"{slug}-dhat", "Disturbance estimates",
+                              f"The disturbance estimate d̂ each loop computes ({shown}); for the adaptive laws the "
+                              f"bound ξ̂_0 + ξ̂_1‖q‖ + ξ̂_2‖q'‖²."
+                              + (f" No d̂ (its loop has none): {', '.join(none)}." if none else ""), height=1.4))
+    figs.append(fig_signals(runs, look, f"{slug}-own", shown))
     if not _zero(runs, "d_1") or not _zero(runs, "d_2"):
         figs.append(fig_lines(runs, look, ["d_1", "d_2"], f"{slug}-d", "Disturbance",
                               f"External disturbance τ̄_d applied to the plant, incl. friction ({shown}).",
                               height=1.2))
     return [f for f in figs if f is not None]
-
-
-# --------------------------------------------------------------------------- facts for the claims
-def run_facts(run: Run, t_transient: float) -> dict[str, float]:
-    """Numbers the claims about Figs. 5 and 6 need from a drawn run's series (cheap, vectorised).
-
-    ``v_err_post``, ``omega_err_post``: max over t >= T_tr of |v_c - v| and |omega_c - omega| (m/s, rad/s),
-    and ``v_err_t``, ``omega_err_t`` when (s);
-    ``tau_env_first``, ``tau_env_last``: the chattering envelope, half the peak-to-peak of the
-    torque about its moving mean over CHATTER_SAMPLES samples (N m, the larger wheel), in the
-    first second after T_tr and in the last second drawn; ``xi_i_slope``: the least-squares
-    slope of xi_i over the second half of what was drawn (until the divergence, for a run that
-    diverged; the metric ``xi_i_rate`` is NaN for it).
-    """
-    s = run.series
-    t = s["t"].to_numpy()
-    w = t >= t[0] + t_transient
-    out = {"t_end": float(t[-1]), "status": run.status}
-    if not w.any():
-        return out
-    for key, err in (("v", (s["v_c"] - s["v"]).to_numpy()[w]), ("omega", (s["omega_c"] - s["omega"]).to_numpy()[w])):
-        err = np.abs(err)
-        if np.isfinite(err).any():
-            i = int(np.nanargmax(err))
-            out[f"{key}_err_post"], out[f"{key}_err_t"] = float(err[i]), float(t[w][i])
-        else:
-            out[f"{key}_err_post"] = out[f"{key}_err_t"] = math.nan
-    tw = t[w]
-    first = tw <= tw[0] + 1.0
-    last = tw >= tw[-1] - 1.0
-    env = [0.0, 0.0]
-    kernel = np.ones(CHATTER_SAMPLES) / CHATTER_SAMPLES
-    for c in ("tau_1", "tau_2"):
-        y = s[c].to_numpy()[w]
-        if y.size <= CHATTER_SAMPLES:
-            continue
-        hf = y - np.convolve(y, kernel, mode="same")   # the chattering about a 25 ms moving mean
-        for i, sel in enumerate((first, last)):
-            v = hf[sel][CHATTER_SAMPLES:-CHATTER_SAMPLES] if sel.sum() > 3 * CHATTER_SAMPLES else hf[sel]
-            v = v[np.isfinite(v)]
-            if v.size:
-                env[i] = max(env[i], 0.5 * float(np.max(v) - np.min(v)))
-    out["tau_env_first"], out["tau_env_last"] = env
-    half = t >= t[0] + 0.5 * (t[-1] - t[0])    # xi_i's least-squares slope over the second half drawn
-    for i in range(3):
-        x = s[f"xi_{i}"].to_numpy()[half]
-        ok = np.isfinite(x)
-        out[f"xi_{i}_slope"] = (float(np.polyfit(t[half][ok], x[ok], 1)[0]) if ok.sum() > 2 and np.ptp(x[ok]) > 0
-                                else 0.0 if ok.sum() > 2 else math.nan)
-    return out

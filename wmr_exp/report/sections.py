@@ -100,7 +100,8 @@ def paper_section(sweep: Sweep, ev: Evidence, claims: dict) -> dict:
     except SeriesError as exc:
         sweep.problem(r["run_dir"], exc.file, exc.reason)
         return {"figs": [], "note": f"Figs. 3–8 cannot be regenerated: {exc.file} is unreadable ({exc.reason})."}
-    from .scenario_figs import Run, run_facts
+    from .run_facts import run_facts
+    from .scenario_figs import Run
 
     facts = run_facts(Run("paper", 0, s, str(r["status"]), float(r["t_fail"])), ev.t_transient)
     d = str(r["disturbance"]) if "disturbance" in r.index else ""

@@ -3,7 +3,7 @@ needed) and everything the report measures on it is computed then:
 
 * the both-running window metrics at every window end the run takes part in (:mod:`.both_running`);
 * for the runs of the paper's laws, how ξ̂ moves (:mod:`.robust_rates`) and the velocity and
-  torque facts of Figs. 5 and 6 (:func:`.scenario_figs.run_facts`).
+  torque facts of Figs. 5 and 6 (:func:`.run_facts.run_facts`).
 
 Work is cut into :class:`SeriesJob` chunks, run in the report's worker processes beside the
 figures (:mod:`.jobs`). A run folder reached through a symlink is read once for all its names.
@@ -53,7 +53,7 @@ class SeriesJob:
 class SeriesResult:
     windows: dict[str, dict[float, np.ndarray]] = field(default_factory=dict)   # run -> end -> values
     xi: dict[str, dict] = field(default_factory=dict)                           # run -> robust_rates.xi_motion
-    facts: dict[str, dict] = field(default_factory=dict)                        # run -> scenario_figs.run_facts
+    facts: dict[str, dict] = field(default_factory=dict)                        # run -> run_facts.run_facts
     problems: list[dict] = field(default_factory=list)
 
 
@@ -116,7 +116,8 @@ def law_facts(data: dict[str, np.ndarray], r: RunRequest, t_transient: float) ->
     import pandas as pd
 
     from .robust_rates import measured_end
-    from .scenario_figs import Run, run_facts
+    from .run_facts import run_facts
+    from .scenario_figs import Run
 
     end = measured_end(r.status, r.t_fail, r.horizon)
     t = data["t"]

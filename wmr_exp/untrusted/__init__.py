@@ -33,4 +33,4 @@ from .files import (  # noqa: F401 - one API
     shown,
     yaml_shape,
 )
-from .parquet import check_pages, check_parquet_metadata, read_parquet_bounded  # noqa: F401 - one API
+from .parquet import check_pages, check_parquet_metadata, read_parquet_bounded, read_parquet_kv  # noqa: F401 - one API

@@ -188,3 +188,35 @@ def read_parquet_bounded(path, what: str | None = None, *, root: Path | None = N
     except Exception as exc:  # noqa: BLE001 - damaged pandas metadata raises KeyError, TypeError, ...
         raise Unsafe(f"{what}: not a readable parquet file (pandas metadata: {type(exc).__name__}: "
                      f"{shown(exc, 80)})") from None
+
+
+def read_parquet_kv(path, key: str, *, root: Path | None = None, max_footer: int = 16 * MiB,
+                    max_value: int = MiB) -> bytes | None:
+    """The value of ``key`` in a parquet file's key-value metadata (None when absent), read from
+    its footer only: a regular file (``root``: ``path`` is a name inside it) whose footer, as its
+    last 8 bytes state it, is at most ``max_footer`` bytes, the value at most ``max_value``.
+    Unsafe otherwise."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    what = shown(Path(path).name if root is None else path, 80)
+    fd = open_inside(root, path) if root is not None else open_regular(str(path), None, what)
+    with os.fdopen(fd, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size < 12:
+            raise Unsafe(f"{what}: not a readable parquet file ({size} bytes)")
+        fh.seek(size - 8)
+        tail = fh.read(8)
+        footer = int.from_bytes(tail[:4], "little")
+        if tail[4:] != b"PAR1" or footer > size - 12:
+            raise Unsafe(f"{what}: not a readable parquet file (no footer)")
+        if footer > max_footer:
+            raise TooLarge(what, "bytes of its footer", footer, max_footer)
+        fh.seek(0)
+        try:
+            value = (pq.read_metadata(fh).metadata or {}).get(key.encode())
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            raise Unsafe(f"{what}: not a readable parquet file ({shown(exc, 100)})") from None
+    if value is not None and len(value) > max_value:
+        raise TooLarge(what, f"bytes of the metadata value {shown(key, 40)}", len(value), max_value)
+    return value

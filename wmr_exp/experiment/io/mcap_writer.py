@@ -80,7 +80,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
-from .plain_topics import PLAIN_TOPICS, loop_topics, plain_topic_schema
+from .plain_topics import PLAIN_TOPICS, loop_topics, plain_schema_record, plain_topic_schema
 from .run_files import temp_path
 
 __all__ = [
@@ -364,7 +364,7 @@ def _write_records(fh, foxglove: dict, plain: dict, topics: Mapping[str, tuple],
         channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sids[name]))
         per_row.append(foxglove[topic])
     for topic, msgs in plain.items():
-        sid = schema(*_plain_schema_record(topic, topics[topic]))
+        sid = schema(*plain_schema_record(topic, topics[topic]))
         channels.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=sid))
         per_row.append(msgs)
     add = writer.add_message
@@ -380,13 +380,6 @@ def _write_records(fh, foxglove: dict, plain: dict, topics: Mapping[str, tuple],
     writer.add_metadata("provenance", {str(k): str(v) for k, v in provenance.items()})
     writer.add_metadata("wmr_exp", info)
     writer.finish()
-
-
-# the same bytes every run: made once a process (a run's MCAP costs ~1/3 less)
-@functools.lru_cache(maxsize=None)
-def _plain_schema_record(topic: str, spec: tuple) -> tuple[str, bytes]:
-    sch = plain_topic_schema(topic, spec)
-    return sch["title"], json.dumps(sch, indent=2).encode()
 
 
 @functools.lru_cache(maxsize=8)

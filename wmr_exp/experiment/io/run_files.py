@@ -134,15 +134,28 @@ def read_loop_outputs(path: Path) -> dict:
     ``{part: {"name", "module", "columns": [...], "signals": [{"name", "unit"}, ...]}}`` as
     :func:`write_timeseries` stored it, ``{}`` for a file written without it. The file is
     untrusted: ValueError for a record that is too large or not of that shape."""
-    raw = (pq.read_schema(path).metadata or {}).get(LOOPS_KEY.encode())
+    from ...untrusted import read_parquet_kv
+
+    try:
+        raw = read_parquet_kv(path, LOOPS_KEY, max_value=MAX_LOOPS_BYTES)
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return parse_loop_outputs(raw, str(path))
+
+
+def parse_loop_outputs(raw: bytes | None, what: str) -> dict:
+    """The record of :func:`read_loop_outputs` from the metadata value ``raw`` (None: ``{}``);
+    ValueError naming ``what`` for a value that is too large, too deep or not of that shape."""
+    from ...untrusted import Unsafe, load_json_bounded
+
     if not raw:
         return {}
     if len(raw) > MAX_LOOPS_BYTES:
-        raise ValueError(f"{path}: {LOOPS_KEY} is {len(raw)} bytes, more than a run writes ({MAX_LOOPS_BYTES})")
+        raise ValueError(f"{what}: {LOOPS_KEY} is {len(raw)} bytes, more than a run writes ({MAX_LOOPS_BYTES})")
     try:
-        loops = json.loads(raw)
-    except (ValueError, RecursionError) as exc:
-        raise ValueError(f"{path}: {LOOPS_KEY} is not JSON ({type(exc).__name__})") from None
+        loops = load_json_bounded(raw, f"{what}: {LOOPS_KEY}", max_depth=4, max_values=1000)
+    except Unsafe as exc:
+        raise ValueError(str(exc)) from None
 
     def strings(items, keys=None) -> bool:
         return isinstance(items, list) and all(
@@ -154,7 +167,7 @@ def read_loop_outputs(path: Path) -> dict:
         and isinstance(rec["name"], str) and isinstance(rec["module"], str) and strings(rec["columns"])
         and strings(rec["signals"], {"name", "unit"}) for rec in loops.values())
     if not ok:
-        raise ValueError(f"{path}: {LOOPS_KEY} is not a record of the loops' columns and signals")
+        raise ValueError(f"{what}: {LOOPS_KEY} is not a record of the loops' columns and signals")
     return loops
 
 
