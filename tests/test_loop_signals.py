@@ -135,10 +135,15 @@ def test_the_run_records_what_each_loop_filled_with_units(written):
     from wmr_exp.experiment.io.run_files import LOOPS_KEY, read_loop_outputs
 
     out, result = written
+    kan = [{"name": "k_x", "unit": "1/s", "allowed": "> 0", "default": K_X},
+           {"name": "k_y", "unit": "1/m^2", "allowed": "> 0", "default": K_Y},
+           {"name": "k_th", "unit": "1/m", "allowed": "> 0", "default": K_TH}]
+    pi = [{"name": "k_p", "unit": "1/s", "allowed": "> 0", "default": K_P},
+          {"name": "k_i", "unit": "1/s^2", "allowed": "≥ 0", "default": K_I}]
     expected = {"outer": {"name": "kan_sig", "module": MODULE, "columns": [], "signals": [
-                    {"name": "cos_the", "unit": "1"}]},
+                    {"name": "cos_the", "unit": "1"}], "params": kan},
                 "inner": {"name": "pi_obs", "module": MODULE, "columns": ["d_hat"], "signals": [
-                    {"name": "a_v", "unit": "m/s^2"}, {"name": "e_sq", "unit": "m^2"}]}}
+                    {"name": "a_v", "unit": "m/s^2"}, {"name": "e_sq", "unit": "m^2"}], "params": pi}}
     assert result.sim.loops == expected
     assert read_loop_outputs(out / "timeseries.parquet") == expected
     assert json.loads(pq.read_schema(out / "timeseries.parquet").metadata[LOOPS_KEY.encode()]) == expected
@@ -151,7 +156,8 @@ def test_read_loop_outputs_refuses_a_record_of_another_shape(tmp_path):
     write_timeseries(path, {"t": np.zeros(2)})
     assert read_loop_outputs(path) == {}
     for bad in ({"inner": {"name": "x"}}, {"middle": {}}, {"inner": {"name": "x", "module": "m", "columns": [1],
-                                                                      "signals": []}}):
+                                                                      "signals": []}},
+                {"inner": {"name": "x", "module": "m", "columns": [], "signals": [], "params": [{"name": "k"}]}}):
         write_timeseries(path, {"t": np.zeros(2)}, loops=bad)
         with pytest.raises(ValueError, match="not a record of the loops"):
             read_loop_outputs(path)
@@ -203,7 +209,7 @@ def test_an_outer_loops_signals_under_the_kinematic_engine(conf):
     assert r.status == "ok" and list(r.timeseries.columns[-1:]) == ["cos_the"]
     assert np.allclose(r.timeseries["cos_the"], np.cos(r.timeseries["theta_e"]), rtol=1e-12, atol=0)
     assert r.sim.loops["inner"] == {"name": "ideal", "module": "wmr_exp.core.controllers.ideal", "columns": [],
-                                    "signals": []}
+                                    "signals": [], "params": []}
 
 
 def test_two_loops_declaring_one_signal_name_is_a_config_error(conf):

@@ -407,7 +407,8 @@ def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tm
     assert m and ctrl and int(m.group(1)) < int(ctrl.group(1))   # numbered in page order
     assert html.index('id="findings"') < html.index('id="tuning"') < html.index('id="notes"') \
         < html.index('id="controller-table"')
-    assert "lam (λ) = 5 1/s <span class=\"muted\">(tuned here (test))</span>" in html
+    assert "lam (λ) = 5 1/s <span class=\"allowed\">[&gt; 0; search [0.1, 50], log]</span> <span class=\"muted\">" \
+           "(tuned here (test))</span>" in html  # the unit and allowed values its dataclass declares
 
 
 def test_overlap_detector_finds_texts_on_top_of_each_other():

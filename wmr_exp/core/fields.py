@@ -2,7 +2,7 @@
 mapping against a dataclass of such fields: every mistake one :class:`ConfigError` line."""
 
 import math
-from dataclasses import field, fields
+from dataclasses import MISSING, field, fields
 from typing import Any
 
 MAX_SHOWN = 80  # characters of a value an error message quotes
@@ -66,6 +66,44 @@ def scale(meta: dict, value: float, s: float) -> float:
 def drawable(cls) -> list[str]:
     """Parameters of a part that a range may cover: its real-valued fields."""
     return [f.name for f in fields(cls) if "gt" in f.metadata and not f.metadata.get("integer")]
+
+
+def allowed_text(meta) -> str:
+    """The values a field's metadata allows, in words: ``> 0``, ``[0, 1)``, ``one of a, b``;
+    with a tunable gain's search range (``search [1, 100], log``); ``""`` when unbounded."""
+    if meta.get("choices"):
+        return "one of " + ", ".join(map(str, meta["choices"]))
+    lo = ("(", meta["gt"]) if meta.get("gt") is not None else ("[", meta.get("ge"))
+    hi = (")", meta["lt"]) if meta.get("lt") is not None else ("]", meta.get("le"))
+    if lo[1] is not None and hi[1] is not None:
+        text = f"{lo[0]}{lo[1]:g}, {hi[1]:g}{hi[0]}"
+    elif lo[1] is not None:
+        text = f"{'>' if lo[0] == '(' else '≥'} {lo[1]:g}"
+    elif hi[1] is not None:
+        text = f"{'<' if hi[0] == ')' else '≤'} {hi[1]:g}"
+    else:
+        text = ""
+    if meta.get("length"):
+        text = f"{meta['length']} values" + (f", each {text}" if text else "")
+    if meta.get("search"):
+        low, high, scale = meta["search"]
+        text += ("; " if text else "") + f"search [{low:g}, {high:g}], {scale}"
+    return text
+
+
+def declared(cls) -> list[dict]:
+    """Each field of the parameter dataclass ``cls`` as its declaration states it: ``name``,
+    ``unit`` (``""`` if none), ``allowed`` (:func:`allowed_text`) and ``default`` (None when
+    it has no plain default), JSON-ready."""
+    out = []
+    for f in fields(cls):
+        default = f.default if f.default is not MISSING else (
+            f.default_factory() if f.default_factory is not MISSING else None)
+        if not (default is None or isinstance(default, (bool, int, float, str, list))):
+            default = None
+        out.append({"name": f.name, "unit": str(f.metadata.get("unit", "") or ""),
+                    "allowed": allowed_text(f.metadata), "default": default})
+    return out
 
 
 def excerpt(value: Any, limit: int = MAX_SHOWN) -> str:

@@ -42,7 +42,7 @@ from .notes import notes
 from .scenario_figs import Look
 from .sections import (MAX_FIGURE_SCENARIOS, Numbers, Pending, _axis_section, lead_figures, number_optional,
                        paired_tests, paper_section, scenario_jobs, section_slug, tuned_sources)
-from .setup_tables import controller_table, scenario_configs, scenario_table, surfaces
+from .setup_tables import controller_table, loop_records, scenario_configs, scenario_table, surfaces
 from .stats import ALPHA_CVAR, MIN_PAIRS, N_RESAMPLES, SIGNIFICANCE, TEST_METRICS
 from .translation import translation_finding
 from .tuning import tuning_section
@@ -155,7 +155,8 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
             f.number = number("Figure")
     extra = [s for s in (p(sweep, number) for p in SECTION_PROVIDERS) if s]   # shown after the findings
     sources = {k: v for s in extra for k, v in (s.get("gain_sources") or {}).items()}
-    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs))
+    controllers["rows"] = controller_table(sweep, ctrl_cfgs, sources, tuned_sources(tuning, ctrl_cfgs),
+                                           loop_records(sweep))
     opt_figs = number_optional(tuning, factorial, number)
     for f in paper["figs"]:
         f.number = number("Figure")

@@ -82,11 +82,12 @@ def value_text(v) -> str:
     return str(v)
 
 
-def param_text(key: str, v) -> str:
-    """``F = 2 N``; a range ``F ∈ [4, 16] N``; with the paper's symbol where it has one."""
+def param_text(key: str, v, unit: str | None = None) -> str:
+    """``F = 2 N``; a range ``F ∈ [4, 16] N``; with the paper's symbol where it has one; ``unit``
+    (e.g. as a loop's dataclass declares it) instead of the one known by the key."""
     leaf = key.split(".")[-1]
     sym = SYMBOLS.get(leaf)
-    unit = UNITS.get(leaf, "")
+    unit = UNITS.get(leaf, "") if unit is None else unit
     name = f"{leaf} ({sym})" if sym else leaf
     return f"{name} = {value_text(v)}" + (f" {unit}" if unit else "")
 
@@ -240,12 +241,45 @@ def surfaces(configs: dict[str, dict]) -> dict[str, str | None]:
     return {c: _surface((cfg.get("controller") or {}).get("inner") or {}) for c, cfg in configs.items()}
 
 
-def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None,
-                     per_controller: dict | None = None) -> list[dict]:
-    """Per controller and loop: every parameter with its value, unit and source.
+def loop_records(sweep: Sweep) -> dict[str, dict]:
+    """controller -> what its loops declare (the ``wmr_exp.loops`` record of its first run's series
+    that has one, :func:`wmr_exp.experiment.io.run_files.read_loop_outputs`; ``{}`` when none)."""
+    from ..experiment.io.run_files import LOOPS_KEY, parse_loop_outputs
+    from ..names import TIMESERIES
+    from ..untrusted import Unsafe, read_parquet_kv
 
-    ``sources`` may add or replace sources by (loop kind, key); ``per_controller`` by controller
-    label and (loop, key) (e.g. the gains a tuning study set for a tuned preset).
+    out = {}
+    for c, g in sweep.df.groupby("controller_label", sort=False):
+        for rd in list(g["run_dir"])[:3]:
+            name = f"{rd}/{TIMESERIES}"
+            try:
+                out[str(c)] = parse_loop_outputs(read_parquet_kv(name, LOOPS_KEY, root=sweep.root), name)
+                break
+            except (Unsafe, ValueError, OSError):
+                continue
+    return out
+
+
+def _source(kind: str, key: str, value, decl: dict | None, src: dict, module: str) -> str:
+    """Where a gain's value comes from when no sweep, study or command line set it: the loop's
+    default (its dataclass; the paper or SPEC for a built-in loop's, ``src``) or its preset file."""
+    if decl is None:
+        return src.get((kind, key), "the preset's config; no source recorded")
+    if value == decl["default"]:
+        return src.get((kind, key), f"the default in {module or kind}")
+    return "its preset file"
+
+
+def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | None = None,
+                     per_controller: dict | None = None, records: dict | None = None) -> list[dict]:
+    """Per controller and loop: every gain with its value, unit, allowed values and source.
+
+    The unit and allowed values are those the loop's parameter dataclass declares (``records``:
+    :func:`loop_records`); the source is, first that applies, the sweep (a swept key), a tuning
+    study (``per_controller``, by controller label and (loop, key)), the command line (an override
+    of one value in the whole sweep), then the loop's default (``sources`` add or replace the
+    built-in loops' by (loop kind, key)) or its preset file. ``kind`` and ``module`` name the loop
+    and are not gains.
     """
     src = {**GAIN_SOURCES, **(sources or {})}
     swept = {k.split(".")[-1]: k for k in sweep.override_keys if k.startswith("controller.")
@@ -253,19 +287,28 @@ def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | Non
     rows = []
     for c in sweep.controllers:
         cfg = (configs.get(c) or {}).get("controller") or {}
+        rec = (records or {}).get(c) or {}
         loops = []
         for loop in ("outer", "inner"):
             node = cfg.get(loop) or {}
             kind = str(node.get("kind", "?"))
+            module = str(node.get("module") or (rec.get(loop) or {}).get("module") or "")
+            decl = {d["name"]: d for d in (rec.get(loop) or {}).get("params", [])}
             params = []
             for k, v in node.items():
-                if k == "kind":
+                if k in ("kind", "module"):
                     continue
-                where = src.get((kind, k), "the preset's config; no source recorded")
+                d = decl.get(k) if decl else None
+                where = _source(kind, k, v, d, src, module)
                 where = (per_controller or {}).get(c, {}).get((loop, k), where)
+                key = f"controller.{loop}.{k}"
+                if key in sweep.fixed:
+                    where = f"command line ({key}={sweep.fixed[key]})"
                 if k in swept:
                     where = f"swept ({swept[k]})"
-                params.append({"text": param_text(k, v), "source": where})
-            loops.append({"loop": loop, "kind": kind, "name": LOOP_NAMES.get(kind, kind), "params": params})
+                params.append({"text": param_text(k, v, (d or {}).get("unit") or None), "source": where,
+                               "allowed": (d or {}).get("allowed", "")})
+            name = LOOP_NAMES.get(kind, kind) + (f" ({module})" if kind not in LOOP_NAMES and module else "")
+            loops.append({"loop": loop, "kind": kind, "name": name, "params": params})
         rows.append({"controller": c, "loops": loops, "missing": c not in configs})
     return rows

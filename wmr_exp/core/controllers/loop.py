@@ -131,10 +131,15 @@ def pair_signals(outer, inner) -> tuple:
 def loop_outputs(outer, inner) -> dict:
     """What each loop of the pair logs, as a JSON-ready record: per part, the loop's ``name``
     and ``module``, the shared ``columns`` it fills (the other loop columns hold their
-    defaults, :data:`~wmr_exp.core.columns.LOOP_COLUMNS`) and its own ``signals``
-    (``[{"name", "unit"}]``, columns of the series under those names)."""
+    defaults, :data:`~wmr_exp.core.columns.LOOP_COLUMNS`), its own ``signals``
+    (``[{"name", "unit"}]``, columns of the series under those names) and its parameter
+    dataclass's ``params`` as declared (:func:`wmr_exp.core.fields.declared`: unit, allowed
+    values, default), which the report shows beside each gain."""
+    from ..fields import declared
+
     return {lp.part: {"name": lp.name, "module": lp.module, "columns": list(lp.columns),
-                      "signals": [{"name": n, "unit": u} for n, u in lp.signals]} for lp in (outer, inner)}
+                      "signals": [{"name": n, "unit": u} for n, u in lp.signals],
+                      "params": declared(lp.params)} for lp in (outer, inner)}
 
 
 def _zeros(state):

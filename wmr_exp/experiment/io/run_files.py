@@ -153,7 +153,7 @@ def parse_loop_outputs(raw: bytes | None, what: str) -> dict:
     if len(raw) > MAX_LOOPS_BYTES:
         raise ValueError(f"{what}: {LOOPS_KEY} is {len(raw)} bytes, more than a run writes ({MAX_LOOPS_BYTES})")
     try:
-        loops = load_json_bounded(raw, f"{what}: {LOOPS_KEY}", max_depth=4, max_values=1000)
+        loops = load_json_bounded(raw, f"{what}: {LOOPS_KEY}", max_depth=6, max_values=5000)
     except Unsafe as exc:
         raise ValueError(str(exc)) from None
 
@@ -162,10 +162,15 @@ def parse_loop_outputs(raw: bytes | None, what: str) -> dict:
             isinstance(x, str) if keys is None else
             isinstance(x, dict) and set(x) == keys and all(isinstance(v, str) for v in x.values()) for x in items)
 
+    def params(items) -> bool:  # absent from a series written before the record had them
+        return isinstance(items, list) and all(
+            isinstance(x, dict) and set(x) == {"name", "unit", "allowed", "default"}
+            and all(isinstance(x[k], str) for k in ("name", "unit", "allowed")) for x in items)
+
     ok = isinstance(loops, dict) and set(loops) <= {"outer", "inner"} and all(
-        isinstance(rec, dict) and set(rec) == {"name", "module", "columns", "signals"}
+        isinstance(rec, dict) and set(rec) - {"params"} == {"name", "module", "columns", "signals"}
         and isinstance(rec["name"], str) and isinstance(rec["module"], str) and strings(rec["columns"])
-        and strings(rec["signals"], {"name", "unit"}) for rec in loops.values())
+        and strings(rec["signals"], {"name", "unit"}) and params(rec.get("params", [])) for rec in loops.values())
     if not ok:
         raise ValueError(f"{what}: {LOOPS_KEY} is not a record of the loops' columns and signals")
     return loops
