@@ -12,8 +12,10 @@ with one line; an edit to the loop's source changes the run identity.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -104,7 +106,10 @@ def test_own_loop_runs_from_outside_the_package(site, outside):
 
     assert read_loop_outputs(run_dir / "timeseries.parquet")["inner"] == {
         "name": "power_rate", "module": "my_controller.power_rate", "columns": ["s_1", "s_2"],
-        "signals": [{"name": "t_reach_v", "unit": "s"}, {"name": "t_reach_omega", "unit": "s"}]}
+        "signals": [{"name": "t_reach_v", "unit": "s"}, {"name": "t_reach_omega", "unit": "s"}],
+        "params": [{"name": "lam", "unit": "1/s", "allowed": "> 0", "default": LAM},
+                   {"name": "k", "unit": "m/s^2", "allowed": "> 0", "default": K},
+                   {"name": "alpha", "unit": "", "allowed": "(0, 1)", "default": ALPHA}]}
 
 
 def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_the_package(site, outside):
@@ -122,6 +127,15 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
     assert "power_rate" in html
     # the loop's own signals in a per-scenario figure of the report, in their declared unit
     assert "in their declared units: t_reach_v (power_rate); t_reach_omega (power_rate)." in html
+    # its gains with the units and allowed values its dataclass declares, and where each value came from
+    row = html[html.index("inner: power_rate (my_controller.power_rate)"):]
+    row = row[:row.index("</tr>")]
+    assert "module" not in row.replace("(my_controller.power_rate)", "")
+    assert ('lam (λ) = 5 1/s <span class="allowed">[&gt; 0]</span> <span class="muted">(the default in '
+            'my_controller.power_rate)</span>') in row
+    assert 'k (K) = 2 m/s^2 <span class="allowed">[&gt; 0]</span> <span class="muted">(swept (controller.inner.k))' \
+        in row
+    assert 'alpha = 0.5 <span class="allowed">[(0, 1)]</span> <span class="muted">(the default in ' in row
 
     zip_path = outside / "own.zip"
     ok(python(["-m", "wmr_exp.archive", sweep, "-o", zip_path], cwd=outside, pythonpath=[site]))
@@ -130,6 +144,24 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
         version = json.loads(zf.read("code/version.json"))
     assert "code/loops/my_controller/power_rate.py" in names
     assert set(version["loops"]) == {"my_controller.power_rate"}
+    # the loop's installable package: its sources, its presets and a pyproject.toml from its metadata
+    pkg = "code/packages/my-controller"
+    assert {f"{pkg}/pyproject.toml", f"{pkg}/my_controller/power_rate.py", f"{pkg}/my_controller/__init__.py",
+            f"{pkg}/my_controller/conf/controller/power_rate.yaml"} <= names
+    record = version["packages"]["my-controller"]
+    assert record["entry_points"] == {"power_rate": "my_controller.power_rate"} and record["top"] == "my_controller"
+    with zipfile.ZipFile(zip_path) as zf:
+        assert zf.read(f"{pkg}/my_controller/conf/controller/power_rate.yaml") == \
+            (EXAMPLE / "my_controller" / "conf" / "controller" / "power_rate.yaml").read_bytes()
+        readme, citation = zf.read("README.md").decode(), zf.read("CITATION.cff").decode()
+    # the README and CITATION name the controllers that are in it, and how to install the package
+    assert "4 simulation runs of `classic_smc` (2 runs: outer loop paper, " \
+        "inner loop smc), `power_rate` (2 runs: outer loop paper, inner loop power_rate from " \
+        "my_controller.power_rate)" in " ".join(readme.split())
+    assert ".venv/bin/pip install ./archive/code/packages/my-controller" in readme
+    cff = yaml.safe_load(citation)
+    assert "inner loop power_rate from my_controller.power_rate" in cff["abstract"]
+    assert {"type": "software", "title": "my-controller", "version": "0.1.0"}.items() <= cff["references"][-1].items()
     # where the package is not installed, the archive's copy of its source is code from the
     # archive: not run unless asked for (--run-archived-code), then re-run and matched
     refused = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside)
@@ -139,6 +171,35 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
                    cwd=outside)
     assert check.returncode == 0, check.stdout[-3000:] + check.stderr[-2000:]
     assert "MISMATCH" not in check.stdout + check.stderr
+
+    # a stranger installs the package from the archive as its README says, into an environment of
+    # its own (a folder here), and verifies: every file checked, the loop's runs re-run, no trust flag
+    unpacked, fresh = outside / "archive", outside / "fresh"
+    with zipfile.ZipFile(zip_path) as zf:
+        zf.extractall(unpacked)
+    ok(python(["-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", fresh,
+               unpacked / pkg], cwd=outside))
+    installed = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside,
+                       pythonpath=[fresh])
+    assert installed.returncode == 0, installed.stdout[-3000:] + installed.stderr[-2000:]
+    assert re.search(r"files: \d+ checked, 0 FAIL, 0 not verified", installed.stdout), installed.stdout[-3000:]
+    assert re.search(r"^verify: OK", installed.stdout, re.M) and "is not a loop installed here" not in installed.stdout
+    rows = re.findall(r"controller=power_rate,sim.duration=2 +ok +ok +ok +same +same +0 +exact", installed.stdout)
+    assert len(rows) == 2  # the loop's two runs re-run with the installed package, identical
+    assert "4 of 4 runs re-run and matched" in installed.stdout
+    # a preset of the package edited (and its MANIFEST line with it) is named by --verify
+    preset = unpacked / pkg / "my_controller" / "conf" / "controller" / "power_rate.yaml"
+    preset.write_text(preset.read_text() + "# edited\n")
+    manifest = unpacked / "MANIFEST.sha256"
+    digest = hashlib.sha256(preset.read_bytes()).hexdigest()
+    manifest.write_text("".join(f"{digest}  {line.split('  ', 1)[1]}" if line.endswith("power_rate.yaml\n")
+                                and "code/packages/" in line else line
+                                for line in manifest.read_text().splitlines(keepends=True)))
+    edited = python(["-m", "wmr_exp.archive", "--verify", unpacked, "--jobs", "1", "--sample", "0"], cwd=outside,
+                    pythonpath=[fresh])
+    assert edited.returncode == 1
+    assert f"FAIL {pkg}/my_controller/conf/controller/power_rate.yaml: its SHA-256 is not the one " \
+        "code/version.json records" in edited.stdout, edited.stdout[-3000:]
 
     # without it, re-running a run's config names the missing module in one line
     cfg = next(p for p in sweep.rglob("config.yaml") if "power_rate" in p.parent.name and ".hydra" not in p.parts)

@@ -42,7 +42,7 @@ def _compare(ledger: Ledger, root: Path, name: str, make, how: str, why_other: s
 
 
 def _code(version: dict) -> dict:
-    return {k: version.get(k) for k in ("package_version", "git_commit", "git_dirty", "code_hash")}
+    return {k: version.get(k) for k in ("package_version", "git_commit", "git_dirty", "code_hash", "packages")}
 
 
 def check_derived(root: Path, doc: dict, version: dict, env: dict, src: dict[str, bytes], sizes: dict[str, int],
@@ -57,7 +57,8 @@ def check_derived(root: Path, doc: dict, version: dict, env: dict, src: dict[str
     pyproject = src.get("pyproject.toml", b"").decode("utf-8", "replace")
     _compare(ledger, root, CITATION, lambda: meta.citation_cff(
         code["package_version"], code["git_commit"], datetime.fromisoformat(str(doc.get("created"))).date().isoformat(),
-        pyproject).encode(), "code/version.json and the snapshot's pyproject.toml")
+        pyproject, runs=runs, packages=code["packages"]).encode(),
+        f"{INDEX}, code/version.json and the snapshot's pyproject.toml")
     crate_sizes = {n: s for n, s in sizes.items() if n not in (CRATE, MANIFEST)}
     crate_sizes[MANIFEST] = None
     then = (env.get("packages") or {}).get("rocrate") if isinstance(env.get("packages"), dict) else None

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..names import CONFIG, HYDRA_DIR, METRICS, PROVENANCE
 from .guard import Limits, Unsafe, check_rel, inside, load_json, shown
 from .ledger import Ledger
-from .pack import FORMAT, INDEX, MANIFEST, sha256_file
+from .pack import FORMAT, INDEX, MANIFEST, controller_of, sha256_file
 from .unpack import parse_manifest
 
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"
@@ -216,6 +216,7 @@ def check_index(doc: dict, index: dict, runs: dict[str, RunView], listed: dict, 
                   "error": str(rec.get("error", "") or ""), "command": prov.get("command", ""),
                   "code_hash": prov.get("code_hash", ""), "git_commit": prov.get("git_commit", ""),
                   "overrides": [str(o) for o in v.overrides or []], "config": f"{path}/{v.cfg_rel}",
+                  "controller": controller_of(v.cfg or {}),
                   "files": sorted(n for n in listed if n.startswith(path + "/"))}
         for key, want in expect.items():
             if not _same(e.get(key), want):

@@ -35,6 +35,23 @@ FORMATS = {".parquet": "application/vnd.apache.parquet", ".json": "application/j
            ".jinja": "text/plain", ".j2": "text/plain", ".css": "text/css"}
 
 
+def controllers_text(runs: list[dict]) -> str:
+    """The controllers of the runs as archive.json lists them (``controller``), in words:
+    "`paper` (4 runs: outer loop paper, inner loop asmc), `pd_dob` (2 runs: ..., inner loop pd_dob
+    from pd_dob.loop)"."""
+    seen: dict[str, list] = {}
+    for r in runs:
+        c = r.get("controller") if isinstance(r.get("controller"), dict) else {}
+        loops = []
+        for part in ("outer", "inner"):
+            node = c.get(part) if isinstance(c.get(part), dict) else {}
+            loops.append(f"{part} loop {node.get('kind', '?')}" + (f" from {node['module']}" if node.get("module")
+                                                                    else ""))
+        key = f"`{c.get('name', '?')}` ({{n}} run{{s}}: {', '.join(loops)})"
+        seen.setdefault(key, [0])[0] += 1
+    return ", ".join(k.format(n=v[0], s="" if v[0] == 1 else "s") for k, v in seen.items()) or "no controller"
+
+
 def _authors(pyproject: str | None = None) -> list[dict]:
     """Software authors from pyproject.toml (this checkout's, or the text given), else the project as a whole."""
     try:
@@ -49,9 +66,12 @@ def _authors(pyproject: str | None = None) -> list[dict]:
     return [{"name": "The wmr_exp authors"}]
 
 
-def citation_cff(version: str, commit: str, date: str, pyproject: str | None = None) -> str:
+def citation_cff(version: str, commit: str, date: str, pyproject: str | None = None, *, runs: list | None = None,
+                 packages: dict | None = None) -> str:
     """CITATION.cff (CFF 1.2.0) for the software, referencing the paper it implements (authors
-    from ``pyproject``, the text of a pyproject.toml; this checkout's by default)."""
+    from ``pyproject``, the text of a pyproject.toml; this checkout's by default); with ``runs``
+    (archive.json's) the abstract names the archived runs' controllers, and each loop package
+    of ``packages`` (code/version.json's) is a reference."""
     authors = []
     for a in _authors(pyproject):
         parts = a["name"].split()
@@ -69,7 +89,7 @@ def citation_cff(version: str, commit: str, date: str, pyproject: str | None = N
         "type": "software",
         "title": f"{SOFTWARE_TITLE}: adaptive sliding-mode trajectory tracking of a wheeled mobile robot "
                  "(Ye & Wang 2020), simulated",
-        "abstract": SOFTWARE_DESCRIPTION,
+        "abstract": SOFTWARE_DESCRIPTION + (f" The archived runs: {controllers_text(runs)}." if runs else ""),
         "authors": authors,
         "version": version,
         "date-released": date,
@@ -85,6 +105,11 @@ def citation_cff(version: str, commit: str, date: str, pyproject: str | None = N
             "year": PAPER["year"],
         }],
     }
+    for name, rec in sorted((packages or {}).items()):
+        rec = rec if isinstance(rec, dict) else {}
+        doc["references"].append({"type": "software", "title": str(name), "version": str(rec.get("version", "")),
+                                  "authors": [{"name": f"the authors of {name}"}],
+                                  "notes": f"the loop package some runs use, archived in code/packages/{name}/"})
     if commit and commit != "unknown":
         doc["commit"] = commit
     return yaml.safe_dump(doc, sort_keys=False, allow_unicode=True, width=100)
@@ -106,9 +131,10 @@ def crate_json(files: dict[str, int | None], runs: list[dict], sweeps: list[dict
     names = ", ".join(s["name"] for s in sweeps)
     root = crate.root_dataset
     root["name"] = f"wmr_exp sweeps: {names}"
-    root["description"] = (f"{len(runs)} simulation runs ({names}) of the adaptive sliding-mode controller of "
-                           f"Ye & Wang (2020) for a wheeled mobile robot, with their resolved configs, data, "
-                           f"report, environment and code version. See README.md to verify and re-run.")
+    root["description"] = (f"{len(runs)} simulation runs ({names}) of a wheeled mobile robot under "
+                           f"{controllers_text(runs)}, made with wmr_exp (Ye & Wang 2020's controller, its "
+                           f"ablations and baselines), with their resolved configs, data, report, environment "
+                           f"and code version. See README.md to verify and re-run.")
     root["datePublished"] = created
     root["license"] = {"@id": f"https://spdx.org/licenses/{LICENSE}"}
     root["conformsTo"] = {"@id": PROCESS_RUN_CRATE}
@@ -186,6 +212,32 @@ def crate_json(files: dict[str, int | None], runs: list[dict], sweeps: list[dict
     return b"".join(chunk for _, chunk in crate.metadata.stream())
 
 
+def _user_loops(info: dict) -> str:
+    """The README's part on the loops from outside wmr_exp: how to install their packages."""
+    external = sorted({r["controller"][p]["module"] for r in info["runs"] if isinstance(r.get("controller"), dict)
+                       for p in ("outer", "inner") if isinstance(r["controller"].get(p), dict)
+                       and r["controller"][p].get("module")})
+    if not external:
+        return ""
+    packages = info["code"].get("packages") or {}
+    lines = ["", "", "### Loops from outside wmr_exp", "",
+             f"Some runs use loops of packages of their own ({', '.join(f'`{m}`' for m in external)}). Their sources "
+             "are in `code/loops/` (hashed in each run's `provenance.json`)"]
+    if packages:
+        lines[-1] += (", and each installable package whole in `code/packages/NAME/` (its sources, its `conf/` "
+                      "presets, a `pyproject.toml` written from its installed metadata; every file's SHA-256 in "
+                      "`code/version.json`, checked by `--verify`). Install it into the environment above (this "
+                      "runs its code: only for an archive you trust), then re-run and verify as usual:")
+        lines += ["", "```bash", *[f".venv/bin/pip install ./archive/code/packages/{n}   # {r.get('name', n)} "
+                                   f"{r.get('version', '')}" for n, r in sorted(packages.items())],
+                  ".venv/bin/python -m wmr_exp.archive --verify ARCHIVE.zip", "```", ""]
+    else:
+        lines[-1] += "; no installed distribution provided them, so put that folder on `PYTHONPATH` to re-run them."
+    lines += ["Without the package installed, `--verify` does not run an archive's code: it names those runs, "
+              "and re-runs them from `code/loops/` only with `--run-archived-code`."]
+    return "\n".join(lines) + "\n\n"
+
+
 def readme(info: dict) -> str:
     """The reviewer's README: what is here, how to check it, how to re-run it."""
     code, tol, opts = info["code"], info["tolerances"], info["options"]
@@ -201,10 +253,11 @@ def readme(info: dict) -> str:
              if code["git_dirty"] else "")
     return f"""# wmr_exp archive: {', '.join(s['name'] for s in info['sweeps'])}
 
-{info['n_runs']} simulation runs of the adaptive sliding-mode controller of Ye & Wang (2020),
-"{PAPER['title']}", {PAPER['journal']} {PAPER['volume']} ({PAPER['year']}), made with
-wmr_exp {code['package_version']} at commit `{code['git_commit']}`{dirty}; code hash
-`{code['code_hash']}`. Packed {info['created']}.{left}
+{info['n_runs']} simulation runs of {controllers_text(info['runs'])}, made with
+wmr_exp {code['package_version']} (the adaptive sliding-mode controller of Ye & Wang (2020),
+"{PAPER['title']}", {PAPER['journal']} {PAPER['volume']} ({PAPER['year']}), its ablations and
+baselines) at commit `{code['git_commit']}`{dirty}; code hash `{code['code_hash']}`. Packed
+{info['created']}.{left}
 
 ## What is here
 
@@ -275,7 +328,7 @@ git clone <the wmr_exp repository> wmr_exp && cd wmr_exp && git checkout {code['
 python -m venv .venv && .venv/bin/pip install -e '.[dev]'
 ```
 
-then the commands in `commands.txt` (for example `python -m wmr_exp +sweep=paper`). One run from
+then the commands in `commands.txt` (for example `python -m wmr_exp +sweep=paper`).{_user_loops(info)} One run from
 its resolved config, in Python:
 
 ```python

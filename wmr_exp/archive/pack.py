@@ -17,6 +17,7 @@ from ..experiment.io.run_files import run_dirs
 from ..names import (CONFIG, HYDRA_DIR, INPUT_KEYS, LAYOUT, MCAP, METRICS, MULTIRUN, JOURNAL, PROVENANCE, RUN_LOCK,
                      SUMMARY, TIMESERIES, TMP_SUFFIX)
 from . import envinfo, zipio
+from .loop_packages import package_entries
 from ..untrusted import Unsafe, load_yaml_bounded, read_bounded, read_json
 from .guard import TOLERANCES
 
@@ -223,15 +224,16 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
                 overrides = []
             status = str(rec.get("status", "unknown"))
             statuses[status] += 1
+            cfg = _run_config(rd)
             if any(k.startswith("loop_") for k in prov):
-                loops.update((lp.module, lp) for lp in _external_loops(rd))
+                loops.update((lp.module, lp) for lp in _external_loops(cfg))
             else:
                 plain_hashes[prov.get("code_hash", "") or "unknown"] += 1
             runs.append({
                 "sweep": name, "run_dir": rel, "path": f"{prefix}/{rel}", "run_id": str(rec.get("run_id", "")),
                 "status": status, "error": str(rec.get("error", "") or ""), "overrides": overrides,
                 "command": prov.get("command", ""), "code_hash": prov.get("code_hash", ""),
-                "git_commit": prov.get("git_commit", ""),
+                "git_commit": prov.get("git_commit", ""), "controller": controller_of(cfg),
                 "config": f"{prefix}/{rel}/{CONFIG if (rd / CONFIG).exists() or not (rd / HYDRA_CONFIG).exists() else HYDRA_CONFIG}",
                 "files": sorted(f"{prefix}/{r}" for r in files if r.startswith(rel + "/")),
                 "inputs": _inputs(rd, entries),
@@ -252,6 +254,11 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
         for rel, path in loop_sources(lp).items():
             entries[f"{LOOPS_DIR}/{rel}"] = path  # --verify --run-archived-code puts this folder on sys.path
         loop_hashes[module] = loop_source_hash(lp)
+    try:  # their installable packages: sources, presets and a pyproject.toml (code/packages/)
+        package_files, packages = package_entries(loops.values())
+    except ValueError as exc:
+        raise ArchiveError(str(exc)) from None
+    entries.update(package_files)
     run_hashes = Counter(r["code_hash"] or "unknown" for r in runs)
     snapshot_hash = envinfo.snapshot_code_hash(src)
     version = {
@@ -260,6 +267,7 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
         "snapshot_code_hash": snapshot_hash,
         "snapshot_is_the_code_of_every_run": set(run_hashes) == {snapshot_hash},
         "loops": {m: {"sha256": h, "path": LOOPS_DIR} for m, h in loop_hashes.items()},
+        "packages": packages,
         "runs": {"code_hashes": dict(run_hashes), "git_commits": dict(Counter(r["git_commit"] or "unknown"
                                                                              for r in runs))},
         "note": ("git_* and code_hash describe the tree at packing time; each run's own code hash and commit are "
@@ -287,8 +295,9 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
              "sweeps": sweep_info, "runs": runs, "n_runs": len(runs), "sizes": dict(sorted(sizes.items()))}
     entries[INDEX] = json.dumps(index, indent=2, sort_keys=True).encode() + b"\n"
     entries["commands.txt"] = commands_text(sweep_info, runs, code).encode()
-    entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat()).encode()
-    entries[README] = meta.readme({**index, "code": code, "n_runs": len(runs)}).encode()
+    entries[CITATION] = meta.citation_cff(code["package_version"], code["git_commit"], created.date().isoformat(),
+                                          runs=runs, packages=packages).encode()
+    entries[README] = meta.readme({**index, "code": {**code, "packages": packages}, "n_runs": len(runs)}).encode()
 
     sizes = {name: (len(src_) if isinstance(src_, bytes) else Path(src_).stat().st_size)
              for name, src_ in entries.items()}
@@ -316,16 +325,32 @@ def pack(sweep_dirs, output: Path, mcap: bool = True, summary_only: bool = False
             "sweeps": [s["name"] for s in sweep_info], "seconds": time.perf_counter() - t0}
 
 
-def _external_loops(run_dir: Path) -> list:
-    """The loops from outside wmr_exp a run's config selects (their modules must import now)."""
-    from ..experiment.identity import external_loops
-
+def _run_config(run_dir: Path) -> dict:
+    """A run's resolved config (``{}`` when unreadable)."""
     cfg_path = run_dir / CONFIG if (run_dir / CONFIG).exists() else run_dir / HYDRA_CONFIG
     try:
         cfg = _read_yaml(cfg_path)
     except Unsafe:
-        return []
-    return external_loops(cfg)
+        return {}
+    return cfg if isinstance(cfg, dict) else {}
+
+
+def _external_loops(cfg: dict) -> list:
+    """The loops from outside wmr_exp a run's config selects (their modules must import now)."""
+    from ..experiment.identity import external_loops
+
+    return external_loops(cfg) if cfg else []
+
+
+def controller_of(cfg: dict) -> dict:
+    """What archive.json says of a run's controller, from its config: its name and each loop's
+    kind and module (``""`` for a built-in loop's)."""
+    c = cfg.get("controller") if isinstance(cfg.get("controller"), dict) else {}
+    out = {"name": str(c.get("name", ""))}
+    for part in ("outer", "inner"):
+        node = c.get(part) if isinstance(c.get(part), dict) else {}
+        out[part] = {"kind": str(node.get("kind", "")), "module": str(node.get("module", "") or "")}
+    return out
 
 
 def commands_text(sweeps: list[dict], runs: list[dict], code: dict) -> str:

@@ -31,6 +31,7 @@ from . import derived, envinfo, snapshot, zipio
 from .guard import TOLERANCES, Limits, Unsafe, inside, shown
 from .index import check_files, check_index, read_index, read_runs, walk_files
 from .ledger import Ledger
+from .loop_packages import check_packages
 from .pack import INDEX, MANIFEST, sha256_file
 from .plan import over_budget, run_all, run_mode, tolerances
 from .report_check import check_report
@@ -172,6 +173,7 @@ def _verify(path, work, sample, seed, jobs, exact, tol, limits, keep, trust_code
               f"code hash; this checkout's: {'the same' if snap == now_hash else now_hash[:16]})", file=out)
         print(f"         snapshot: {snapshot.check_files(src, version, root, limits, code_ok, ledger)}", file=out)
         snapshot.check_version(version, src, snap, views, snapshot.loop_hashes(root, limits, ledger), ledger)
+    check_packages(root, version, limits, ledger)
     diffs = envinfo.differences(archived_env, now_env) if archived_env else [("environment.json", "missing", "")]
     numeric = {k.removeprefix("packages.") for k in envinfo.NUMERIC_KEYS}
     print("environment differences (archived -> now):" if diffs else "environment: the same as when packed", file=out)
