@@ -39,17 +39,25 @@ def controllers_text(runs: list[dict]) -> str:
     """The controllers of the runs as archive.json lists them (``controller``), in words:
     "`paper` (4 runs: outer loop paper, inner loop asmc), `pd_dob` (2 runs: ..., inner loop pd_dob
     from pd_dob.loop)"."""
-    seen: dict[str, list] = {}
-    for r in runs:
-        c = r.get("controller") if isinstance(r.get("controller"), dict) else {}
-        loops = []
-        for part in ("outer", "inner"):
-            node = c.get(part) if isinstance(c.get(part), dict) else {}
-            loops.append(f"{part} loop {node.get('kind', '?')}" + (f" from {node['module']}" if node.get("module")
-                                                                    else ""))
-        key = f"`{c.get('name', '?')}` ({{n}} run{{s}}: {', '.join(loops)})"
-        seen.setdefault(key, [0])[0] += 1
-    return ", ".join(k.format(n=v[0], s="" if v[0] == 1 else "s") for k, v in seen.items()) or "no controller"
+    seen: dict[tuple, int] = {}
+    for c in _controllers(runs):
+        loops = ", ".join(f"{part} loop {c[part]['kind']}" + (f" from {c[part]['module']}" if c[part]["module"]
+                                                               else "") for part in ("outer", "inner"))
+        seen[(c["name"], loops)] = seen.get((c["name"], loops), 0) + 1
+    return ", ".join(f"`{name}` ({n} run{'' if n == 1 else 's'}: {loops})"
+                     for (name, loops), n in seen.items()) or "no controller"
+
+
+def _controllers(runs) -> list[dict]:
+    """Each run's ``controller`` of archive.json as strings (whatever the index holds)."""
+    out = []
+    for r in runs if isinstance(runs, list) else []:
+        c = r.get("controller") if isinstance(r, dict) and isinstance(r.get("controller"), dict) else {}
+        nodes = {p: c.get(p) if isinstance(c.get(p), dict) else {} for p in ("outer", "inner")}
+        out.append({"name": str(c.get("name", "?")),
+                    **{p: {"kind": str(n.get("kind", "?")), "module": str(n.get("module", "") or "")}
+                       for p, n in nodes.items()}})
+    return out
 
 
 def _authors(pyproject: str | None = None) -> list[dict]:
@@ -105,7 +113,7 @@ def citation_cff(version: str, commit: str, date: str, pyproject: str | None = N
             "year": PAPER["year"],
         }],
     }
-    for name, rec in sorted((packages or {}).items()):
+    for name, rec in sorted((packages if isinstance(packages, dict) else {}).items(), key=lambda kv: str(kv[0])):
         rec = rec if isinstance(rec, dict) else {}
         doc["references"].append({"type": "software", "title": str(name), "version": str(rec.get("version", "")),
                                   "authors": [{"name": f"the authors of {name}"}],
@@ -214,12 +222,12 @@ def crate_json(files: dict[str, int | None], runs: list[dict], sweeps: list[dict
 
 def _user_loops(info: dict) -> str:
     """The README's part on the loops from outside wmr_exp: how to install their packages."""
-    external = sorted({r["controller"][p]["module"] for r in info["runs"] if isinstance(r.get("controller"), dict)
-                       for p in ("outer", "inner") if isinstance(r["controller"].get(p), dict)
-                       and r["controller"][p].get("module")})
+    external = sorted({c[p]["module"] for c in _controllers(info.get("runs")) for p in ("outer", "inner")
+                       if c[p]["module"]})
     if not external:
         return ""
-    packages = info["code"].get("packages") or {}
+    packages = info["code"].get("packages")
+    packages = packages if isinstance(packages, dict) else {}
     lines = ["", "", "### Loops from outside wmr_exp", "",
              f"Some runs use loops of packages of their own ({', '.join(f'`{m}`' for m in external)}). Their sources "
              "are in `code/loops/` (hashed in each run's `provenance.json`)"]
@@ -228,8 +236,9 @@ def _user_loops(info: dict) -> str:
                       "presets, a `pyproject.toml` written from its installed metadata; every file's SHA-256 in "
                       "`code/version.json`, checked by `--verify`). Install it into the environment above (this "
                       "runs its code: only for an archive you trust), then re-run and verify as usual:")
-        lines += ["", "```bash", *[f".venv/bin/pip install ./archive/code/packages/{n}   # {r.get('name', n)} "
-                                   f"{r.get('version', '')}" for n, r in sorted(packages.items())],
+        lines += ["", "```bash", *[f".venv/bin/pip install ./archive/code/packages/{n}   # {n} "
+                                   f"{r.get('version', '') if isinstance(r, dict) else ''}"
+                                   for n, r in sorted(packages.items(), key=lambda kv: str(kv[0]))],
                   ".venv/bin/python -m wmr_exp.archive --verify ARCHIVE.zip", "```", ""]
     else:
         lines[-1] += "; no installed distribution provided them, so put that folder on `PYTHONPATH` to re-run them."
