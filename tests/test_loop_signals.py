@@ -309,3 +309,31 @@ def test_the_report_draws_a_loops_d_hat_and_its_own_signals(written):
         assert a["series"] == ["pi_obs"]
         assert y.min() <= a["ydata"][0] <= y.min() + 0.01 * np.ptp(y)
         assert y.max() - 0.01 * np.ptp(y) <= a["ydata"][1] <= y.max()
+
+
+def test_the_gains_table_gives_each_gain_its_unit_range_and_source(written):
+    """The report's table of gains from the loops' record of a run: the dataclass's unit and allowed
+    values; the source by precedence (swept, tuned, command line, default, preset file); kind and
+    module are not gains."""
+    from wmr_exp.report.load import Sweep
+    from wmr_exp.report.setup_tables import controller_table, loop_records
+
+    out, result = written
+    df = pd.DataFrame({"run_dir": [out.name], "controller_label": ["mine"], "scenario": ["s"], "status": ["ok"]})
+    keys = ["controller.inner.k_i", "controller.outer.k_y"]
+    sweep = Sweep(out.parent, "t", df, keys, [], {"controller.outer.k_y": str(K_Y)}, ["mine"], ["s"], [0])
+    records = loop_records(sweep)
+    assert records == {"mine": result.sim.loops}
+    cfg = {"controller": {"outer": {"kind": "kan_sig", "module": MODULE, "k_x": 3.0, "k_y": K_Y, "k_th": K_TH},
+                          "inner": {"kind": "pi_obs", "module": MODULE, "k_p": K_P, "k_i": K_I}}}
+    tuned = {"mine": {("outer", "k_th"): "tuned: best of 6 trials in [0.5, 8], tuning section"}}
+    (row,) = controller_table(sweep, {"mine": cfg}, per_controller=tuned, records=records)
+    outer, inner = row["loops"]
+    assert outer["name"] == f"kan_sig ({MODULE})" and inner["name"] == f"pi_obs ({MODULE})"
+    assert [(p["text"], p["allowed"], p["source"]) for p in outer["params"]] == [
+        ("k_x (K_x) = 3 1/s", "> 0", "its preset file"),                     # not the dataclass's 1.0
+        ("k_y (K_y) = 4 1/m^2", "> 0", "command line (controller.outer.k_y=4.0)"),
+        ("k_th = 2 1/m", "> 0", "tuned: best of 6 trials in [0.5, 8], tuning section")]
+    assert [(p["text"], p["allowed"], p["source"]) for p in inner["params"]] == [
+        ("k_p (K_p) = 8 1/s", "> 0", f"the default in {MODULE}"),
+        ("k_i = 16 1/s^2", "≥ 0", "swept (controller.inner.k_i)")]
