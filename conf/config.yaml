@@ -39,10 +39,6 @@ limits:
   max_jobs: 100000        # a multirun with more jobs is refused before its grid is made
 
 hydra:
-  # tuned presets (python -m wmr_exp +tune=NAME) as controller=tuned/NAME: the folder
-  # wmr_exp.names.TUNED_DIR, through hydra_plugins/wmr_exp_tuned
-  searchpath:
-    - wmr-tuned://outputs/tuned
   output_subdir: null     # the job writes .hydra/ itself (wmr_exp.cli.run_job: atomically, under the run's lock)
   job:
     name: wmr_exp

@@ -294,7 +294,13 @@ def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_f
     assert {o for _, ovs, _ in runs for o in ovs if o.startswith("disturbance=")} == main
     assert all("scenario=drawn" in ovs for _, ovs, _ in runs)
     assert compose_plain(["+sweep=disturbance"])["scenario"] == compose_plain(["scenario=drawn"])["scenario"]
-    assert f"wmr-tuned://{TUNED_DIR}" in list(hcfg.hydra.searchpath)
+    from hydra.core.plugins import Plugins
+    from hydra.plugins.search_path_plugin import SearchPathPlugin
+
+    from hydra_plugins.wmr_exp_tuned.search_path import TUNED, WmrExpSearchPath
+
+    assert TUNED == f"wmr-tuned://{TUNED_DIR}"  # on every command's search path, whatever hydra.searchpath says
+    assert WmrExpSearchPath in Plugins.instance().discover(SearchPathPlugin)
 
 
 def test_a_killed_study_resumes_from_its_journal(tmp_path):

@@ -87,7 +87,8 @@ def write_tuned(config: DictConfig, study_dir: Path) -> int:
 
     cfg = {k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
            for k, v in config.items() if k != "hydra"}
-    path = write_preset(study_dir, cfg, list(config.hydra.overrides.task))
+    searchpath = [str(o) for o in config.hydra.overrides.hydra if str(o).startswith("hydra.searchpath=")]
+    path = write_preset(study_dir, cfg, list(config.hydra.overrides.task), searchpath=searchpath)
     print(f"wmr_exp: tuned preset -> {path} (controller=tuned/{path.stem})", flush=True)
     return 0
 

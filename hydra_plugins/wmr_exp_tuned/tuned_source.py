@@ -1,7 +1,7 @@
 """A Hydra config source that shows a folder of tuned presets as the group ``controller/tuned``.
 
 ``python -m wmr_exp +tune=NAME`` writes ``outputs/tuned/NAME.yaml`` (wmr_exp.names.TUNED_DIR);
-``conf/config.yaml`` puts ``wmr-tuned://outputs/tuned`` on Hydra's search path, so the preset
+:mod:`.search_path` puts ``wmr-tuned://outputs/tuned`` on Hydra's search path, so the preset
 is selected as ``controller=tuned/NAME`` while the files beside it (trial history, record)
 stay where the tuner wrote them. The folder is relative to the working directory, like every
 output folder; a missing folder simply offers no tuned presets.

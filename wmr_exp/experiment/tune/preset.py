@@ -60,11 +60,14 @@ def _set(node: dict, key: str, value) -> None:
     node[parts[-1]] = value
 
 
-def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir: Path | str = TUNED_DIR) -> Path:
+def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir: Path | str = TUNED_DIR,
+                 searchpath: list[str] = ()) -> Path:
     """Write NAME.yaml, NAME.trials.parquet and NAME.json for the study in ``study_dir``.
 
     ``cfg`` is the study's resolved config (without the hydra node) and ``task_overrides`` its
-    command line's task overrides, from which the default gains are run on the training set."""
+    command line's task overrides, from which the default gains are run on the training set;
+    ``searchpath``: its ``hydra.searchpath=...`` overrides (a preset from a package of one's own),
+    repeated in the commands the header names."""
     tc = tune_config(cfg)
     space = search_space(cfg)
     recs = trials(study_dir)
@@ -86,7 +89,9 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     which = "the default gains: no trial beat them" if best["trial"] == DEFAULT_DIR else f"trial {best['trial']}"
-    head = (f"# {name}, tuned: python -m wmr_exp +tune={name} (do not edit; re-tune instead).\n"
+    sp = "".join(f"'{o}' " for o in searchpath)
+    head = (f"# {name}, tuned: python -m wmr_exp {sp}+tune={name} (do not edit; re-tune instead).\n"
+            f"# Use it: python -m wmr_exp {sp}controller=tuned/{name}\n"
             f"# Searched ({', '.join(tc.parts)} loop): {', '.join(space)}; the other keys are the preset's.\n"
             f"# Best of {len(recs)} trials and the default gains ({which}): training objective "
             f"{best['objective']:.6g}, default gains {default_value:.6g}.\n"
