@@ -55,7 +55,7 @@ def citation_cff(version: str, commit: str, date: str, pyproject: str | None = N
     authors = []
     for a in _authors(pyproject):
         parts = a["name"].split()
-        if len(parts) >= 2 and a["name"] != "The wmr_exp authors":
+        if len(parts) >= 2 and parts[0] != "The":  # "The ... developers": a group, CFF's entity name
             entry = {"family-names": parts[-1], "given-names": " ".join(parts[:-1])}
         else:
             entry = {"name": a["name"]}
