@@ -32,3 +32,16 @@ def test_a_person_and_a_group_as_authors():
     authors = yaml.safe_load(citation_cff("1", "c", "2026-01-01", text))["authors"]
     assert authors == [{"family-names": "Lovelace", "given-names": "Ada B.", "email": "a@b.org"},
                        {"name": "The X team"}]
+
+
+def test_the_package_states_one_version():
+    """pyproject.toml's version is wmr_exp.__version__ (an archive of a wheel, which has no
+    pyproject.toml, reads the latter from its source snapshot)."""
+    import wmr_exp
+    from wmr_exp.archive.snapshot import snapshot_version
+
+    pyproject = (ROOT / "pyproject.toml").read_bytes()
+    init = (ROOT / "wmr_exp" / "__init__.py").read_bytes()
+    assert wmr_exp.__version__ == tomllib.loads(pyproject.decode())["project"]["version"]
+    assert snapshot_version({"pyproject.toml": pyproject}) == snapshot_version({"wmr_exp/__init__.py": init}) \
+        == wmr_exp.__version__

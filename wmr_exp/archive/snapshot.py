@@ -194,17 +194,26 @@ def loop_hashes(root: Path, limits: Limits, ledger: Ledger) -> dict[str, str]:
     return {top: digest(parts) for top, parts in groups.items()}
 
 
+def snapshot_version(src: dict[str, bytes]) -> str | None:
+    """The package version the snapshot states: its pyproject.toml's, or, for the source of a
+    wheel (no pyproject.toml), the ``__version__ = "..."`` line of its wmr_exp/__init__.py (read,
+    never run)."""
+    if "pyproject.toml" not in src:
+        m = re.search(rb'^__version__ = "([^"\n]{1,40})"$', src.get("wmr_exp/__init__.py", b""), re.M)
+        return m.group(1).decode("utf-8", "replace") if m else None
+    try:
+        return tomllib.loads(src["pyproject.toml"].decode("utf-8", "replace")).get("project", {}).get("version")
+    except tomllib.TOMLDecodeError:
+        return None
+
+
 def check_version(version: dict, src: dict[str, bytes], snap: str, runs: dict[str, RunView], loops: dict[str, str],
                   ledger: Ledger) -> None:
     """``code/version.json`` field by field against what the archive holds."""
     problems = []
     provs = [v.prov or {} for v in runs.values()]
     hashes = Counter(p.get("code_hash", "") or "unknown" for p in provs)
-    try:
-        pyproject = tomllib.loads(src.get("pyproject.toml", b"").decode("utf-8", "replace"))
-        package = pyproject.get("project", {}).get("version")
-    except tomllib.TOMLDecodeError:
-        package = None
+    package = snapshot_version(src)
     expect = {"snapshot_code_hash": snap, "code_hash": snap, "package_version": package,
               "snapshot_is_the_code_of_every_run": set(hashes) == {snap},
               "runs": {"code_hashes": dict(hashes),
