@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run paper test bench sysdeps clean-outputs constraints
+.PHONY: run paper test bench docs docs-serve sysdeps clean-outputs constraints
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,14 @@ paper: $(STAMP)
 
 test: $(STAMP) sysdeps
 	$(PY) -m pytest -q -n 2
+
+# The manual (docs/, mkdocs-material) into site/; --strict: a broken link or anchor fails the build.
+# Its reference tables are generated from the code by docs/hooks/reference.py.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict
+
+docs-serve: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs serve
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench.py
