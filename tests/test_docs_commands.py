@@ -26,7 +26,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+# pipelines/README.md is a page of the manual too (docs/hooks/reference.py)
+PAGES = [ROOT / "README.md", ROOT / "pipelines" / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 BLOCK = re.compile(r"(?:^<!-- (runnable|not runnable)(?::\s*(.*?))? -->\n)?^```(bash|sh|shell|console)\n(.*?)^```$",
                    re.M | re.S)
 APP = (("-m", "wmr_exp"), ("wmr-exp",))  # how a command starts the Hydra app (after the interpreter)
