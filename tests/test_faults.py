@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -113,6 +114,11 @@ def test_a_real_full_disk_ends_cleanly(tmp_path):
     _no_traceback(proc)
     assert "No space left on device" in proc.stderr + proc.stdout
     assert proc.stdout.strip().splitlines()[-1] == "0"  # no temporary file left behind
+    # the sweep's summary all the same: what was recorded, what could not be, what to run after
+    summary = [ln for ln in proc.stderr.splitlines() if ln.startswith("wmr_exp: s: ")]
+    assert len(summary) == 1 and re.search(r"\d+ runs: .*could not be recorded.*metrics\.parquet cannot be "
+                                           r"written.*retry with python -m wmr_exp\.experiment\.sweep\.collect",
+                                           summary[0]), proc.stderr[-2000:]
 
 
 @pytest.mark.slow
@@ -376,6 +382,11 @@ ONE_LINE = {
     "n_jobs_negative": (["-m", "seed=0,1", "hydra.launcher.n_jobs=-5"], "hydra.launcher.n_jobs = -5"),
     "batch_size_zero": (["-m", "seed=0,1", "hydra.launcher.batch_size=0"], "hydra.launcher.batch_size = 0"),
     "cache_force_not_boolean": (["cache.force=maybe"], "cache.force = 'maybe': must be true or false"),
+    "report_claims_unknown": (["report.claims=maybe"], "report.claims = 'maybe': allowed: auto, on, off"),
+    "report_verdict_runs_not_boolean": (["report.verdict_runs=2"], "report.verdict_runs = 2: must be true or false"),
+    "report_reference_not_swept": (["-m", "controller=paper,no_adapt", "report.reference=classic_smc"],
+                                   "report.reference = 'classic_smc': not a controller of this sweep; allowed: "
+                                   "no_adapt, paper"),
     "report_not_boolean": (["-m", "seed=0,1", "sweep.report=sometimes"], "sweep.report = 'sometimes'"),
     "part_chosen_twice": (["disturbance=[step,step]"], "an option chosen twice"),
     "run_folder_name_too_long": (["controller.name=" + "x" * 300], "a folder name of"),
