@@ -35,6 +35,7 @@ nav:
       - Scenarios: guide/scenarios.md
       - Outputs: guide/outputs.md
       - Reports: guide/reports.md
+      - Across sweeps: guide/workbench.md
       - Tuning: guide/tuning.md
       - Archives: guide/archives.md
       - Pipelines: guide/pipelines.md
