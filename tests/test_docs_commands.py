@@ -75,6 +75,17 @@ def with_overrides(command: str, overrides: list[str]) -> str:
     return shlex.join(words + overrides) if is_app else command
 
 
+def run_elsewhere(block: Block, others: list[Block]) -> Block | None:
+    """Another runnable block that runs each of ``block``'s commands with the same overrides
+    (e.g. the README's first runs, which the guide shows again): running it once is enough."""
+    mine = commands(block.text)
+    for other in others:
+        if other is not block and other.arg == block.arg and set(mine) <= set(commands(other.text)) \
+                and len(commands(other.text)) > len(mine):
+            return other
+    return None
+
+
 ALL = blocks()
 RUNNABLE = [b for b in ALL if b.mark == "runnable"]
 
@@ -105,6 +116,9 @@ def test_overrides_go_to_the_hydra_app_only():
 
 @pytest.mark.parametrize("block", RUNNABLE, ids=[b.id for b in RUNNABLE])
 def test_the_command_block_runs(block: Block, tmp_path):
+    other = run_elsewhere(block, RUNNABLE)
+    if other is not None:
+        pytest.skip(f"each of its commands runs in {other.id}")
     venv = Path(sys.prefix)
     if not (venv / "bin" / "python").exists() or sys.prefix == sys.base_prefix:
         pytest.skip("the commands use .venv/bin/...: run the tests in a virtual environment")
