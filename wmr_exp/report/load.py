@@ -46,6 +46,8 @@ SELF_NAMED = ("disturbance", "trajectory")
 #: Series the figures use.
 SERIES_COLUMNS = ("t", "x", "y", "x_ref", "y_ref", "x_e", "y_e", "theta_e", "v", "omega", "v_c", "omega_c",
                   "tau_1", "tau_2", "s_1", "s_2", "xi_0", "xi_1", "xi_2", "d_hat", "d_1", "d_2")
+#: Signals of the loops' own read for the figures (both loops of a run together).
+MAX_OWN_SIGNALS = 64
 
 
 @dataclass
@@ -356,6 +358,33 @@ def read_series(root: Path, run_dir: str) -> pd.DataFrame:
         return df.astype("float64")
     except (TypeError, ValueError) as exc:
         raise SeriesError(f"{run_dir}/{SERIES_FILE}", f"a column is not numeric ({one_line(exc, 100)})") from None
+
+
+def read_series_and_loops(root: Path, run_dir: str) -> tuple[pd.DataFrame, dict]:
+    """The run's series (the columns the figures need and the signals its loops declare of their
+    own, float64) and what its loops log (:func:`wmr_exp.experiment.io.run_files.read_loop_outputs`,
+    read bounded from the file's footer: ``{}`` for a series written without that record);
+    SeriesError if unreadable."""
+    from ..experiment.io.run_files import LOOPS_KEY, parse_loop_outputs
+    from ..untrusted import read_parquet_kv
+
+    rel = f"{run_dir}/{SERIES_FILE}"
+    try:
+        loops, why = parse_loop_outputs(read_parquet_kv(rel, LOOPS_KEY, root=Path(root)), rel), ""
+    except ValueError as exc:  # Unsafe too: an unreadable file is named by read_series_table as it says
+        loops, why = {}, _without(exc, rel)
+    own = [g["name"] for part in ("outer", "inner") for g in (loops.get(part) or {}).get("signals", [])]
+    table = read_series_table(root, run_dir, [*SERIES_COLUMNS, *own[:MAX_OWN_SIGNALS]])
+    if why:  # a readable series whose record of the loops is not
+        raise SeriesError(rel, why)
+    try:
+        df = table.to_pandas()
+        for c in SERIES_COLUMNS:
+            if c not in df:
+                df[c] = np.nan
+        return df.astype("float64"), loops
+    except (TypeError, ValueError) as exc:
+        raise SeriesError(rel, f"a column is not numeric ({one_line(exc, 100)})") from None
 
 
 def finite(x) -> bool:

@@ -30,6 +30,9 @@ import pyarrow.parquet as pq
 from ...core.status import FINISHED
 from ...names import HYDRA_DIR, METRICS, RUN_LOCK, TIMESERIES, TMP_SUFFIX
 
+#: timeseries.parquet's key-value metadata key of what the loops logged (:func:`write_timeseries`)
+LOOPS_KEY = "wmr_exp.loops"
+MAX_LOOPS_BYTES = 1 << 16
 CHECKSUMS = "checksums.json"  # a run's files' SHA-256 and sizes, as written (before metrics.json)
 
 
@@ -111,15 +114,66 @@ def write_json(path: Path, obj) -> None:
     atomic_write_bytes(Path(path), json_bytes(obj))
 
 
-def write_timeseries(path: Path, series: dict, dtype: str = "float32") -> None:
+def write_timeseries(path: Path, series: dict, dtype: str = "float32", loops: dict | None = None) -> None:
     """Full-rate series as parquet (LZ4, byte-stream-split: read by pandas, polars and DuckDB);
-    ``t`` always float64."""
+    ``t`` always float64. ``loops`` (:func:`wmr_exp.core.controllers.loop.loop_outputs`: the
+    shared columns each loop filled, its own signals and their units) goes into the file's
+    key-value metadata as JSON under :data:`LOOPS_KEY` (:func:`read_loop_outputs`)."""
     with np.errstate(over="ignore"):  # a diverged run's last sample may exceed float32: inf, as it diverged
         table = pa.table({k: np.ascontiguousarray(v, dtype=np.float64 if k == "t" else dtype)
                           for k, v in series.items()})
+    if loops:
+        table = table.replace_schema_metadata({LOOPS_KEY: json.dumps(loops, sort_keys=True)})
     with atomic_target(Path(path)) as tmp:
         pq.write_table(table, tmp, compression="lz4", use_byte_stream_split=True,
                        use_dictionary=False)
+
+
+def read_loop_outputs(path: Path) -> dict:
+    """What the loops of a run logged, from its timeseries.parquet at ``path`` (the footer only):
+    ``{part: {"name", "module", "columns": [...], "signals": [{"name", "unit"}, ...]}}`` as
+    :func:`write_timeseries` stored it, ``{}`` for a file written without it. The file is
+    untrusted: ValueError for a record that is too large or not of that shape."""
+    from ...untrusted import read_parquet_kv
+
+    try:
+        raw = read_parquet_kv(path, LOOPS_KEY, max_value=MAX_LOOPS_BYTES)
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return parse_loop_outputs(raw, str(path))
+
+
+def parse_loop_outputs(raw: bytes | None, what: str) -> dict:
+    """The record of :func:`read_loop_outputs` from the metadata value ``raw`` (None: ``{}``);
+    ValueError naming ``what`` for a value that is too large, too deep or not of that shape."""
+    from ...untrusted import Unsafe, load_json_bounded
+
+    if not raw:
+        return {}
+    if len(raw) > MAX_LOOPS_BYTES:
+        raise ValueError(f"{what}: {LOOPS_KEY} is {len(raw)} bytes, more than a run writes ({MAX_LOOPS_BYTES})")
+    try:
+        loops = load_json_bounded(raw, f"{what}: {LOOPS_KEY}", max_depth=6, max_values=5000)
+    except Unsafe as exc:
+        raise ValueError(str(exc)) from None
+
+    def strings(items, keys=None) -> bool:
+        return isinstance(items, list) and all(
+            isinstance(x, str) if keys is None else
+            isinstance(x, dict) and set(x) == keys and all(isinstance(v, str) for v in x.values()) for x in items)
+
+    def params(items) -> bool:  # absent from a series written before the record had them
+        return isinstance(items, list) and all(
+            isinstance(x, dict) and set(x) == {"name", "unit", "allowed", "default"}
+            and all(isinstance(x[k], str) for k in ("name", "unit", "allowed")) for x in items)
+
+    ok = isinstance(loops, dict) and set(loops) <= {"outer", "inner"} and all(
+        isinstance(rec, dict) and set(rec) - {"params"} == {"name", "module", "columns", "signals"}
+        and isinstance(rec["name"], str) and isinstance(rec["module"], str) and strings(rec["columns"])
+        and strings(rec["signals"], {"name", "unit"}) and params(rec.get("params", [])) for rec in loops.values())
+    if not ok:
+        raise ValueError(f"{what}: {LOOPS_KEY} is not a record of the loops' columns and signals")
+    return loops
 
 
 def _has_parquet_footer(path: Path) -> bool:
