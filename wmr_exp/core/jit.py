@@ -7,7 +7,7 @@ point of their own, which keeps the cold compile short; called from Python they 
 plain Python.
 
 Numba invalidates a cached function only when its own file changes. The engines are
-therefore generated files (:mod:`wmr_exp.core.engines`) whose name and text carry a hash
+therefore generated files (:mod:`wmr_exp.core.engine_build`) whose name and text carry a hash
 of every source they compile: the core's (:func:`core_source_hash`) and the selected loops'.
 """
 
