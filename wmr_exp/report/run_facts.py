@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+if TYPE_CHECKING:  # the type only
+    from .scenario_figs import Run
+
 CHATTER_SAMPLES = 25     # moving-mean length that separates the chattering from the torque's slow part
+
 
 def run_facts(run: Run, t_transient: float) -> dict[str, float]:
     """Numbers the claims about Figs. 5 and 6 need from a drawn run's series (cheap, vectorised).
