@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .evidence import FAILED, Evidence
+from .evidence import FAILED, REPAIRS, Evidence
 
 INNER_SAME = ("beta1", "beta2", "sigma1", "sigma2", "eps1", "eps2", "eta1", "eta2")
 
@@ -72,6 +72,11 @@ def adaptation(ev: Evidence, law_ctrls: list[str], scenarios=None) -> list[str]:
                 out.append(f"mostly (22)'s adaptation: {other} ({gains}, {text}) tracks {held} of those {n}")
             elif law == "deadzone":
                 out.append(f"{other} ({text}) tracks {held} of those {n}")
+    for other in ev.laws["repair"]:   # a repair of (22)/(23) that keeps tracking there names the part it changes
+        held, n = held_where_failed(ev, failed, other)
+        if n:
+            kind = str((((ev.configs.get(other) or {}).get("controller") or {}).get("inner") or {}).get("kind"))
+            out.append(f"{other} ({REPAIRS.get(kind, kind)}) tracks {held} of those {n}")
     return out
 
 

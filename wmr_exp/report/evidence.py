@@ -17,12 +17,33 @@ FAILED = ("diverged", "lost")   # statuses of a run that stopped tracking
 #: Disturbance kinds outside what the paper claims to handle: it leaves input saturation to future work
 #: (section 6), so the claims are checked without these scenarios (the findings still show them).
 OUT_OF_SCOPE = ("saturation",)
+#: The paper's torque loop (18)-(23) is inner kind ASMC; its repairs of (22)/(23) are ASMC_PREFIX + a name.
+ASMC, ASMC_PREFIX = "asmc", "asmc_"
+#: The built-in repairs: inner kind -> what it changes.
+REPAIRS = {"asmc_sigma": "σ-modification of (22)", "asmc_emod": "e-modification of (22)",
+           "asmc_proj": "projection of ξ̂ in (22)", "asmc_qe": "d̂ on q_e in (23)", "asmc_bl": "boundary layer in (23)"}
+#: ASMC variants whose d̂ is built on the tracking error q_e instead of the posture q (translation invariant).
+ERROR_REGRESSOR = ("asmc_qe",)
+
+
+def is_asmc(kind) -> bool:
+    """The inner loop is ASMC (18)–(23): the paper's (``asmc``) or a repair of its (22)/(23) (``asmc_sigma``,
+    ``asmc_emod``, ``asmc_proj``, ``asmc_qe``, ``asmc_bl``): the same surface (18), ξ̂ and d̂."""
+    return str(kind) == ASMC or str(kind).startswith(ASMC_PREFIX)
+
+
+def uses_posture(inner: dict) -> bool:
+    """An adaptive ASMC variant whose d̂ = ξ̂₀ + ξ̂₁‖q‖ + ξ̂₂‖q̇‖² uses the world posture q (not translation
+    invariant); ``inner``: the loop's resolved config."""
+    return (is_asmc(inner.get("kind")) and str(inner.get("kind")) not in ERROR_REGRESSOR
+            and inner.get("adaptation") != "frozen")
 
 
 @dataclass
 class Evidence:
     sweep: Sweep
-    laws: dict[str, list[str]]          # "paper": (15)+(23)+(22); "deadzone": (15)+(23)+(31)-(33); "frozen"
+    laws: dict[str, list[str]]          # "paper": (15)+(23)+(22); "deadzone": (15)+(23)+(31)-(33); "frozen";
+    #                                     "repair": (15) + a repair of (22)/(23) (asmc_*); "ideal"
     disturbed: dict[str, bool]          # scenario -> has any disturbance, uncertainty, noise or limit
     out_of_scope: dict[str, str]        # scenario -> the OUT_OF_SCOPE kinds it has (claims skip it)
     horizon: dict[str, float]           # scenario -> sim.duration (s)
@@ -76,15 +97,19 @@ def t_fail(df: pd.DataFrame) -> pd.Series:
 def laws(configs: dict[str, dict]) -> dict[str, list[str]]:
     """Controllers by which of the paper's laws they run (from their resolved configs): "paper"
     (15)+(23)+(22), "deadzone" (15)+(23)+(31)-(33), "frozen" (15)+(23) with ξ̂ fixed, "ideal" (15)
-    with the ideal inner loop mu = mu_c."""
-    out = {"paper": [], "deadzone": [], "frozen": [], "ideal": []}
+    with the ideal inner loop mu = mu_c, "repair" (15) with a repair of (22)/(23) (an ``asmc_*`` loop, whatever
+    its adaptation: it is not the paper's law)."""
+    out = {"paper": [], "deadzone": [], "frozen": [], "ideal": [], "repair": []}
     for c, cfg in configs.items():
         ctrl = cfg.get("controller") or {}
         outer, inner = ctrl.get("outer") or {}, ctrl.get("inner") or {}
         if outer.get("kind") == "paper" and inner.get("kind") == "ideal":
             out["ideal"].append(c)
             continue
-        if outer.get("kind") != "paper" or inner.get("kind") != "asmc":
+        if outer.get("kind") != "paper" or not is_asmc(inner.get("kind")):
+            continue
+        if inner.get("kind") != ASMC:
+            out["repair"].append(c)
             continue
         key = {"plain": "paper", "deadzone": "deadzone", "frozen": "frozen"}.get(str(inner.get("adaptation")))
         if key:

@@ -234,8 +234,9 @@ def load_sweep(root: Path, reference: str | None = None, claims: str | None = No
         label = _as_str(df["controller_name"])
     else:
         label = pd.Series(["?"] * len(df), index=df.index)
-    for k in (k for k in ctrl_keys if k != "controller"):
-        label = label + " [" + k.split(".")[-1].split("/")[-1] + "=" + df[k] + "]"
+    for k in (k for k in ctrl_keys if k != "controller"):   # a run that does not set k ("?") keeps its label
+        part = " [" + k.split(".")[-1].split("/")[-1] + "=" + df[k] + "]"
+        label = label + part.where(df[k] != "?", "")
     df["controller_label"] = label
     if len(scenario_keys) == 1 and scenario_keys[0] in SELF_NAMED:
         df["scenario"] = df[scenario_keys[0]]

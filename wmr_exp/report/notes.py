@@ -13,7 +13,7 @@ import pandas as pd
 
 from ..core.disturbances import DISTURBANCES
 from .content import fmt, frac
-from .evidence import Evidence, fail_text, failures
+from .evidence import Evidence, fail_text, failures, is_asmc
 from .load import finite
 
 MAX_ITEMS = 4   # scenarios listed by name in a note
@@ -33,7 +33,7 @@ def proof_ranges(configs: dict[str, dict]) -> list[str]:
     outside: dict[str, list[str]] = {}
     for c, cfg in configs.items():
         inner = _inner(cfg)
-        if inner.get("kind") != "asmc":
+        if not is_asmc(inner.get("kind")):   # the paper's (18)-(23) and its repairs share (18)'s gains
             continue
         bad = [f"{GREEK[k]} = {frac(float(inner[k]))}" for k in GREEK
                if k in inner and finite(inner[k]) and not 0 < float(inner[k]) < 1]

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .evidence import ASMC, REPAIRS, is_asmc
 from .load import Sweep, run_config
 
 #: Config nodes that say what a scenario is (the rest: the controller, and how to run and write).
@@ -34,9 +35,11 @@ UNITS = {
     "k1": "1/s", "k2": "rad/s", "k_x": "1/s", "k_y": "1/m²", "k_theta": "1/m", "k_p": "1/s", "lam": "1/s",
     "k": "m/s², rad/s²", "phi": "", "beta1": "", "beta2": "", "sigma1": "", "sigma2": "", "eps1": "", "eps2": "",
     "eta1": "", "eta2": "", "iota": "", "xi_init": "",
+    "sigma_a": "1/s", "sigma_e": "", "xi_max": "", "phi_b": "m/s, rad/s",   # the repairs' (asmc_*)
 }
 SYMBOLS = {"beta1": "β1", "beta2": "β2", "sigma1": "σ1", "sigma2": "σ2", "eps1": "ε1", "eps2": "ε2",
-           "eta1": "η1", "eta2": "η2", "iota": "ι", "xi_init": "ξ̂(0)", "lam": "λ", "k": "K", "phi": "φ",
+           "eta1": "η1", "eta2": "η2", "iota": "ι", "xi_init": "ξ̂(0)", "sigma_a": "σₐ", "sigma_e": "σₑ",
+           "xi_max": "ξ_max", "phi_b": "φ_b", "lam": "λ", "k": "K", "phi": "φ",
            "k_x": "K_x", "k_y": "K_y", "k_theta": "K_θ", "k_p": "K_p", "tau_max": "τ_max", "omega_r": "ω_r",
            "theta0": "θ_r(0)", "q0": "q(0)", "mu0": "μ(0)", "dm": "Δm", "dI": "ΔI", "std_v": "σ_v",
            "std_w": "σ_ω", "std_pos": "σ_pos", "std_theta": "σ_θ"}
@@ -55,7 +58,19 @@ GAIN_SOURCES = {
     ("smc", "phi"): "SPEC §4: 0, no boundary layer, unless a preset sets one",
 }
 LOOP_NAMES = {"paper": "(15)", "kanayama": "Kanayama [14]", "asmc": "ASMC (18)–(23)", "smc": "classic SMC",
-              "velocity": "velocity loop", "ideal": "ideal (μ = μ_c)"}
+              "velocity": "velocity loop", "ideal": "ideal (μ = μ_c)",
+              **{k: f"ASMC (18)–(23), {v}" for k, v in REPAIRS.items()}}
+REPAIR_SOURCE = "the repair's default, chosen from its ladder (its loop's docstring)"
+
+
+def gain_source(src: dict, kind: str, key: str) -> str:
+    """Where the default of ``key`` of a loop of ``kind`` comes from: a repair of ASMC takes the paper's
+    gains of (18)–(23) and adds its own parameter."""
+    if (kind, key) in src:
+        return src[(kind, key)]
+    if is_asmc(kind) and kind != ASMC:
+        return src.get((ASMC, key), REPAIR_SOURCE)
+    return "the preset's config; no source recorded"
 
 
 def flatten(node, prefix: str = "") -> list[tuple[str, object]]:
@@ -227,7 +242,7 @@ def _surface(inner: dict) -> str | None:
     from .content import frac
 
     kind = inner.get("kind")
-    if kind == "asmc":
+    if is_asmc(kind):
         return ("surface (18): β1={}, β2={}, ε1={}, ε2={}".format(
             *(frac(float(inner.get(k, math.nan))) for k in ("beta1", "beta2", "eps1", "eps2"))))
     if kind in ("smc", "super_twisting"):   # the super-twisting law runs on classic SMC's linear surface
@@ -261,7 +276,7 @@ def controller_table(sweep: Sweep, configs: dict[str, dict], sources: dict | Non
             for k, v in node.items():
                 if k == "kind":
                     continue
-                where = src.get((kind, k), "the preset's config; no source recorded")
+                where = gain_source(src, kind, k)
                 where = (per_controller or {}).get(c, {}).get((loop, k), where)
                 if k in swept:
                     where = f"swept ({swept[k]})"

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 
-from .evidence import FAILED, Evidence
+from .evidence import FAILED, Evidence, uses_posture
 
 SAME_REL = 1e-6
 COMPARE = ("iae_pos_post", "peak_err_post", "control_effort")
@@ -43,8 +43,8 @@ def offset_keys(ev: Evidence) -> list[str]:
 
 
 def _adaptive(ev: Evidence, c: str) -> bool:
-    inner = ((ev.configs.get(c) or {}).get("controller") or {}).get("inner") or {}
-    return inner.get("kind") == "asmc" and inner.get("adaptation") in ("plain", "deadzone")
+    """The paper's law, its dead zone or a repair whose d̂ uses the world posture q."""
+    return uses_posture(((ev.configs.get(c) or {}).get("controller") or {}).get("inner") or {})
 
 
 def dependence(ev: Evidence, key: str) -> dict[str, dict]:
