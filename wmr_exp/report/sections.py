@@ -119,7 +119,7 @@ def _axis_section(ev: Evidence, number: Numbers, colors: dict, dash: dict) -> li
     for key in numeric_axes(ev):
         ax = axis_breaks(ev, key)
         finding = axis_finding(ev, ax)
-        table = {"number": number("Table"), "axis": ax.name, "key": key, "controllers": ev.sweep.controllers,
+        table = {"number": "", "axis": ax.name, "key": key, "controllers": ev.sweep.controllers,
                  "levels": [fmt(v) for v in ax.levels],
                  "rows": [{"group": g or key, "cells": [cell_text(ax.cells.get((c, g))) for c in ev.sweep.controllers]}
                           for g in ax.groups]}
