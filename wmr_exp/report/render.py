@@ -32,6 +32,7 @@ from . import verdict_runs as V
 from ..experiment.io.run_files import atomic_write_bytes
 from ..names import REPORT_HTML, REPORT_PDF
 from .claims import evaluate as evaluate_claims
+from .deadzone import deadzone_section
 from .content import controller_configs, family_note, fmt, metric_headers, provenance, scenario_tables, summary
 from .evidence import build as build_evidence
 from .factorial import factorial_section
@@ -39,6 +40,7 @@ from .findings import Finding, failure_finding, parting_finding, significance_fi
 from .headline import headline_tables, what_to_see
 from .load import Sweep, load_sweep
 from .notes import notes
+from .repairs import repair_section
 from .scenario_figs import Look
 from .sections import (MAX_FIGURE_SCENARIOS, Numbers, Pending, _axis_section, lead_figures, number_optional,
                        paired_tests, paper_section, scenario_jobs, section_slug, tuned_sources)
@@ -57,6 +59,9 @@ PRINT_BAD_ROWS = 40         # runs that failed listed in the PDF (all of them in
 #: ``template`` (a file in report_templates/ that the page includes) and any data that template reads
 #: as ``section``. Appended by other parts of wmr_exp (e.g. a tuning study's protocol and fronts).
 SECTION_PROVIDERS: list = []
+#: Page 1's parts after the lead figures: each ``f(evidence, numbers) -> dict | None`` (a dict as above, its
+#: ``figs`` numbered on page 1), shown when the sweep holds what it answers.
+LEAD_SECTIONS = (repair_section, deadzone_section)
 
 
 def build_context(sweep: Sweep) -> tuple[dict, list]:
@@ -133,6 +138,10 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
     tables = {k: number("Table") for k in ("lead", "verdicts")}
     for f in body_figs["lead"]:
         f.number = number("Figure")
+    lead_parts = [p for p in (f(ev, number) for f in LEAD_SECTIONS) if p]
+    for p in lead_parts:
+        for f in p.get("figs", []):
+            f.number = number("Figure")
     ref_tables = C.reference_tables(a, TEST_METRICS)
     for t in ref_tables:
         t["number"] = number("Table")
@@ -181,7 +190,7 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "name": sweep.name,
         "summary": summary(sweep),
         "lead": {"findings": LD.lead_findings(a, claims), "rows": LD.reference_rows(a), "primary": LD.primary(a),
-                 "figs": body_figs["lead"], "number": tables["lead"]},
+                 "figs": body_figs["lead"], "number": tables["lead"], "sections": lead_parts},
         "verdicts": {"rows": LD.verdict_rows(claims), "number": tables["verdicts"], "problems": problems,
                      "companions": sorted(companions)},
         "ref_tables": ref_tables,
@@ -222,8 +231,9 @@ def build_context(sweep: Sweep) -> tuple[dict, list]:
         "margin": BR.MARGIN, "min_window": BR.MIN_WINDOW, "print_bad_rows": PRINT_BAD_ROWS,
     }
     ctx["tuning"], ctx["factorial"] = tuning, factorial
-    body = (body_figs["lead"] + body_figs["ranking"] + body_figs["survival"] + [f for ax in axes for f in ax["figs"]]
-            + other_figs + opt_figs + paper["figs"])
+    lead_figs = [f for p in lead_parts for f in p.get("figs", [])]
+    body = (body_figs["lead"] + lead_figs + body_figs["ranking"] + body_figs["survival"]
+            + [f for ax in axes for f in ax["figs"]] + other_figs + opt_figs + paper["figs"])
     return ctx, body, Pending(workers, jobs, sections, number, sweep)
 
 
