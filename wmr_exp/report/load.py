@@ -319,8 +319,8 @@ class SeriesError(Exception):
         self.file, self.reason = file, reason
 
 
-def read_series_table(root: Path, run_dir: str, columns):
-    """The ``columns`` of the run's series that exist, as a ``pyarrow.Table`` with ``t``, read
+def read_series_table(root: Path, run_dir: str, columns=None):
+    """The ``columns`` of the run's series that exist (all when None), as a ``pyarrow.Table`` with ``t``, read
     bounded (inside the sweep, a regular file, rows, bytes and strings capped: wmr_exp.untrusted);
     SeriesError naming why not."""
     rel = f"{run_dir}/{SERIES_FILE}"
@@ -334,7 +334,8 @@ def read_series_table(root: Path, run_dir: str, columns):
     if path.stat().st_size == 0:
         raise SeriesError(rel, "empty file")
     try:
-        table = read_parquet_bounded(rel, rel, root=Path(root), columns=list(columns), max_bytes=MAX_SERIES_BYTES,
+        table = read_parquet_bounded(rel, rel, root=Path(root), columns=None if columns is None else list(columns),
+                                     max_bytes=MAX_SERIES_BYTES,
                                      use_threads=False)  # 2x cheaper for small files
     except Unsafe as exc:
         raise SeriesError(rel, _without(exc, rel)) from None
