@@ -175,6 +175,8 @@ def test_the_sections_render_on_page_1_with_their_numbers():
     sec = R.repair_section(repair_sweep(), lambda kind: "Table 3")
     html = env.get_template("repairs.html.j2").render(section=sec)
     assert "<b>Table 3.</b>" in html and 'data-repair="paper_sigma"' in html and "holds from σₐ = 1 1/s up" in html
+    assert sec["note"] == ("Not in this sweep: control period (python -m wmr_exp.pipeline repair runs them into the "
+                           "sweep repair_setup, whose report shows them).")
     dz = D.deadzone_section(deadzone_sweep(), lambda kind: "Table 4")
     assert dz["figs"] and dz["figs"][0].key == "deadzone-boundary"
     html = env.get_template("deadzone.html.j2").render(section={**dz, "figs": []})

@@ -388,7 +388,10 @@ def repair_section(ev: Evidence, number) -> dict | None:
     names = {"ladder": "ladder: the weakest setting that holds, and its cost", "runs": "this sweep's runs",
              "dt": "control period", "offset": "frame offset", "versus": "chattering and effort (vs "
              + " / ".join(BASELINES) + ")"}
-    return {"id": "repairs", "template": "repairs.html.j2", "number": number("Table"),
+    absent = [names[c].split(":")[0] for c in ("ladder", "dt", "offset") if c not in cols]
+    note = (f"Not in this sweep: {', '.join(absent)} (python -m wmr_exp.pipeline repair runs them into the sweep "
+            "repair_setup, whose report shows them)." if absent else "")
+    return {"id": "repairs", "template": "repairs.html.j2", "number": number("Table"), "note": note,
             "tau_a": tau_authority(ev), "columns": [{"key": c, "title": names[c]} for c in cols],
             "rows": [{"preset": r.preset, "what": REPAIRS.get(r.kind, r.kind), "cells": [r.cells.get(c) or "–"
                                                                                       for c in cols]} for r in reps],
