@@ -183,3 +183,14 @@ def test_the_sections_render_on_page_1_with_their_numbers():
     assert "<b>Table 4.</b>" in html and 'data-holds="false"' in html and "(0.01, 0.05]" in html
     assert D.deadzone_section(repair_sweep(), lambda kind: "x") is None
     assert R.repair_section(deadzone_sweep(), lambda kind: "x") is None
+
+
+def test_a_ladder_controller_without_a_curve_in_a_scenario_has_a_plain_cell():
+    """repair_setup's ladders run at dt = 1 ms and offset 0 only: the other scenarios have no curve for them."""
+    from types import SimpleNamespace
+
+    from wmr_exp.report.comparisons import km_table
+
+    a = SimpleNamespace(controllers=["paper_sigma [sigma_a=1]"], survival=SimpleNamespace(curves={}, tests=[]))
+    (row,) = km_table(a, ["dt=0.002"])["rows"]
+    assert row["cells"] == [{"text": "–", "sub": "", "sig": False}]

@@ -126,7 +126,7 @@ def km_table(a: Analysis, scenarios: list[str]) -> dict:
         for s in scenarios:
             cv = a.survival.curves.get((s, c))
             if cv is None:
-                cells.append({"text": "–", "sub": ""})
+                cells.append({"text": "–", "sub": "", "sig": False})
                 continue
             text = f"{cv.events}/{cv.n}"
             if cv.events and math.isfinite(cv.median):
