@@ -15,8 +15,8 @@ A repair is a controller whose inner loop is an ASMC variant other than the pape
 * chattering and effort: over the (scenario, seed) blocks in which both the repair and the baseline ran to the
   horizon, the repair's median and the median of its per-block ratio to the baseline's.
 
-A peak torque above the scenario's control authority τ_a (``scenario.tau_authority``, N·m per wheel) is said
-to be so: a repair that holds only there holds at a torque the robot's motors are not assumed to have.
+A peak torque above the control authority τ_a (``scenario.tau_authority``, N·m per wheel) is said to be so: a
+repair that holds only there holds at a torque the robot's motors are not assumed to have.
 """
 
 from __future__ import annotations
@@ -89,11 +89,8 @@ def preset_of(df: pd.DataFrame) -> pd.Series:
     return df[col].astype(str)
 
 
-def ladder_keys(sweep) -> list[str]:
-    return [k for k in sweep.override_keys if k.startswith(LADDER_PREFIX)]
-
-
 def symbol(key: str) -> tuple[str, str]:
+    """(the paper's symbol, unit) of a ladder key."""
     leaf = key.split(".")[-1]
     return SYMBOLS.get(leaf, (leaf, ""))
 
@@ -120,11 +117,12 @@ def boundary(settings: list[Setting]) -> tuple[str, Setting | None]:
 
 
 def _median(rows: pd.DataFrame, col: str) -> float:
-    v = pd.to_numeric(rows[col], errors="coerce").dropna() if col in rows else pd.Series(dtype=float)
-    return float(v.median()) if len(v) else math.nan
+    return float(pd.to_numeric(rows[col], errors="coerce").median()) if col in rows and len(rows) else math.nan
 
 
 def ladders(ev: Evidence, rows: pd.DataFrame, keys: list[str]) -> list[Ladder]:
+    """One :class:`Ladder` per ladder key the preset's ``rows`` set and per condition (the scenario keys that vary
+    among those rows)."""
     out = []
     for key in keys:
         mine = rows[rows[key] != "?"]
@@ -147,12 +145,14 @@ def ladders(ev: Evidence, rows: pd.DataFrame, keys: list[str]) -> list[Ladder]:
 
 
 def tau_authority(ev: Evidence) -> float:
+    """The smallest ``scenario.tau_authority`` of the sweep's scenarios (N·m per wheel), nan without one."""
     vals = [float((c.get("scenario") or {}).get("tau_authority", math.nan)) for c in ev.scenario_cfgs.values()]
     vals = [v for v in vals if math.isfinite(v)]
     return min(vals) if vals else math.nan
 
 
 def torque_text(x: float, tau_a: float) -> str:
+    """'27.9 N·m (14× τ_a = 2 N·m)': the multiple of the control authority when above it."""
     text = f"{_fmt(x)} N·m"
     if math.isfinite(tau_a) and x > tau_a:
         text += f" ({_fmt(x / tau_a)}× τ_a = {_fmt(tau_a)} N·m)"
@@ -314,7 +314,9 @@ def invariance(deps: dict[str, dict], label: str) -> str:
 
 
 def analyse(ev: Evidence) -> list[Repair]:
-    keys = ladder_keys(ev.sweep)
+    """Every repair preset of the sweep (an ``asmc_*`` inner loop), in the sweep's controller order, with its
+    ladders, its table cells and page 1's statement."""
+    keys = [k for k in ev.sweep.override_keys if k.startswith(LADDER_PREFIX)]   # a ladder sets one
     cols = ["controller_label", "scenario", "seed", "status", "t_fail", *VERSUS, *ev.sweep.scenario_keys, *keys]
     df = ev.df.loc[ev.df["status"] != "failed", [c for c in dict.fromkeys(cols) if c in ev.df]]  # slim: cheap takes
     preset = preset_of(ev.df).loc[df.index]
@@ -374,8 +376,7 @@ def finding(rep: Repair, own: pd.DataFrame, refs: dict[str, pd.DataFrame], deps:
     if rep.cells.get("versus"):
         parts.append(rep.cells["versus"].split("; ")[0])
     inv = invariance(deps, rep.label)
-    if inv:
-        parts.append(inv.split(":")[0])
+    parts += [inv.split(":")[0]] if inv else []
     return f"{rep.preset} ({REPAIRS.get(rep.kind, rep.kind)}): " + "; ".join(parts) + "."
 
 
