@@ -12,8 +12,10 @@ with one line; an edit to the loop's source changes the run identity.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -88,6 +90,26 @@ def test_own_loop_runs_from_outside_the_package(site, outside):
         t_reach = abs(s[0]) ** (1 - ALPHA) / (K * (1 - ALPHA))
         outside_band = np.nonzero(np.abs(s) > 1e-5)[0]
         assert abs(t[outside_band[-1] + 1] - t_reach) < 0.1 * t_reach, s_name
+    # the loop's own signals (signals=): the reaching time left from each sample's s
+    for s_name, sig in (("s_1", "t_reach_v"), ("s_2", "t_reach_omega")):
+        s = ts[s_name].to_numpy()
+        np.testing.assert_allclose(ts[sig], np.abs(s) ** (1 - ALPHA) / (K * (1 - ALPHA)), rtol=1e-12, atol=0)
+    from mcap.reader import make_reader
+
+    from wmr_exp.experiment.io.run_files import read_loop_outputs
+
+    with open(run_dir / "run.mcap", "rb") as fh:  # the signals' own topic, read back with the mcap reader
+        got = [json.loads(m.data) for _s, _c, m in make_reader(fh).iter_messages(topics=["/loop/inner"])]
+    rows = np.searchsorted(t, [m["t"] for m in got])
+    assert len(got) == 41 and rows[-1] == len(t) - 1  # 4 s at the default 10 Hz and the last sample
+    np.testing.assert_allclose([m["t_reach_v"] for m in got], ts["t_reach_v"].to_numpy()[rows], rtol=1e-9)
+
+    assert read_loop_outputs(run_dir / "timeseries.parquet")["inner"] == {
+        "name": "power_rate", "module": "my_controller.power_rate", "columns": ["s_1", "s_2"],
+        "signals": [{"name": "t_reach_v", "unit": "s"}, {"name": "t_reach_omega", "unit": "s"}],
+        "params": [{"name": "lam", "unit": "1/s", "allowed": "> 0", "default": LAM},
+                   {"name": "k", "unit": "m/s^2", "allowed": "> 0", "default": K},
+                   {"name": "alpha", "unit": "", "allowed": "(0, 1)", "default": ALPHA}]}
 
 
 def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_the_package(site, outside):
@@ -101,7 +123,19 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
     assert set(df["status"]) == {"ok"}
     own = df[df["controller_name"] == "power_rate"]
     assert own["iae_pos"].nunique() == 2  # k = 2 and k = 3 are different runs
-    assert "power_rate" in (sweep / "report.html").read_text()
+    html = (sweep / "report.html").read_text()
+    assert "power_rate" in html
+    # the loop's own signals in a per-scenario figure of the report, in their declared unit
+    assert "in their declared units: t_reach_v (power_rate); t_reach_omega (power_rate)." in html
+    # its gains with the units and allowed values its dataclass declares, and where each value came from
+    row = html[html.index("inner: power_rate (my_controller.power_rate)"):]
+    row = row[:row.index("</tr>")]
+    assert "module" not in row.replace("(my_controller.power_rate)", "")
+    assert ('lam (λ) = 5 1/s <span class="allowed">[&gt; 0]</span> <span class="muted">(the default in '
+            'my_controller.power_rate)</span>') in row
+    assert 'k (K) = 2 m/s^2 <span class="allowed">[&gt; 0]</span> <span class="muted">(swept (controller.inner.k))' \
+        in row
+    assert 'alpha = 0.5 <span class="allowed">[(0, 1)]</span> <span class="muted">(the default in ' in row
 
     zip_path = outside / "own.zip"
     ok(python(["-m", "wmr_exp.archive", sweep, "-o", zip_path], cwd=outside, pythonpath=[site]))
@@ -110,6 +144,24 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
         version = json.loads(zf.read("code/version.json"))
     assert "code/loops/my_controller/power_rate.py" in names
     assert set(version["loops"]) == {"my_controller.power_rate"}
+    # the loop's installable package: its sources, its presets and a pyproject.toml from its metadata
+    pkg = "code/packages/my-controller"
+    assert {f"{pkg}/pyproject.toml", f"{pkg}/my_controller/power_rate.py", f"{pkg}/my_controller/__init__.py",
+            f"{pkg}/my_controller/conf/controller/power_rate.yaml"} <= names
+    record = version["packages"]["my-controller"]
+    assert record["entry_points"] == {"power_rate": "my_controller.power_rate"} and record["top"] == "my_controller"
+    with zipfile.ZipFile(zip_path) as zf:
+        assert zf.read(f"{pkg}/my_controller/conf/controller/power_rate.yaml") == \
+            (EXAMPLE / "my_controller" / "conf" / "controller" / "power_rate.yaml").read_bytes()
+        readme, citation = zf.read("README.md").decode(), zf.read("CITATION.cff").decode()
+    # the README and CITATION name the controllers that are in it, and how to install the package
+    assert "4 simulation runs of `classic_smc` (2 runs: outer loop paper, " \
+        "inner loop smc), `power_rate` (2 runs: outer loop paper, inner loop power_rate from " \
+        "my_controller.power_rate)" in " ".join(readme.split())
+    assert ".venv/bin/pip install ./archive/code/packages/my-controller" in readme
+    cff = yaml.safe_load(citation)
+    assert "inner loop power_rate from my_controller.power_rate" in cff["abstract"]
+    assert {"type": "software", "title": "my-controller", "version": "0.1.0"}.items() <= cff["references"][-1].items()
     # where the package is not installed, the archive's copy of its source is code from the
     # archive: not run unless asked for (--run-archived-code), then re-run and matched
     refused = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside)
@@ -119,6 +171,35 @@ def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_th
                    cwd=outside)
     assert check.returncode == 0, check.stdout[-3000:] + check.stderr[-2000:]
     assert "MISMATCH" not in check.stdout + check.stderr
+
+    # a stranger installs the package from the archive as its README says, into an environment of
+    # its own (a folder here), and verifies: every file checked, the loop's runs re-run, no trust flag
+    unpacked, fresh = outside / "archive", outside / "fresh"
+    with zipfile.ZipFile(zip_path) as zf:
+        zf.extractall(unpacked)
+    ok(python(["-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", fresh,
+               unpacked / pkg], cwd=outside))
+    installed = python(["-m", "wmr_exp.archive", "--verify", zip_path, "--jobs", "1"], cwd=outside,
+                       pythonpath=[fresh])
+    assert installed.returncode == 0, installed.stdout[-3000:] + installed.stderr[-2000:]
+    assert re.search(r"files: \d+ checked, 0 FAIL, 0 not verified", installed.stdout), installed.stdout[-3000:]
+    assert re.search(r"^verify: OK", installed.stdout, re.M) and "is not a loop installed here" not in installed.stdout
+    rows = re.findall(r"controller=power_rate,sim.duration=2 +ok +ok +ok +same +same +0 +exact", installed.stdout)
+    assert len(rows) == 2  # the loop's two runs re-run with the installed package, identical
+    assert "4 of 4 runs re-run and matched" in installed.stdout
+    # a preset of the package edited (and its MANIFEST line with it) is named by --verify
+    preset = unpacked / pkg / "my_controller" / "conf" / "controller" / "power_rate.yaml"
+    preset.write_text(preset.read_text() + "# edited\n")
+    manifest = unpacked / "MANIFEST.sha256"
+    digest = hashlib.sha256(preset.read_bytes()).hexdigest()
+    manifest.write_text("".join(f"{digest}  {line.split('  ', 1)[1]}" if line.endswith("power_rate.yaml\n")
+                                and "code/packages/" in line else line
+                                for line in manifest.read_text().splitlines(keepends=True)))
+    edited = python(["-m", "wmr_exp.archive", "--verify", unpacked, "--jobs", "1", "--sample", "0"], cwd=outside,
+                    pythonpath=[fresh])
+    assert edited.returncode == 1
+    assert f"FAIL {pkg}/my_controller/conf/controller/power_rate.yaml: its SHA-256 is not the one " \
+        "code/version.json records" in edited.stdout, edited.stdout[-3000:]
 
     # without it, re-running a run's config names the missing module in one line
     cfg = next(p for p in sweep.rglob("config.yaml") if "power_rate" in p.parent.name and ".hydra" not in p.parts)
@@ -198,6 +279,11 @@ def step_class(p, z, u):
     class A:
         pass
     return p.k_p, p.k_p, z, ()
+
+
+@inner_loop("bad_signals", Gains, columns=("d_hat",), signals=(("a_v", "m/s^2"),))
+def step_signals(p, z, u):
+    return p.k_p * u.v_e, p.k_p * u.omega_e, z, (0.0,)
 '''
 
 
@@ -212,6 +298,8 @@ BROKEN = [
     ("bad_torques", "bad_loops.step_torques", "it returns (float64, (), ()): 3 values, where an inner loop returns 4"),
     ("bad_try", "bad_loops.step_try", "try/except is not supported in a compiled step"),
     ("bad_class", "bad_loops.step_class", "a class defined in a compiled step is not supported"),
+    ("bad_signals", "bad_loops.step_signals", "a record of 1 value, where the loop declares 1 column (d_hat) and "
+                                              "1 signal (a_v): 2 values, the columns first"),
 ]
 
 
