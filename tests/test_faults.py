@@ -424,8 +424,10 @@ def test_bad_input_through_the_command_line_leaves_no_run_folder(tmp_path):
                                          env={**os.environ, "PYTHONPATH": str(ROOT)})
 
     with ThreadPoolExecutor(2) as ex:
+        # one case per place a check happens (the parser, interpolation, the groups, the sweep's
+        # expansion); the other cases' lines are tested in process (test_bad_input_is_one_line_exit_2)
         results = list(ex.map(run, ["non_ascii_value", "unresolved_interpolation", "deleted_required_group",
-                                    "override_without_value", "range_step_zero", "empty_range"]))
+                                    "range_step_zero"]))
     for case, cwd, proc in results:
         assert proc.returncode == 2, (case, proc.stderr[-2000:])
         _no_traceback(proc)

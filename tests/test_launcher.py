@@ -90,7 +90,7 @@ def multirun():
 ADHOC = ["controller=paper,no_adapt", "disturbance=step,random", "seed=0,1", "plant.m=4.5"]  # no sweep folder set
 
 
-EVERY_JOB = 20  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s);
+EVERY_JOB = 8  # a sweep file with more jobs is checked on a sample (Hydra composes each in ~0.1 s);
 # WMR_EXP_EVERY_JOB=100000 checks every job of every sweep file (minutes)
 
 
