@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from ..fields import num, ranges
 from .base import Part, Scenario, disturbance
@@ -41,6 +40,8 @@ class RandomNoise(Part):
         # the white noise is drawn with a margin of 4 / cutoff_hz seconds on each side and the
         # filtered band cropped to the run: no edge transient of the zero-phase filter
         fs = 2.0 / sc.dt
+        from scipy import signal  # here: its import is slow, and most runs draw no random noise
+
         sos = signal.butter(self.order, self.cutoff_hz, fs=fs, output="sos")
         margin = int(math.ceil(4.0 * fs / self.cutoff_hz))
         white = rng.standard_normal((sc.t_half.size + 2 * margin, 2))

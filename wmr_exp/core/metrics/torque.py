@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 from ._window import check_dt, post_window, same_length, second_half, torque, vec
 from .registry import Signals, metric
@@ -89,6 +88,8 @@ def chattering_hf(t, tau, dt: float, f_cut: float = 50.0) -> float:
     scale = max(1.0, float(np.max(np.abs(w))))
     if float(np.max(np.abs(x))) <= 1e-12 * scale:
         return 0.0
+    from scipy import signal  # here: scipy.signal costs ~1.5 s to import, a command that runs nothing needs none
+
     f, p = signal.periodogram(x, fs=1.0 / dt, window="boxcar", detrend=False, axis=0)
     total = float(np.sum(p[f > 0.0]))
     if total <= 0.0:
@@ -103,6 +104,8 @@ def highpass(x, dt: float, f_cut: float, order: int = HP_ORDER) -> np.ndarray:
     fs = 1.0 / check_dt(dt)
     if not 0.0 < f_cut < fs / 2:
         raise ValueError(f"f_cut must be in (0, {fs / 2:g}) Hz (the Nyquist rate), got {f_cut}")
+    from scipy import signal
+
     sos = signal.butter(order, f_cut, btype="highpass", fs=fs, output="sos")
     return signal.sosfiltfilt(sos, x, axis=0)
 

@@ -29,7 +29,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import BSpline, splrep
 
 from .base import Reference, Trajectory, as_time_array, constant_twist, reference_from_planar, require_finite
 
@@ -76,6 +75,8 @@ class CsvWaypoints(Trajectory):
             raise ValueError(f"CsvWaypoints: smoothing must be a finite number >= 0, got {smoothing!r}")
         self.smoothing = smoothing
         self.t_start, self.t_end = float(t[0]), float(t[-1])
+
+        from scipy.interpolate import BSpline, splrep  # here: a slow import only a CSV reference needs
 
         self._x = [BSpline(*splrep(t, x, k=5, s=smoothing))]
         self._y = [BSpline(*splrep(t, y, k=5, s=smoothing))]
