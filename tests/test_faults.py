@@ -634,26 +634,37 @@ def _flip(path: Path) -> None:
     path.write_bytes(bytes(data))
 
 
-@pytest.mark.parametrize("damage", ["flipped series", "truncated mcap", "edited provenance", "no checksums"])
-def test_a_reused_run_is_checked_against_the_checksums_written_with_it(tmp_path, damage):
-    """issue 19: a timeseries.parquet with flipped bytes but a valid footer was reused."""
+DAMAGES = {"paper": "flipped series", "kanayama_only": "truncated mcap", "classic_smc": "edited provenance",
+           "super_twisting": "no checksums"}  # no_adapt's run is left intact
+
+
+def test_a_reused_run_is_checked_against_the_checksums_written_with_it(tmp_path):
+    """issue 19: a timeseries.parquet with flipped bytes but a valid footer was reused. One sweep,
+    a run damaged a way each (and one intact), re-run once: only the intact run is reused, every
+    damaged one is redone bit for bit."""
     d = tmp_path / "s"
-    args = ["-m", "controller=paper,no_adapt", "sim.duration=1", f"hydra.sweep.dir={d}", "hydra/launcher=basic",
-            "sweep.report=false"]
+    args = ["-m", f"controller=no_adapt,{','.join(DAMAGES)}", "sim.duration=1", f"hydra.sweep.dir={d}",
+            "hydra/launcher=basic", "sweep.report=false"]
     cli(*args, check=True)
-    rd = d / "controller=paper,sim.duration=1"
-    original = (rd / "timeseries.parquet").read_bytes()
-    assert set(read_json(rd / "checksums.json")) == {"timeseries.parquet", "run.mcap", "foxglove_layout.json",
-                                                     "provenance.json", "config.yaml"}
-    if damage == "flipped series":
-        _flip(rd / "timeseries.parquet")
-        assert (rd / "timeseries.parquet").read_bytes()[-4:] == b"PAR1"
-    elif damage == "truncated mcap":
-        (rd / "run.mcap").write_bytes((rd / "run.mcap").read_bytes()[:-100])
-    elif damage == "edited provenance":
-        (rd / "provenance.json").write_text((rd / "provenance.json").read_text().replace('"seed": "0"', '"seed": "1"'))
-    else:
-        (rd / "checksums.json").unlink()
+    original = {}
+    for controller, damage in DAMAGES.items():
+        rd = d / f"controller={controller},sim.duration=1"
+        original[controller] = (rd / "timeseries.parquet").read_bytes()
+        assert set(read_json(rd / "checksums.json")) == {"timeseries.parquet", "run.mcap", "foxglove_layout.json",
+                                                         "provenance.json", "config.yaml"}
+        if damage == "flipped series":
+            _flip(rd / "timeseries.parquet")
+            assert (rd / "timeseries.parquet").read_bytes()[-4:] == b"PAR1"
+        elif damage == "truncated mcap":
+            (rd / "run.mcap").write_bytes((rd / "run.mcap").read_bytes()[:-100])
+        elif damage == "edited provenance":
+            text = (rd / "provenance.json").read_text()
+            assert '"seed": "0"' in text
+            (rd / "provenance.json").write_text(text.replace('"seed": "0"', '"seed": "1"'))
+        else:
+            (rd / "checksums.json").unlink()
     again = cli(*args, check=True)
     assert "1 reused" in again.stdout, again.stdout
-    assert (rd / "timeseries.parquet").read_bytes() == original  # redone, bit for bit
+    for controller, damage in DAMAGES.items():  # redone, bit for bit
+        rd = d / f"controller={controller},sim.duration=1"
+        assert (rd / "timeseries.parquet").read_bytes() == original[controller], damage
