@@ -94,7 +94,13 @@ def _natural_key(value: str):
 
 def check_input(root: Path) -> Path:
     """Quick checks of the sweep folder and its metrics.parquet (before the heavy imports)."""
-    root = Path(root)
+    path = _check_present(Path(root))
+    _read_metrics_file(Path(root), columns=["run_dir"])
+    return path
+
+
+def _check_present(root: Path) -> Path:
+    """The sweep folder's metrics.parquet, there and not empty; ReportInputError otherwise."""
     if not root.exists():
         raise ReportInputError(f"{root}: no such sweep folder")
     if not root.is_dir():
@@ -104,7 +110,6 @@ def check_input(root: Path) -> Path:
         raise ReportInputError(f"{path}: missing (build it with: python -m wmr_exp.experiment.sweep.collect {root})")
     if path.stat().st_size == 0:
         raise ReportInputError(f"{path}: empty file (rebuild it with: python -m wmr_exp.experiment.sweep.collect {root})")
-    _read_metrics_file(root, columns=["run_dir"])
     return path
 
 
@@ -124,8 +129,8 @@ def _without(exc: Exception, prefix: str) -> str:
 
 def read_metrics(root: Path) -> pd.DataFrame:
     """``metrics.parquet`` of a sweep, or ReportInputError naming what is wrong with it."""
-    path = check_input(root)
-    df = _read_metrics_file(Path(root))
+    path = _check_present(Path(root))
+    df = _read_metrics_file(Path(root))  # checked as it is read: no separate pass
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ReportInputError(f"{path}: missing column(s) {', '.join(missing)}")
