@@ -184,13 +184,15 @@ def finish(fig: Figure, key: str, title: str, caption: str, png: bool = False, p
         else:
             buf = io.BytesIO()
             fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
+            # overlaps from a full Agg draw (the SVG save laid the legend out at 72 dpi): the print PNG's, if any
             out = Fig(key, title, caption, "image/svg+xml", buf.getvalue(),
-                      print_data=_png(fig) if print_png else None)
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
+                      print_data=_png(fig, overlaps) if print_png else None)
+            if not print_png:
+                from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-            canvas = FigureCanvasAgg(fig)   # a full draw first: the SVG save laid the legend out at 72 dpi
-            canvas.draw()
-            overlaps = text_overlaps(fig, canvas.get_renderer())
+                canvas = FigureCanvasAgg(fig)
+                canvas.draw()
+                overlaps = text_overlaps(fig, canvas.get_renderer())
     out.axes = meta
     out.overlaps = overlaps
     buf = io.BytesIO()  # vector, for a paper; no dates: the same bytes at every render

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 import time
 from pathlib import Path
 
@@ -303,7 +304,12 @@ def write_tables(out: Path, tables: dict[str, str]) -> None:
             p.unlink()
 
 
+#: data-* attributes are for the page's scripts and the tests; the PDF keeps only those its CSS reads
+_DATA_ATTR = re.compile(r'\sdata-(?!label=|running=)[a-z0-9-]+="[^"]*"')
+
+
 def render_pdf(html_text: str, base: Path) -> bytes:
+    html_text = _DATA_ATTR.sub("", html_text)   # ~7,000 attributes fewer to parse and match: ~1 s
     for name in ("weasyprint", "weasyprint.progress", "fontTools"):  # before the import: it logs too
         logging.getLogger(name).setLevel(logging.ERROR)
     import weasyprint
