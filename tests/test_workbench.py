@@ -293,6 +293,26 @@ def test_tables_and_figures_for_a_paper(sweep_a):
     assert row.p == pytest.approx(stats.wilcoxon(d, method="exact").pvalue)
     cols, rows = _tex_rows((tables / "pairs_iae_pos_post.tex").read_text())
     assert cols == 4 and "(m\\,s)" in rows[0][0] and [r[1 + r_i] for r_i, r in enumerate(rows[1:])] == ["--"] * 3
+    # the ranking: each block's ranks (1 = lowest) averaged, and Friedman's test, recomputed with scipy
+    rank = pd.read_csv(tables / "ranking.csv")
+    ctrls = ["paper", "no_adapt", "classic_smc"]
+    x = np.column_stack([blocks(c) for c in ctrls])
+    mine = rank[rank.metric == "iae_pos_post"].set_index("controller")
+    np.testing.assert_allclose(mine.loc[ctrls, "avg_rank"], stats.rankdata(x, axis=1).mean(axis=0), rtol=1e-12)
+    assert (mine.blocks == 4).all()
+    assert mine.friedman_p.iloc[0] == pytest.approx(stats.friedmanchisquare(*x.T).pvalue, rel=1e-9)
+    cols, rows = _tex_rows((tables / "ranking.tex").read_text())
+    assert cols == 1 + 3 + 3 and rows[0][1:4] == ["paper", r"no\_adapt", r"classic\_smc"]
+    # the reference table: each controller against paper per scenario (over the seeds), as on page 1
+    ref = pd.read_csv(tables / "reference_iae_pos_post.csv")
+    r = ref[(ref.scenario == "random") & (ref.controller == "classic_smc")].iloc[0]
+    one = lambda c: raw[(raw.controller == c) & (raw.disturbance == "random")].sort_values("seed").iae_pos_post.to_numpy()  # noqa: E731
+    d = one("classic_smc") - one("paper")
+    assert r.reference == "paper" and r.n == 3 and r["median_diff (m·s)"] == pytest.approx(np.median(d), rel=1e-12)
+    assert r.p == pytest.approx(stats.wilcoxon(d, method="exact").pvalue)
+    assert r["ci_lo (m·s)"] <= r["median_diff (m·s)"] <= r["ci_hi (m·s)"]
+    cols, rows = _tex_rows((tables / "reference_iae_pos_post.tex").read_text())
+    assert cols == 3 and [r[0] for r in rows[1:]] == ["random"] and "paper" in rows[0][0]
     # every figure also as a vector PDF beside it
     figs = sweep_a / "report_figures"
     shown = [p for p in figs.iterdir() if p.suffix in (".svg", ".png") and not p.name.endswith(".print.png")]

@@ -1,7 +1,10 @@
-"""The report's headline and all-pairs tables for a paper: ``tables/*.csv`` and ``tables/*.tex``.
+"""The report's tables for a paper: ``tables/*.csv`` and ``tables/*.tex``.
 
-The numbers are the report's own (the cells :func:`.headline.headline_tables` shows and the
-pooled pair tests of :mod:`.pairs`), not recomputed. CSV: full precision, one row per
+Headline (scenario x controller), reference (each controller against the reference, per
+scenario), all pairs and rankings (Friedman, average ranks, the critical difference). The
+numbers are the report's own (the cells :func:`.headline.headline_tables` shows, the paired
+tests of :mod:`.stats`, the pooled pair tests of :mod:`.pairs`, the rankings of
+:mod:`.ranking`), not recomputed. CSV: full precision, one row per
 scenario and controller (headline) or pair (all pairs), NaN empty. LaTeX: one ``tabular`` per
 table with booktabs rules (``\\usepackage{booktabs}``), the unit in the header, a mean and its
 95 % CI as ``mean [lo, hi]``; ``det.`` marks a run the seeds do not change (n = 1).
@@ -104,8 +107,79 @@ def pairs_files(metric: str, unit: str, controllers: list[str], tests: list) -> 
                                                           "seed blocks; bold: p_Holm < 0.05")}
 
 
+def _g(v: float) -> str:
+    """3 significant digits; an infinite difference (a run that failed) as ∞ (LaTeX: $\\infty$ by :func:`tex`)."""
+    return ("∞" if v > 0 else "−∞") if math.isinf(v) else f"{v:.3g}"
+
+
+def _ci(lo: float, hi: float) -> str:
+    return f" [{_g(lo)}, {_g(hi)}]" if lo == lo and hi == hi else ""
+
+
+def reference_files(metric: str, unit: str, reference: str, scen_stats) -> dict[str, str]:
+    """Each controller against ``reference``, per scenario (the paired tests of page 1, full horizon):
+    CSV, and a scenarios x controllers LaTeX table of the median difference [95 % BCa CI]
+    (bold: p_Holm < 0.05); None when no scenario has a test of ``metric``."""
+    rows, body, others = [], [], []
+    for st in scen_stats:
+        for c, by in st.tests.items():
+            if metric in by and c not in others:
+                others.append(c)
+    for st in scen_stats:
+        cells, tested = [], False
+        for c in others:
+            t = st.tests.get(c, {}).get(metric)
+            if t is None:
+                cells.append("--")
+                continue
+            tested = True
+            rows.append([st.name, c, reference, t.n, t.median_diff, t.lo, t.hi, t.p, t.p_holm])
+            cell = f"{_g(t.median_diff)}{_ci(t.lo, t.hi)}" if t.median_diff == t.median_diff else "--"
+            cells.append(r"\textbf{" + tex(cell) + "}" if t.significant else tex(cell))
+        if tested:
+            body.append([tex(st.name), *cells])
+    if not rows:
+        return {}
+    u = f" ({unit})" if unit else ""
+    text = _csv(["scenario", "controller", "reference", "n", f"median_diff{u}", f"ci_lo{u}", f"ci_hi{u}", "p",
+                 "p_holm"], rows)
+    header = [f"scenario ({tex(metric)} in {tex(unit)}, $-$ {tex(reference)})" if unit else
+              f"scenario ({tex(metric)}, $-$ {tex(reference)})", *map(tex, others)]
+    return {f"reference_{metric}.csv": text,
+            f"reference_{metric}.tex": _tabular(header, body, f"{metric} ({unit}): median paired difference "
+                                                              f"controller - {reference} over the seeds "
+                                                              "[95 % BCa CI]; -inf / inf: only the reference / only the "
+                                                              "controller failed; bold: p_Holm < 0.05")}
+
+
+def ranking_files(rankings: dict, controllers: list[str]) -> dict[str, str]:
+    """The rankings over the scenario x seed blocks: per metric Friedman's chi2 and p, N blocks,
+    Nemenyi's critical difference and each controller's average rank (1 = best), as CSV and a
+    metrics x controllers LaTeX table (bold: the best rank)."""
+    if not rankings:
+        return {}
+    rows, body = [], []
+    for m, rk in rankings.items():
+        order = rk.order()
+        for c in controllers:
+            rows.append([m, c, rk.avg_ranks.get(c, math.nan), rk.n_blocks, rk.chi2, rk.p, rk.cd])
+        cells = []
+        for c in controllers:
+            r = rk.avg_ranks.get(c, math.nan)
+            cell = f"{r:.2f}" if math.isfinite(r) else "--"
+            cells.append(r"\textbf{" + cell + "}" if order and c == order[0] else cell)
+        p = "$<$1e-10" if rk.p < 1e-10 else f"{rk.p:.2g}" if math.isfinite(rk.p) else "--"
+        cd = f"{rk.cd:.2f}" if math.isfinite(rk.cd) else "--"
+        body.append([tex(m), *cells, str(rk.n_blocks), p, cd])
+    text = _csv(["metric", "controller", "avg_rank", "blocks", "friedman_chi2", "friedman_p", "nemenyi_cd"], rows)
+    header = ["metric", *map(tex, controllers), "N", "Friedman p", "CD"]
+    return {"ranking.csv": text,
+            "ranking.tex": _tabular(header, body, "average rank over the scenario x seed blocks (1 = best; bold: "
+                                                  "best), Friedman's test, Nemenyi's critical difference")}
+
+
 def paper_tables(headline: list[dict], analysis, metrics) -> dict[str, str]:
-    """Every headline table and every metric's all-pairs table: ``{filename: text}`` for ``tables/``."""
+    """Every headline, reference, all-pairs and ranking table: ``{filename: text}`` for ``tables/``."""
     from .figures import metric_units
 
     out: dict[str, str] = {}
@@ -113,6 +187,8 @@ def paper_tables(headline: list[dict], analysis, metrics) -> dict[str, str]:
         out.update(headline_files(t))
     units = metric_units()
     for m in metrics:
+        out.update(reference_files(m, units.get(m, ""), analysis.reference, analysis.scen_stats))
         if any(t.metric == m for t in analysis.pairs_full):
             out.update(pairs_files(m, units.get(m, ""), analysis.controllers, analysis.pairs_full))
+    out.update(ranking_files(analysis.rankings, analysis.controllers))
     return out
