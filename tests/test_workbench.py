@@ -217,6 +217,15 @@ def test_export_mlflow_writes_one_run_per_run_folder_under_a_parent(sweep_a, tmp
         assert r.info.status == "FINISHED"
     one = next(iter(children.values()))
     assert {a.path for a in client.list_artifacts(one.info.run_id)} == {"config.yaml", "metrics.json", "provenance.json"}
+    # exported again: the same parent, no run twice; a child an interrupted export left running is redone
+    client.delete_run(one.info.run_id)
+    half = client.create_run(out["experiment_id"], tags={"mlflow.parentRunId": out["parent_run_id"],
+                                                           "run_id": one.data.tags["run_id"]})
+    again = export_mlflow(sweep_a, tracking_uri=uri)
+    assert again["parent_run_id"] == out["parent_run_id"] and again["reused"] == 17 and again["runs"] == 18
+    runs = client.search_runs([out["experiment_id"]], max_results=1000)
+    assert len(runs) == 19 and half.info.run_id not in {r.info.run_id for r in runs}
+    assert sorted(again["run_ids"]) == sorted(r.info.run_id for r in runs if r.info.run_id != out["parent_run_id"])
     # the command line does the same (in this process: python -m wmr_exp dispatches to this main)
     from wmr_exp.workbench.cli import main
 

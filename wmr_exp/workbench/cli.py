@@ -70,7 +70,8 @@ def _export(args) -> int:
     from .mlflow_export import export_mlflow
 
     out = export_mlflow(args.sweep, tracking_uri=args.tracking_uri, experiment=args.experiment)
-    print(f"wmr-exp export mlflow: {out['runs']} runs under parent run {out['parent_run_id']} in experiment "
+    again = f", {out['reused']} of them exported before" if out["reused"] else ""
+    print(f"wmr-exp export mlflow: {out['runs']} runs{again} under parent run {out['parent_run_id']} in experiment "
           f"{out['experiment']} ({out['tracking_uri']})")
     return 0
 

@@ -10,8 +10,10 @@ named after the sweep (made if missing):
   the run folder's ``file:`` URI: its series and MCAP stay there, not copied. Its small records
   (``config.yaml``, ``metrics.json``, ``provenance.json``, read bounded) are logged as artifacts.
 
-Only MLflow's public client (``mlflow.MlflowClient``) is used. Each export makes a new parent
-run. MLflow 3 refuses a ``file:`` store unless ``MLFLOW_ALLOW_FILE_STORE=true``; a database
+Only MLflow's public client (``mlflow.MlflowClient``) is used. Exporting a sweep again (same
+folder, same experiment) adds to its parent run only the run folders not exported yet: a run
+already there (its ``run_id`` under that parent, finished) is not written twice, one an
+interrupted export left running is written again. MLflow 3 refuses a ``file:`` store unless ``MLFLOW_ALLOW_FILE_STORE=true``; a database
 (``sqlite:///mlflow.db``) or a tracking server needs nothing more.
 """
 
@@ -75,12 +77,20 @@ def export_mlflow(sweep, tracking_uri: str | None = None, experiment: str | None
     found = client.get_experiment_by_name(name)
     exp_id = found.experiment_id if found else client.create_experiment(name)
     root = Path(s.root).resolve()
-    parent = client.create_run(exp_id, run_name=s.name, tags={
-        "wmr.kind": "sweep", "wmr.sweep_folder": root.as_uri(), "wmr.controllers": ", ".join(s.controllers),
-        "wmr.scenarios": ", ".join(s.scenarios)[:MAX_VALUE], "wmr.runs": str(len(s))})
-    pid = parent.info.run_id
-    run_ids = []
+    pid = _parent(client, exp_id, root.as_uri())
+    if pid is None:
+        pid = client.create_run(exp_id, run_name=s.name, tags={
+            "wmr.kind": "sweep", "wmr.sweep_folder": root.as_uri()}).info.run_id
+    client.log_batch(pid, tags=[RunTag("wmr.controllers", ", ".join(s.controllers)),
+                                RunTag("wmr.scenarios", ", ".join(s.scenarios)[:MAX_VALUE]),
+                                RunTag("wmr.runs", str(len(s)))])
+    done = _children(client, exp_id, pid)
+    run_ids, reused = [], 0
     for run in s.runs():
+        if run.run_id in done:
+            run_ids.append(done[run.run_id])
+            reused += 1
+            continue
         tags = {PARENT_TAG: pid, "status": run.status, "controller": run.controller, "scenario": run.scenario,
                 "run_id": run.run_id, "seed": "" if run.seed is None else str(run.seed),
                 "wmr.run_folder": (root / run.run_dir).as_uri()}
@@ -97,4 +107,34 @@ def export_mlflow(sweep, tracking_uri: str | None = None, experiment: str | None
     client.log_batch(pid, tags=[RunTag("wmr.status", ", ".join(f"{k}={v}" for k, v in s.status_counts.items()))])
     client.set_terminated(pid, "FINISHED")
     return {"experiment": name, "experiment_id": exp_id, "parent_run_id": pid, "run_ids": run_ids,
-            "runs": len(run_ids), "tracking_uri": client.tracking_uri}
+            "runs": len(run_ids), "reused": reused, "tracking_uri": client.tracking_uri}
+
+
+def _search(client, exp_id: str, filter_string: str):
+    """Every run matching ``filter_string`` (all pages)."""
+    token = None
+    while True:
+        page = client.search_runs([exp_id], filter_string=filter_string, max_results=1000, page_token=token)
+        yield from page
+        token = page.token
+        if not token:
+            return
+
+
+def _parent(client, exp_id: str, folder_uri: str) -> str | None:
+    """The parent run of an earlier export of this sweep folder, if any (the oldest)."""
+    found = [r for r in _search(client, exp_id, "tags.`wmr.kind` = 'sweep'")
+             if r.data.tags.get("wmr.sweep_folder") == folder_uri]
+    return min(found, key=lambda r: r.info.start_time).info.run_id if found else None
+
+
+def _children(client, exp_id: str, pid: str) -> dict[str, str]:
+    """run_id tag -> MLflow run id of the finished children of ``pid``; unfinished ones (an interrupted
+    export) are deleted, to be written again."""
+    out = {}
+    for r in _search(client, exp_id, f"tags.`{PARENT_TAG}` = '{pid}'"):
+        if r.info.status in ("FINISHED", "FAILED") and "run_id" in r.data.tags:
+            out[r.data.tags["run_id"]] = r.info.run_id
+        else:
+            client.delete_run(r.info.run_id)
+    return out
