@@ -56,7 +56,7 @@ MAX_BODY_SCENARIOS = 16     # more scenarios than this: the headline tables move
 DOT_METRICS = ("iae_pos_post", "peak_err_post", "chatter_rms")
 FIGURES_DIR = "report_figures"
 PAPER_SWEEP = "paper"
-PRINT_BAD_ROWS = 40         # runs that failed listed in the PDF (all of them in the HTML)
+PRINT_BAD_ROWS = 40         # runs that failed, and unreadable files, listed in the PDF (all of them in the HTML)
 #: Optional report sections: each ``f(sweep, numbers) -> dict | None``; a dict has ``id``, ``title``,
 #: ``template`` (a file in report_templates/ that the page includes) and any data that template reads
 #: as ``section``. Appended by other parts of wmr_exp (e.g. a tuning study's protocol and fronts).
