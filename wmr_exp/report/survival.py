@@ -115,7 +115,8 @@ def logrank(x: tuple, y: tuple) -> tuple[float, float]:
     """(z, p) of the two-sided log-rank test of x = (times, events) against y; NaN without any event."""
     if not (np.any(x[1]) or np.any(y[1])):
         return math.nan, math.nan
-    res = stats.logrank(censored(*x), censored(*y))
+    with np.errstate(invalid="ignore", divide="ignore"):   # no variance (the same event times in both): NaN
+        res = stats.logrank(censored(*x), censored(*y))
     return float(res.statistic), float(res.pvalue)
 
 
