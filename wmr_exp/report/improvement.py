@@ -64,7 +64,8 @@ class StratifiedBootstrap:
         if key not in self._counts:
             rng = np.random.default_rng([self.seed, zlib.crc32(task.encode()), zlib.crc32(controller.encode()), n])
             idx = rng.integers(0, n, size=(self.n_boot, n))
-            self._counts[key] = (idx[:, :, None] == np.arange(n)).sum(axis=1).astype(float)
+            flat = (idx + n * np.arange(self.n_boot)[:, None]).ravel()   # replicate b's draws in [b n, (b + 1) n)
+            self._counts[key] = np.bincount(flat, minlength=self.n_boot * n).reshape(self.n_boot, n).astype(float)
         return self._counts[key]
 
     def replicates(self, task: str, cx: str, cy: str, x, y) -> np.ndarray:
