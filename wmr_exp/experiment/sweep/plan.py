@@ -148,15 +148,6 @@ def check_jobs(jobs: list[list[str]], composer: Composer | None = None, tolerate
                                                          f"{', '.join(sorted(names))}")
 
 
-def hydra_overrides_of(overrides: list[str], hcfg, multirun_flag: bool) -> list[str]:
-    """A command's ``hydra.overrides.hydra`` as Hydra records it: its hydra.* overrides in
-    order, then ``hydra.mode=MULTIRUN`` when ``-m`` starts a multirun the config does not."""
-    lines = [o for o in overrides if o.lstrip("+~").startswith("hydra")]
-    if multirun_flag and hcfg.hydra.get("mode") is None:
-        lines.append("hydra.mode=MULTIRUN")
-    return lines
-
-
 def override_dirname(parsed, exclude_keys, item_sep: str = ",", kv_sep: str = "=") -> str:
     """``hydra.job.override_dirname`` of a job (Hydra's ``get_overrides_dirname``): its task
     override lines whose key is not excluded, sorted, joined by ``item_sep``, ``=`` -> ``kv_sep``."""

@@ -22,7 +22,7 @@ import yaml
 from ...names import TRIAL, TUNED_DIR
 from ..identity import code_hash
 from ..io.run_files import atomic_write_bytes, write_json
-from ..provenance import code_version, environment
+from ..provenance import code_version, environment, package_version
 from .protocol import tune_config
 from .space import search_space, value_at
 from .trial import run_trial
@@ -117,17 +117,9 @@ def write_preset(study_dir: Path, cfg: dict, task_overrides: list[str], out_dir:
         "default": {k: v for k, v in default_rec.items() if k != "runs"},
         "best": {k: v for k, v in best.items() if k != "runs"},
         "code": {**code_version(), "code_hash": code_hash(),
-                 "optuna": environment_version("optuna")},
+                 "optuna": package_version("optuna")},
         "environment": environment(),
     }
     write_json(out / f"{name}{RECORD}", record)
     return out / f"{name}.yaml"
 
-
-def environment_version(package: str) -> str:
-    from importlib import metadata
-
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return "absent"
