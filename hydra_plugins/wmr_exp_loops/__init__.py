@@ -1,1 +1,0 @@
-"""Presets shipped by packages with wmr_exp loops (see :mod:`.searchpath`)."""
