@@ -7,6 +7,15 @@ from typing import Any, Mapping
 
 ROBOT_FRAME = "robot"
 
+
+def _plot(title: str, topic: str, labels) -> dict[str, Any]:
+    """A Plot panel of ``topic``'s fields against receive time, one ``(field, label)`` a line."""
+    return {"title": title,
+            "paths": [{"value": f"{topic}.{name}", "enabled": True, "timestampMethod": "receiveTime", "label": label}
+                      for name, label in labels],
+            "showLegend": True, "isSynced": True, "xAxisVal": "timestamp"}
+
+
 _LAYOUT: dict[str, Any] = {
     "configById": {
         "3D!wmr3d": {
@@ -37,41 +46,10 @@ _LAYOUT: dict[str, Any] = {
                 }
             },
         },
-        "Plot!wmrerrors": {
-            "title": "Tracking errors",
-            "paths": [
-                {"value": "/errors.x_e", "enabled": True, "timestampMethod": "receiveTime", "label": "x_e [m]"},
-                {"value": "/errors.y_e", "enabled": True, "timestampMethod": "receiveTime", "label": "y_e [m]"},
-                {"value": "/errors.theta_e", "enabled": True, "timestampMethod": "receiveTime",
-                 "label": "theta_e [rad]"},
-                {"value": "/errors.e_pos", "enabled": True, "timestampMethod": "receiveTime", "label": "|e_pos| [m]"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-        "Plot!wmrtorque": {
-            "title": "Wheel torques",
-            "paths": [
-                {"value": "/torque.tau_1", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_1 [N m]"},
-                {"value": "/torque.tau_2", "enabled": True, "timestampMethod": "receiveTime", "label": "tau_2 [N m]"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-        "Plot!wmradaptive": {
-            "title": "Adaptive gains",
-            "paths": [
-                {"value": "/adaptive.xi_0", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_0"},
-                {"value": "/adaptive.xi_1", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_1"},
-                {"value": "/adaptive.xi_2", "enabled": True, "timestampMethod": "receiveTime", "label": "xi_2"},
-                {"value": "/adaptive.d_hat", "enabled": True, "timestampMethod": "receiveTime", "label": "d_hat"},
-            ],
-            "showLegend": True,
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
+        "Plot!wmrerrors": _plot("Tracking errors", "/errors", (("x_e", "x_e [m]"), ("y_e", "y_e [m]"),
+                                                               ("theta_e", "theta_e [rad]"), ("e_pos", "|e_pos| [m]"))),
+        "Plot!wmrtorque": _plot("Wheel torques", "/torque", (("tau_1", "tau_1 [N m]"), ("tau_2", "tau_2 [N m]"))),
+        "Plot!wmradaptive": _plot("Adaptive gains", "/adaptive", [(f, f) for f in ("xi_0", "xi_1", "xi_2", "d_hat")]),
     },
     "globalVariables": {},
     "userNodes": {},
@@ -110,11 +88,8 @@ def foxglove_layout(loop_topics: Mapping[str, tuple] | None = None) -> dict[str,
     leaf, panels = "Plot!wmradaptive", []
     for topic, (title, _description, fields) in (loop_topics or {}).items():
         panel = "Plot!wmr" + topic.strip("/").replace("/", "_")
-        layout["configById"][panel] = {
-            "title": f"{title.rpartition('.')[2]} ({topic})",
-            "paths": [{"value": f"{topic}.{name}", "enabled": True, "timestampMethod": "receiveTime",
-                       "label": f"{name} [{unit}]"} for name, unit in fields],
-            "showLegend": True, "isSynced": True, "xAxisVal": "timestamp"}
+        layout["configById"][panel] = _plot(f"{title.rpartition('.')[2]} ({topic})", topic,
+                                            [(name, f"{name} [{unit}]") for name, unit in fields])
         panels.append(panel)
     for n, panel in enumerate(panels, start=1):  # below /adaptive, in equal rows
         leaf = {"first": leaf, "second": panel, "direction": "column", "splitPercentage": round(100 * n / (n + 1), 1)}
