@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import re
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
@@ -185,9 +184,9 @@ class Composer:
     docstring. Errors are :class:`ConfigError` lines."""
 
     def __init__(self, source, size: int = 256, parser: Parser | None = None):
-        self.source, self.size = source, size
+        self.source = source
         self.parse = parser or Parser(source.config_loader())
-        self._combinations: OrderedDict[tuple, Combination] = OrderedDict()
+        self.combination = functools.lru_cache(maxsize=size)(self._combination)
         self._groups: dict[str, frozenset] = {}
 
     def is_group(self, key: str) -> bool:
@@ -229,18 +228,11 @@ class Composer:
         except (HydraException, OmegaConfBaseException) as exc:
             raise self.explain(exc, lines) from None
 
-    def combination(self, choices: tuple[str, ...]) -> Combination:
-        found = self._combinations.get(choices)
-        if found is not None:
-            self._combinations.move_to_end(choices)
-            return found
+    def _combination(self, choices: tuple[str, ...]) -> Combination:
+        """``choices`` composed by Hydra (:attr:`combination`: the last ``size`` kept)."""
         cfg = self.compose(choices)
         task = OmegaConf.masked_copy(cfg, [k for k in cfg.keys() if k != "hydra"])
-        found = Combination(cfg, OmegaConf.to_container(task, resolve=False) if is_plain(task) else None)
-        self._combinations[choices] = found
-        while len(self._combinations) > self.size:
-            self._combinations.popitem(last=False)
-        return found
+        return Combination(cfg, OmegaConf.to_container(task, resolve=False) if is_plain(task) else None)
 
     def raw(self, overrides) -> dict:
         """The task config of ``overrides`` as plain containers, interpolations unresolved."""

@@ -18,12 +18,12 @@ tests/test_launcher.py compares both with Hydra's for every job of every sweep f
 
 from __future__ import annotations
 
+import functools
 import logging.config
 import os
 import pickle
 import re
 import traceback
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol, runtime_checkable
@@ -133,7 +133,7 @@ class Launch:
         self.composer = Composer(LaunchSource(self.hydra_context.config_loader, self.master), size=8,
                                  parser=self.parse)
         self.blocks = YamlBlocks()
-        self._bases: OrderedDict[tuple, Base | Exception] = OrderedDict()
+        self.base = functools.lru_cache(maxsize=8)(self._base)  # per process, not pickled
 
     def __getstate__(self) -> dict:
         from hydra.core.singleton import Singleton
@@ -161,17 +161,11 @@ class Launch:
         return split_tail(batches, workers) if auto else batches
 
     # ----------------------------------------------------------------- a worker's side
-    def base(self, choices: tuple) -> Base | Exception:
-        found = self._bases.get(choices)
-        if found is None:
-            try:
-                found = self._compose(choices)
-            except Exception as exc:  # noqa: BLE001 - each job of it meets the error
-                found = exc
-            self._bases[choices] = found
-            while len(self._bases) > 8:
-                self._bases.popitem(last=False)
-        return found
+    def _base(self, choices: tuple) -> Base | Exception:
+        try:
+            return self._compose(choices)
+        except Exception as exc:  # noqa: BLE001 - each job of it meets the error
+            return exc
 
     def _compose(self, choices: tuple) -> Base:
         comb = self.composer.combination(choices)
