@@ -79,6 +79,7 @@ import numpy as np
 
 from mcap.writer import CompressionType, Writer
 
+from ..provenance import package_version
 from .foxglove_layout import ROBOT_FRAME, foxglove_layout
 from .plain_topics import PLAIN_TOPICS, loop_topics, plain_schema_record, plain_topic_schema
 from .run_files import temp_path
@@ -389,10 +390,4 @@ def _layout_json(loop_topics: tuple = ()) -> bytes:
 
 @functools.lru_cache(maxsize=1)
 def _library_string() -> str:
-    try:
-        from importlib.metadata import version
-
-        mcap_version = version("mcap")
-    except Exception:  # pragma: no cover - metadata missing
-        mcap_version = "unknown"
-    return f"wmr_exp mcap_writer (format {FORMAT_VERSION}); mcap-python {mcap_version}"
+    return f"wmr_exp mcap_writer (format {FORMAT_VERSION}); mcap-python {package_version('mcap')}"

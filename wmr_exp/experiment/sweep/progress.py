@@ -13,6 +13,7 @@ launching process, which jobs know from ``$WMR_EXP_LAUNCHER_PID``), and each run
 
 from __future__ import annotations
 
+import io
 import os
 import sys
 import threading
@@ -22,14 +23,6 @@ from pathlib import Path
 from ...core.status import STATUSES
 from . import journal
 from .journal import LAUNCHER_PID, record  # noqa: F401 - the jobs' side, re-exported
-
-
-class _Null:
-    def write(self, text: str) -> None:
-        pass
-
-    def flush(self) -> None:
-        pass
 
 
 def _hms(seconds: float) -> str:
@@ -74,7 +67,7 @@ class Progress:
         """Stop printing at once (a signal ends the multirun); safe in a signal handler."""
         self._stop.set()
         self.live = False
-        self.stream = _Null()
+        self.stream = io.StringIO()  # whatever is left to print goes nowhere
 
     def stop(self) -> None:
         self._stop.set()
