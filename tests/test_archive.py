@@ -19,6 +19,8 @@ from wmr_exp.archive import pack, verify
 from wmr_exp.archive.cli import main as archive_main
 from wmr_exp.archive.zipio import container_problems
 
+pytestmark = pytest.mark.xdist_group("archive")  # one worker builds its fixtures (conftest.py)
+
 REPO = Path(__file__).resolve().parent.parent
 RUN = "controller=paper,seed=0,sim.duration=1"
 

@@ -16,6 +16,8 @@ import archive_forge as F
 from hostile_util import run_module
 from wmr_exp.archive import pack
 
+pytestmark = pytest.mark.xdist_group("archive-bounded")  # one worker builds its fixtures (conftest.py)
+
 REPO = Path(__file__).resolve().parent.parent
 RUN = "sweeps/tiny/controller=paper,output.mcap=False,sim.duration=1"
 MAX_MB = 600

@@ -61,6 +61,7 @@ def _forged(archive: Path, tmp_path: Path, edit) -> Path:
 
 # ---------------------------------------------------------------- issue 19, point 1
 
+@pytest.mark.xdist_group("forged-archive")
 def test_swapped_controller_labels_fail(archive, tmp_path):
     """metrics.parquet credits paper's run to no_adapt and back: a report from it would too."""
     def swap(root):
@@ -75,6 +76,7 @@ def test_swapped_controller_labels_fail(archive, tmp_path):
             ".hydra/overrides.yaml") in out
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_labels_swapped_in_the_run_folders_too_fail(archive, tmp_path):
     """The forger swaps the runs' overrides (and Hydra's record of them) as well: the overrides no
     longer compose to the config each run was run from."""
@@ -108,6 +110,7 @@ def test_labels_swapped_in_the_run_folders_too_fail(archive, tmp_path):
     assert "column controller" not in out  # the table agrees with the (forged) overrides now
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_duplicated_rows_fail(archive, tmp_path):
     import pandas as pd
 
@@ -155,6 +158,7 @@ def test_edited_report_fails_and_an_honest_one_is_checked(reported, tmp_path):
     assert "FAIL sweeps/tiny/report.pdf: its text or images are not those of the re-rendered report" in out
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_edited_conf_in_the_snapshot_fails(archive, tmp_path):
     def edit(root):
         path = root / "code/src/conf/controller/paper.yaml"
@@ -245,6 +249,7 @@ BATCHES = {
 }
 
 
+@pytest.mark.xdist_group("forged-archive")
 @pytest.mark.parametrize("batch", sorted(BATCHES))
 def test_second_set_of_forgeries_fails(archive, tmp_path, batch):
     def edit(root):

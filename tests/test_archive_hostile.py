@@ -27,6 +27,8 @@ from wmr_exp.archive import unpack as unpack_mod
 from wmr_exp.archive.zipio import deflate, payload_problems, write_zip
 from wmr_exp.experiment.identity import run_id
 
+pytestmark = pytest.mark.xdist_group("archive-hostile")  # one worker builds its fixtures (conftest.py)
+
 REPO = Path(__file__).resolve().parent.parent
 RUNS = ("controller=no_adapt,output.mcap=False,sim.duration=1", "controller=paper,output.mcap=False,sim.duration=1")
 SECRET = "H9-SECRET-7f3a"

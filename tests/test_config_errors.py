@@ -152,6 +152,7 @@ def cli_results(tmp_path_factory):
     return results
 
 
+@pytest.mark.xdist_group("cli-results")
 @pytest.mark.parametrize("name", CLI_CASES)
 def test_cli_rejects_bad_config(name, cli_results):
     code, err, cwd, run_dir, csvs = cli_results[name]

@@ -15,6 +15,7 @@ pytest.importorskip("distributed", reason="needs the dask extra: pip install 'wm
 from sweep_util import cli, metrics_files, read_json  # noqa: E402
 
 
+@pytest.mark.slow
 def test_a_sweep_on_a_local_dask_cluster_writes_every_run(tmp_path):
     d = tmp_path / "s"
     jobs = {f"controller={c},disturbance={x},seed={s},sim.duration=1"

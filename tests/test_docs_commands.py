@@ -114,6 +114,7 @@ def test_overrides_go_to_the_hydra_app_only():
     assert with_overrides(archive, ["sim.duration=2"]) == archive
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("block", RUNNABLE, ids=[b.id for b in RUNNABLE])
 def test_the_command_block_runs(block: Block, tmp_path):
     other = run_elsewhere(block, RUNNABLE)

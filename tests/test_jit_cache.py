@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 RUN = ("from wmr_exp.experiment.config import validate; from wmr_exp.core.simulate import simulate;"
        "r = validate({'controller': {'outer': {'kind': 'paper'}, 'inner': {'kind': 'asmc'}},"
@@ -24,6 +26,7 @@ def final_x(tmp_path):
     return float(lines[-1]), loaded
 
 
+@pytest.mark.slow
 def test_engine_cache_reused_and_invalidated_by_an_edit_elsewhere_in_the_core(tmp_path):
     shutil.copytree(ROOT / "wmr_exp", tmp_path / "src" / "wmr_exp", ignore=shutil.ignore_patterns("__pycache__"))
     x_cold, loaded_cold = final_x(tmp_path)

@@ -179,6 +179,7 @@ def test_a_mistake_in_one_job_is_a_failed_run_not_a_lost_sweep(tmp_path):
     assert yaml.safe_load((tmp_path / "seed=1,sim.duration=0.2" / "metrics.json").read_text())["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_a_multirun_through_the_launcher_writes_what_hydras_basic_launcher_writes(tmp_path):
     args = ["-m", "controller=paper,kanayama_only", "disturbance=none,step", "seed=0", "sim.duration=0.5",
             "sweep.report=false", "plant={m: 4.5}"]  # a dict value: these jobs go to Hydra in both

@@ -31,6 +31,8 @@ from math import cos, sin
 from wmr_exp.core.controllers import inner_loop, num, outer_loop
 from wmr_exp.core.model import g_inverse
 
+pytestmark = pytest.mark.xdist_group("loop-signals")  # one worker builds its fixtures (conftest.py)
+
 
 @dataclass
 class PiGains:

@@ -17,6 +17,8 @@ from mcap.reader import NonSeekingReader, make_reader
 from wmr_exp.experiment.io import mcap_writer as mw
 from wmr_exp.experiment.io.mcap_writer import FOXGLOVE_SCHEMA_DIR, TOPICS, foxglove_layout, write_run_mcap
 
+pytestmark = pytest.mark.xdist_group("mcap")  # one worker builds its fixtures (conftest.py)
+
 CONFIG_YAML = "controller:\n  name: ye_wang_2020\n  k1: 2.5\nsim:\n  dt: 0.001\n  t_final: 2.0\n"
 PROVENANCE = {"git_commit": "0123abcd", "python": "3.11", "created": "2026-01-01T00:00:00Z"}
 FOXGLOVE_FILES = {

@@ -36,6 +36,8 @@ from mcap.writer import CompressionType, Writer
 
 from wmr_exp.experiment.io import mcap_writer as mw
 
+pytestmark = pytest.mark.xdist_group("mcap-foxglove-ts")  # one worker builds its fixtures (conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 JS_DIR = REPO / "tests" / "js"
 SCRIPT = JS_DIR / "read_mcap.mjs"

@@ -67,6 +67,7 @@ def outside(tmp_path) -> Path:
     return d
 
 
+@pytest.mark.xdist_group("own-site")
 def test_own_loop_runs_from_outside_the_package(site, outside):
     run_dir = outside / "run"
     ok(python(["-m", "wmr_exp", "controller=power_rate", "sim.duration=4", "output.series_dtype=float64",
@@ -112,6 +113,7 @@ def test_own_loop_runs_from_outside_the_package(site, outside):
                    {"name": "alpha", "unit": "", "allowed": "(0, 1)", "default": ALPHA}]}
 
 
+@pytest.mark.xdist_group("own-site")
 def test_own_loop_in_a_multirun_its_report_and_an_archive_that_reruns_without_the_package(site, outside):
     sweep = outside / "sweep"
     proc = ok(python(["-m", "wmr_exp", "-m", "controller=classic_smc,power_rate", "controller.inner.k=2,3",
@@ -354,6 +356,7 @@ def test_a_module_that_does_not_import_is_named_in_one_line(outside):
         "it on PYTHONPATH"]
 
 
+@pytest.mark.xdist_group("own-site")
 def test_an_edit_to_the_loop_changes_the_run_identity_not_the_package_hash(site, tmp_path):
     copy = tmp_path / "site"
     shutil.copytree(site, copy)

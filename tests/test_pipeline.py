@@ -50,6 +50,7 @@ def study(tmp_path_factory):
     return spec, base / "outputs"
 
 
+@pytest.mark.xdist_group("pipeline-study")
 def test_pipeline_twice_does_nothing_the_second_time(study, capfd):
     spec, outputs = study
     assert main(["--file", str(spec), "--outputs", str(outputs)]) == 0
@@ -72,6 +73,7 @@ def test_pipeline_twice_does_nothing_the_second_time(study, capfd):
     assert _snapshot(outputs) == before  # nothing created, nothing touched
 
 
+@pytest.mark.xdist_group("pipeline-study")
 def test_a_removed_product_is_remade_alone(study, capfd):
     spec, outputs = study
     if not (outputs / "archives/tiny.zip").exists():
@@ -85,6 +87,7 @@ def test_a_removed_product_is_remade_alone(study, capfd):
     assert (outputs / "archives/tiny.zip").is_file()
 
 
+@pytest.mark.xdist_group("pipeline-study")
 def test_dry_run_writes_nothing(study, tmp_path, capfd):
     spec, _ = study
     assert main(["--file", str(spec), "--outputs", str(tmp_path / "fresh"), "--dry-run"]) == 0
@@ -105,6 +108,7 @@ def test_shipped_pipelines_are_valid():
     assert sorted(s.sweep for s in full.steps if s.kind == "sweep") == shipped
 
 
+@pytest.mark.slow
 def test_grids_of_other_shapes_fill_one_folder_and_are_reused(tmp_path, capfd):
     """A sweep step with grids: one multirun a grid into its one folder, whose metrics.parquet
     holds their union (4 + 1 runs); the step is reused on the second run."""

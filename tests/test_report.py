@@ -242,6 +242,7 @@ def test_paper_sweep_renders_its_report_and_the_papers_figures(paper_sweep):
 
 
 # --------------------------------------------------------------------------- tables against metrics.parquet
+@pytest.mark.xdist_group("s3")
 def test_comparison_table_matches_metrics(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     html = (sweep3 / "report.html").read_text()
@@ -284,6 +285,7 @@ def test_comparison_table_matches_metrics(sweep3):
     assert "± 0" not in html  # no CI over copies
 
 
+@pytest.mark.xdist_group("s3")
 def test_best_mark_is_on_the_lowest_mean(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     html = (sweep3 / "report.html").read_text()
@@ -307,6 +309,7 @@ def test_best_mark_is_on_the_lowest_mean(sweep3):
                     assert ("★" in c["text"]) == (c["data-best"] == "1")
 
 
+@pytest.mark.xdist_group("s3")
 def test_wilcoxon_against_paper_matches_scipy(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     html = (sweep3 / "report.html").read_text()
@@ -353,6 +356,7 @@ def test_wilcoxon_against_paper_matches_scipy(sweep3):
     assert "Too few seeds for a significant result" in html
 
 
+@pytest.mark.xdist_group("s3")
 def test_worst_case_cvar(sweep3):
     df = pd.read_parquet(sweep3 / "metrics.parquet")
     html = (sweep3 / "report.html").read_text()
@@ -374,6 +378,7 @@ def test_worst_case_cvar(sweep3):
         assert num(c["data-value"]) == pytest.approx(np.max(x), rel=1e-12)
 
 
+@pytest.mark.xdist_group("report-small")
 def test_too_few_seeds_is_said_plainly(small):
     html = (small / "report.html").read_text()
     assert "Too few seeds for a test" in html
@@ -392,6 +397,7 @@ def test_too_few_seeds_is_said_plainly(small):
 
 
 # --------------------------------------------------------------------------- determinism, PDF
+@pytest.mark.xdist_group("report-small")
 def test_rendering_twice_gives_the_same_bytes(small):
     before = {n: (small / n).read_bytes() for n in ("report.html", "report.pdf")}
     figs = {p.name: p.read_bytes() for p in (small / "report_figures").iterdir()}
@@ -402,6 +408,7 @@ def test_rendering_twice_gives_the_same_bytes(small):
     assert {p.name: p.read_bytes() for p in (small / "report_figures").iterdir()} == figs
 
 
+@pytest.mark.xdist_group("report-small")
 def test_worker_processes_draw_the_same_figures(small, tmp_path, monkeypatch):
     """The per-run figures drawn in worker processes and in this one are byte-identical."""
     pages = {}
@@ -413,6 +420,7 @@ def test_worker_processes_draw_the_same_figures(small, tmp_path, monkeypatch):
     assert pages["1"] == pages["2"] == (small / "report.html").read_bytes()
 
 
+@pytest.mark.xdist_group("s3")
 def test_pdf_text_pages_and_numbers(sweep3):
     text = pdf_text(sweep3 / "report.pdf")
     flat = " ".join(text.split())
@@ -434,6 +442,7 @@ def test_pdf_text_pages_and_numbers(sweep3):
     assert b"/Subtype /Form" in raw or b"/Subtype/Form" in raw
 
 
+@pytest.mark.xdist_group("s3")
 @pytest.mark.skipif(PDFTOPPM is None, reason="pdftoppm (Debian poppler-utils) is not installed; make sysdeps")
 def test_pdf_pages_render_to_images(sweep3, tmp_path):
     subprocess.run([PDFTOPPM, "-r", "50", "-png", "-f", "1", "-l", "4", str(sweep3 / "report.pdf"),
@@ -445,6 +454,7 @@ def test_pdf_pages_render_to_images(sweep3, tmp_path):
 
 
 # --------------------------------------------------------------------------- the browser
+@pytest.mark.xdist_group("s3")
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (Debian package chromium; make sysdeps)")
 def test_html_in_headless_chromium(sweep3, tmp_path):
     html = sweep3 / "report.html"
@@ -469,6 +479,7 @@ def test_html_in_headless_chromium(sweep3, tmp_path):
     assert order == expected
 
 
+@pytest.mark.xdist_group("s3")
 def test_html_is_self_contained(sweep3):
     html = (sweep3 / "report.html").read_text()
     assert 'name="viewport"' in html
@@ -479,6 +490,7 @@ def test_html_is_self_contained(sweep3):
 
 
 # --------------------------------------------------------------------------- failures
+@pytest.mark.xdist_group("report-small")
 def test_failed_diverged_and_unreadable_runs_are_shown(small):
     df = pd.read_parquet(small / "metrics.parquet")
     assert sorted(df["status"]) == ["diverged"] * 3 + ["failed"] + ["ok"] * 4

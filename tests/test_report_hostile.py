@@ -13,12 +13,14 @@ import subprocess
 import sys
 
 import pandas as pd
+import pytest
 from test_report import _sweep3, shared
 from test_untrusted import ALIAS_BOMB
 
 SECRET = "H19-SECRET-PROVENANCE"
 
 
+@pytest.mark.xdist_group("s3")  # the shared sweep of tests/test_report.py
 def test_the_report_on_a_hostile_sweep_folder(tmp_path_factory, tmp_path):
     src = shared(tmp_path_factory, "s3", _sweep3)
     sweep = tmp_path / "sweep"

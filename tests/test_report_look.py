@@ -55,6 +55,14 @@ def _paper(d):
     render_report(d)
 
 
+GROUPS = {"default_small": "look-default", "diverging": "look-diverging", "paper": "look-paper"}
+
+
+def on(*names):
+    """Sweep names as parameters, each on the xdist worker that builds that sweep (conftest.py)."""
+    return [pytest.param(n, marks=pytest.mark.xdist_group(GROUPS[n])) for n in names]
+
+
 @pytest.fixture(scope="module")
 def default_small(tmp_path_factory):
     return shared(tmp_path_factory, "look-default", _default_small)
@@ -145,7 +153,7 @@ def figures_in_html(html: str) -> list[dict]:
 
 # --------------------------------------------------------------------------- page 1 and the body
 @needs_poppler
-@pytest.mark.parametrize("name", ["default_small", "paper"])
+@pytest.mark.parametrize("name", on("default_small", "paper"))
 def test_page_one_leads_with_the_reference_ranking_survival_and_the_claims(name, request):
     sweep = request.getfixturevalue(name)
     pages = pdf_pages(sweep / "report.pdf")
@@ -174,6 +182,7 @@ def test_page_one_leads_with_the_reference_ranking_survival_and_the_claims(name,
     assert all(s in (*VERDICTS, "not run") for _, _, s in rows)
 
 
+@pytest.mark.xdist_group("look-default")
 @needs_poppler
 def test_body_is_at_most_twelve_pages(default_small):
     pages = pdf_pages(default_small / "report.pdf")
@@ -187,7 +196,7 @@ def test_body_is_at_most_twelve_pages(default_small):
 
 @needs_chromium
 @needs_poppler
-@pytest.mark.parametrize("name", ["default_small", "paper"])
+@pytest.mark.parametrize("name", on("default_small", "paper"))
 def test_page_one_of_the_html(name, request, tmp_path):
     sweep = request.getfixturevalue(name)
     m = measure_in_chromium(sweep / "report.html", tmp_path)
@@ -198,7 +207,7 @@ def test_page_one_of_the_html(name, request, tmp_path):
 
 
 @needs_chromium
-@pytest.mark.parametrize("name", ["default_small", "diverging", "paper"])
+@pytest.mark.parametrize("name", on("default_small", "diverging", "paper"))
 def test_axes_show_the_kept_runs_within_a_margin(name, request, tmp_path):
     """In the browser's view of the page: every figure's axis limits contain the data of the runs that
     kept tracking and span at most SPAN_TOL times it; no panel of a zero signal; no overlapping text."""
@@ -227,6 +236,7 @@ def test_axis_check_catches_a_blown_up_axis():
     assert any("zero" in p for p in check_axes(fig))
 
 
+@pytest.mark.xdist_group("look-default")
 @needs_poppler
 def test_no_two_words_of_a_page_overlap(default_small):
     """Labels that never overlap: every word box of the PDF (tables, captions, the vector figures' text)."""
@@ -247,6 +257,7 @@ def test_no_two_words_of_a_page_overlap(default_small):
 
 
 # --------------------------------------------------------------------------- every parameter in the PDF
+@pytest.mark.xdist_group("look-default")
 @needs_poppler
 def test_every_gain_and_scenario_parameter_is_in_the_pdf_text(default_small):
     text = " ".join(pdf_pages(default_small / "report.pdf"))
@@ -280,6 +291,7 @@ def _series(sweep, controller):
     return row, pd.read_parquet(sweep / row["run_dir"] / "timeseries.parquet")
 
 
+@pytest.mark.xdist_group("look-diverging")
 def test_a_diverged_run_is_drawn_marked_and_does_not_set_the_axes(diverging):
     row, paper = _series(diverging, "paper")
     assert row["status"] == "diverged", "the paper's law should diverge within 40 s (issue 10)"
@@ -299,6 +311,7 @@ def test_a_diverged_run_is_drawn_marked_and_does_not_set_the_axes(diverging):
     assert "paper (diverged at" in (diverging / "report.html").read_text()
 
 
+@pytest.mark.xdist_group("look-diverging")
 @needs_poppler
 def test_findings_state_the_divergence_time(diverging):
     df = pd.read_parquet(diverging / "metrics.parquet")
@@ -308,6 +321,7 @@ def test_findings_state_the_divergence_time(diverging):
     assert "classic_smc: no run diverged or was lost" in text
 
 
+@pytest.mark.xdist_group("look-default")
 def test_sliding_variables_are_compared_only_within_a_surface(default_small):
     surf = {}
     for name, cfg in configs_by(default_small, "controller").items():
@@ -324,6 +338,7 @@ def test_sliding_variables_are_compared_only_within_a_surface(default_small):
             assert len(kinds) == 1 and None not in kinds, (f["id"], a["series"])
 
 
+@pytest.mark.xdist_group("look-default")
 def test_parting_finding_names_what_the_data_show(default_small):
     df = pd.read_parquet(default_small / "metrics.parquet")
     html = htmllib.unescape((default_small / "report.html").read_text())
@@ -346,6 +361,7 @@ def test_parting_finding_names_what_the_data_show(default_small):
 
 
 # --------------------------------------------------------------------------- the paper sweep
+@pytest.mark.xdist_group("look-paper")
 def test_fig8_is_not_reproduced_while_the_estimates_still_grow(paper):
     df = pd.read_parquet(paper / "metrics.parquet")
     ok = df[(df["controller"] == "paper") & (df["status"] == "ok")]
@@ -373,6 +389,7 @@ def test_fig8_is_not_reproduced_while_the_estimates_still_grow(paper):
     assert any(math.isclose(quoted, float(f"{m:.3g}"), rel_tol=1e-9) for m in medians), (quoted, medians)
 
 
+@pytest.mark.xdist_group("look-paper")
 @needs_poppler
 def test_paper_figures_say_how_they_compare_with_the_paper(paper):
     text = " ".join(pdf_pages(paper / "report.pdf"))
@@ -382,6 +399,7 @@ def test_paper_figures_say_how_they_compare_with_the_paper(paper):
 
 
 # --------------------------------------------------------------------------- the section hook
+@pytest.mark.xdist_group("look-diverging")
 def test_an_optional_section_is_included_and_can_name_gain_sources(diverging, tmp_path, monkeypatch):
     """A provider in SECTION_PROVIDERS (e.g. a tuning study) adds a section after the findings (before the
     departures; the setup tables are in appendix S) and the sources of gains it set; with none, the page is as

@@ -35,6 +35,7 @@ def small_sweep(tmp_path_factory):
     return d, proc
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_sweep_writes_a_folder_per_run_and_metrics_parquet(small_sweep):
     d, proc = small_sweep
     runs = metrics_files(d)
@@ -54,6 +55,7 @@ def test_sweep_writes_a_folder_per_run_and_metrics_parquet(small_sweep):
     assert "4 runs: 4 ok, 0 diverged, 0 failed" in proc.stdout
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_run_folder_contents(small_sweep):
     d, _ = small_sweep
     rd = d / "controller=paper,disturbance=step,seed=0,sim.duration=6"
@@ -73,6 +75,7 @@ def test_run_folder_contents(small_sweep):
     assert prov["run_id"] == read_json(rd / "metrics.json")["run_id"]
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_duckdb_and_polars_read_metrics_parquet(small_sweep):
     duckdb = pytest.importorskip("duckdb")
     pl = pytest.importorskip("polars")
@@ -88,6 +91,7 @@ def test_duckdb_and_polars_read_metrics_parquet(small_sweep):
     assert pdf.height == 4 and np.allclose(pdf["iae_pos"].to_numpy(), df["iae_pos"].to_numpy())
 
 
+@pytest.mark.slow
 def test_rerun_reuses_finished_runs_and_force_redoes(tmp_path):
     d = tmp_path / "s"
     args = ["-m", "controller=paper,classic_smc", "seed=0", "sim.duration=2", f"hydra.sweep.dir={d}", *BASIC]
@@ -111,6 +115,7 @@ def test_rerun_reuses_finished_runs_and_force_redoes(tmp_path):
     assert "0 reused" in changed.stdout
 
 
+@pytest.mark.slow
 def test_run_whose_data_did_not_reach_the_disk_is_redone(tmp_path):
     # as after a power cut: metrics.json is there, timeseries.parquet lost its content
     d = tmp_path / "s"
@@ -123,6 +128,7 @@ def test_run_whose_data_did_not_reach_the_disk_is_redone(tmp_path):
     assert len(pd.read_parquet(victim)) == 1000
 
 
+@pytest.mark.slow
 def test_failed_and_diverged_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     d = tmp_path / "s"
     args = ["-m", "controller=paper,classic_smc,kanayama_only", "seed=0", "sim.duration=40",
@@ -166,6 +172,7 @@ def test_invalid_sweep_value_stops_before_any_run(tmp_path):
     assert not d.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["basic", "wmr_exp"])
 def test_sigkill_mid_sweep_then_resume(tmp_path, launcher):
     d = tmp_path / "s"
@@ -194,6 +201,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, launcher):
     assert {k: metrics_files(d)[k].stat().st_mtime_ns for k in before} == before
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_collect_rebuilds_metrics_parquet(small_sweep, tmp_path):
     d, _ = small_sweep
     original = pd.read_parquet(d / "metrics.parquet")
@@ -206,6 +214,7 @@ def test_collect_rebuilds_metrics_parquet(small_sweep, tmp_path):
     assert bad.returncode == 2 and "no such sweep folder" in bad.stderr
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_metrics_parquet_from_the_journal_equals_reading_every_folder(small_sweep, tmp_path):
     import shutil
 
@@ -248,6 +257,7 @@ def test_eta_is_the_rate_since_the_first_finished_run(tmp_path):
     assert p.eta() == pytest.approx(4 * 2.0) and "6/10 done" in p.line() and "1 reused" in p.line()
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_progress_lines_when_not_a_terminal(small_sweep, tmp_path):
     _, proc = small_sweep
     lines = [ln for ln in proc.stderr.splitlines() if "] [" in ln and "/4]" in ln]
@@ -304,6 +314,7 @@ def test_live_progress_line_on_a_terminal(tmp_path):
     assert "3/3 done, 1 failed, 0 diverged, 1 reused" in out.getvalue()
 
 
+@pytest.mark.slow
 def test_joblib_launcher_and_compiled_core_loaded_not_recompiled(tmp_path):
     d = tmp_path / "s"
     cache = tmp_path / "numba-cache"  # cold: nothing compiled yet
@@ -321,6 +332,7 @@ def test_joblib_launcher_and_compiled_core_loaded_not_recompiled(tmp_path):
     assert len(loaded) >= 1, lines[-20:]
 
 
+@pytest.mark.slow
 def test_submitit_local_launcher(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     d = tmp_path / "s"
@@ -340,6 +352,7 @@ def test_ray_launcher(tmp_path):
     assert len(pd.read_parquet(d / "metrics.parquet")) == 2
 
 
+@pytest.mark.xdist_group("sweep-small")
 def test_real_run_mcap_validates_against_its_schemas(small_sweep):
     jsonschema = pytest.importorskip("jsonschema")
     from mcap.reader import make_reader

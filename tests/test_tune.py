@@ -197,6 +197,7 @@ def tuned(tmp_path_factory):
     return cwd, t, e
 
 
+@pytest.mark.xdist_group("tuned")
 def test_each_study_writes_a_preset_with_its_record_and_its_journal(tuned):
     import optuna
     from optuna.storages import JournalStorage
@@ -239,6 +240,7 @@ def test_each_study_writes_a_preset_with_its_record_and_its_journal(tuned):
         assert sorted(t.value for t in done) == pytest.approx(sorted(hist["objective"]))
 
 
+@pytest.mark.xdist_group("tuned")
 def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
     cwd, _, _ = tuned
     train = pd.read_parquet(cwd / "outputs/tune/classic_smc/metrics.parquet")
@@ -247,6 +249,7 @@ def test_training_and_evaluation_runs_use_disjoint_seeds(tuned):
     assert set(evaluation["controller"]) == {f"{p}{n}" for n in TUNED for p in ("", "tuned/")}
 
 
+@pytest.mark.xdist_group("tuned")
 def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
     cwd, _, e = tuned
     sweep = cwd / "outputs/sweeps/disturbance"
@@ -263,6 +266,7 @@ def test_evaluation_report_states_the_protocol_and_shows_the_fronts(tuned):
     assert "tuned: best of 2 trials in [" in html
 
 
+@pytest.mark.xdist_group("tuned")
 def test_a_study_continues_where_it_stopped(tuned):
     """More trials on the same study: Optuna's journal has the first two, so the count
     continues at 2 (the first two trials' runs are not run again)."""
@@ -303,6 +307,7 @@ def test_training_scenarios_are_the_main_jobs_and_the_search_path_is_the_tuned_f
     assert WmrExpSearchPath in Plugins.instance().discover(SearchPathPlugin)
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_from_its_journal(tmp_path):
     """SIGKILL while a trial runs, then the same command: Optuna's journal keeps the finished
     trials, the one left running is asked again with its gains, and the count goes on to the budget."""

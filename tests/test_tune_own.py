@@ -71,6 +71,7 @@ def _py(args, cwd, site, timeout=600):
                           timeout=timeout)
 
 
+@pytest.mark.slow
 def test_a_loop_package_of_ones_own_is_tuned_from_outside_the_repository(tmp_path):
     import optuna
     from optuna.storages import JournalStorage

@@ -51,6 +51,7 @@ def workbench(*args, cwd) -> subprocess.CompletedProcess:
                           timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+@pytest.mark.xdist_group("s3")
 def test_load_sweep_is_the_reports_reader_with_each_runs_folder(sweep_a):
     s = wmr_exp.load_sweep(sweep_a)
     ref = report_load(sweep_a)
@@ -71,6 +72,7 @@ def test_load_sweep_is_the_reports_reader_with_each_runs_folder(sweep_a):
     assert s.commit() == run.provenance()["git_commit"]
 
 
+@pytest.mark.xdist_group("s3")
 def test_a_run_folder_outside_the_sweep_is_not_read(sweep_a, tmp_path):
     d = tmp_path / "hostile"
     d.mkdir()
@@ -106,6 +108,7 @@ def _study(d: Path, sweep: Path) -> Path:
     return d
 
 
+@pytest.mark.xdist_group("s3")
 def test_runs_lists_every_sweep_and_study_with_filters(sweep_a, sweep_b, tmp_path, capsys, monkeypatch):
     from wmr_exp.workbench.cli import main
 
@@ -138,6 +141,7 @@ def test_runs_lists_every_sweep_and_study_with_filters(sweep_a, sweep_b, tmp_pat
     assert len(err.strip().splitlines()) == 1 and "--since" in err
 
 
+@pytest.mark.xdist_group("s3")
 def test_compare_names_the_change_and_tests_the_matching_runs(sweep_a, sweep_b, tmp_path):
     from wmr_exp.workbench.compare import compare
 
@@ -172,6 +176,7 @@ def test_compare_names_the_change_and_tests_the_matching_runs(sweep_a, sweep_b, 
     assert csv.note.fillna("").tolist() == frame.note.tolist()
 
 
+@pytest.mark.xdist_group("s3")
 def test_the_documented_duckdb_query_reads_every_sweep(sweep_a, sweep_b, tmp_path, monkeypatch):
     import duckdb
 
@@ -189,6 +194,7 @@ def test_the_documented_duckdb_query_reads_every_sweep(sweep_a, sweep_b, tmp_pat
         assert r.median_iae_pos_post == pytest.approx(want.loc[(r.sweep, r.controller), "median"])
 
 
+@pytest.mark.xdist_group("s3")
 def test_export_mlflow_writes_one_run_per_run_folder_under_a_parent(sweep_a, tmp_path, monkeypatch, capsys):
     pytest.importorskip("mlflow")
     from mlflow import MlflowClient
@@ -224,6 +230,7 @@ def test_export_mlflow_writes_one_run_per_run_folder_under_a_parent(sweep_a, tmp
     assert "18 runs" in capsys.readouterr().out and client.get_experiment_by_name("again") is not None
 
 
+@pytest.mark.xdist_group("s3")
 def test_the_notebook_runs_on_a_sweep(sweep_b, tmp_path, monkeypatch):
     jupytext = pytest.importorskip("jupytext")
     nbclient = pytest.importorskip("nbclient")
@@ -262,6 +269,7 @@ def _tex_rows(text: str) -> tuple[int, list[list[str]]]:
     return cols, rows
 
 
+@pytest.mark.xdist_group("s3")
 def test_tables_and_figures_for_a_paper(sweep_a):
     html = (sweep_a / "report.html").read_text()
     tables = sweep_a / "tables"
