@@ -46,6 +46,13 @@ def build_sweep3(d: Path) -> None:
     render_report(d)
 
 
+def build_paper(d: Path) -> None:
+    """The paper sweep as it ships (``+sweep=paper``), its report rendered by the sweep itself when it
+    ends: the session's ``shared(..., "paper", build_paper)`` of tests/test_report.py and
+    tests/test_report_look.py."""
+    cli("+sweep=paper", f"hydra.sweep.dir={d}", "hydra/launcher=basic")
+
+
 def shared(tmp_path_factory, name: str, build) -> Path:
     """``build(path)`` once for the whole session, also across pytest-xdist workers (a file lock)."""
     base = tmp_path_factory.getbasetemp()

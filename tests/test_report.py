@@ -177,6 +177,7 @@ def shared(tmp_path_factory, name: str, build) -> Path:
     return path
 
 
+from report_util import build_paper  # noqa: E402 - shared as "paper" with tests/test_report_look.py
 from report_util import build_sweep3 as _sweep3  # noqa: E402 - shared as "s3" with tests/test_workbench.py
 
 
@@ -199,10 +200,6 @@ def _small(d):
     (d / "first-render.txt").write_text(repr(render_report(d)["problems"]))
 
 
-def _paper(d):
-    cli("+sweep=paper", "sim.duration=3", f"hydra.sweep.dir={d}", "hydra/launcher=basic")
-
-
 @pytest.fixture(scope="module")
 def sweep3(tmp_path_factory) -> Path:
     """3 controllers x 2 disturbances x 3 seeds, 3 s runs; the random disturbance differs per seed."""
@@ -217,11 +214,13 @@ def small(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def paper_sweep(tmp_path_factory) -> Path:
-    """The paper sweep (shortened), with the report rendered by the sweep itself when it ends."""
-    return shared(tmp_path_factory, "paper", _paper)
+    """The paper sweep, with the report rendered by the sweep itself when it ends (shared with
+    tests/test_report_look.py)."""
+    return shared(tmp_path_factory, "paper", build_paper)
 
 
 # --------------------------------------------------------------------------- the paper sweep
+@pytest.mark.xdist_group("paper")
 def test_paper_sweep_renders_its_report_and_the_papers_figures(paper_sweep):
     assert (paper_sweep / "report.html").is_file() and (paper_sweep / "report.pdf").is_file(), \
         "a sweep renders its report when it ends"

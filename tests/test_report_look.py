@@ -26,8 +26,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from report_util import (body_pages, make_sweep, measure_in_chromium, needs_chromium, needs_poppler, pdf_pages,
-                         pdf_words, print_html_to_pdf, shared)
+from report_util import (body_pages, build_paper, make_sweep, measure_in_chromium, needs_chromium, needs_poppler,
+                         pdf_pages, pdf_words, print_html_to_pdf, shared)
 from wmr_exp.report import render_report
 
 MAX_BODY_PAGES = 12
@@ -50,12 +50,7 @@ def _diverging(d):
     render_report(d)
 
 
-def _paper(d):
-    make_sweep(d, "+sweep=paper")
-    render_report(d)
-
-
-GROUPS = {"default_small": "look-default", "diverging": "look-diverging", "paper": "look-paper"}
+GROUPS = {"default_small": "look-default", "diverging": "look-diverging", "paper": "paper"}
 
 
 def on(*names):
@@ -75,7 +70,7 @@ def diverging(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory):
-    return shared(tmp_path_factory, "look-paper", _paper)
+    return shared(tmp_path_factory, "paper", build_paper)  # with tests/test_report.py
 
 
 # --------------------------------------------------------------------------- helpers
@@ -361,7 +356,7 @@ def test_parting_finding_names_what_the_data_show(default_small):
 
 
 # --------------------------------------------------------------------------- the paper sweep
-@pytest.mark.xdist_group("look-paper")
+@pytest.mark.xdist_group("paper")
 def test_fig8_is_not_reproduced_while_the_estimates_still_grow(paper):
     df = pd.read_parquet(paper / "metrics.parquet")
     ok = df[(df["controller"] == "paper") & (df["status"] == "ok")]
@@ -389,7 +384,7 @@ def test_fig8_is_not_reproduced_while_the_estimates_still_grow(paper):
     assert any(math.isclose(quoted, float(f"{m:.3g}"), rel_tol=1e-9) for m in medians), (quoted, medians)
 
 
-@pytest.mark.xdist_group("look-paper")
+@pytest.mark.xdist_group("paper")
 @needs_poppler
 def test_paper_figures_say_how_they_compare_with_the_paper(paper):
     text = " ".join(pdf_pages(paper / "report.pdf"))
