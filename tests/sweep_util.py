@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +19,22 @@ def cli(*args, cwd=ROOT, env=None, timeout=300, check=False):
     if check and proc.returncode != 0:
         raise AssertionError(f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}")
     return proc
+
+
+# the archive tests' input: a real two-run sweep through the CLI (1 s runs, no MCAP, no report)
+TINY = ("-m", "controller=paper,no_adapt", "sim.duration=1", "hydra/launcher=basic", "sweep.report=false",
+        "output.mcap=false")
+
+
+def tiny_sweep(tmp_path_factory, name: str) -> Path:
+    """A copy (``<a new folder NAME>/tiny``) of the sweep ``TINY`` makes, which the CLI makes once a test
+    session for every worker (``report_util.shared``); each caller may change its copy."""
+    from report_util import shared
+
+    src = shared(tmp_path_factory, "tiny", lambda d: cli(*TINY, f"hydra.sweep.dir={d}", check=True))
+    dst = tmp_path_factory.mktemp(name) / "tiny"
+    shutil.copytree(src, dst, symlinks=True)
+    return dst
 
 
 def metrics_files(sweep_dir: Path) -> dict[str, Path]:

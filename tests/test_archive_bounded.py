@@ -6,30 +6,24 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 import archive_forge as F
 from hostile_util import run_module
+from sweep_util import tiny_sweep
 from wmr_exp.archive import pack
 
 pytestmark = pytest.mark.xdist_group("archive-bounded")  # one worker builds its fixtures (conftest.py)
 
-REPO = Path(__file__).resolve().parent.parent
 RUN = "sweeps/tiny/controller=paper,output.mcap=False,sim.duration=1"
 MAX_MB = 600
 
 
 @pytest.fixture(scope="module")
 def archive(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("bounded") / "tiny"
-    proc = subprocess.run([sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt", "sim.duration=1",
-                           f"hydra.sweep.dir={d}", "hydra/launcher=basic", "sweep.report=false", "output.mcap=false"],
-                          cwd=REPO, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    d = tiny_sweep(tmp_path_factory, "bounded")
     out = tmp_path_factory.mktemp("bounded_zip") / "tiny.zip"
     pack([d], out, log=lambda m: None)
     return out

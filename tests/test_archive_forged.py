@@ -14,23 +14,16 @@ import pytest
 import yaml
 
 import archive_forge as F
+from sweep_util import tiny_sweep
 from wmr_exp.archive import pack, verify
 
 REPO = Path(__file__).resolve().parent.parent
 RUNS = ("controller=no_adapt,output.mcap=False,sim.duration=1", "controller=paper,output.mcap=False,sim.duration=1")
 
 
-def _sweep(d: Path, *extra: str) -> Path:
-    proc = subprocess.run([sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt", "sim.duration=1",
-                           f"hydra.sweep.dir={d}", "hydra/launcher=basic", "sweep.report=false", "output.mcap=false",
-                           *extra], cwd=REPO, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return d
-
-
 @pytest.fixture(scope="module")
 def archive(tmp_path_factory) -> Path:
-    d = _sweep(tmp_path_factory.mktemp("forged") / "tiny")
+    d = tiny_sweep(tmp_path_factory, "forged")
     out = tmp_path_factory.mktemp("forged_zip") / "tiny.zip"
     pack([d], out, log=lambda m: None)
     return out
@@ -39,7 +32,7 @@ def archive(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def reported(tmp_path_factory) -> Path:
     """A sweep with its report: HTML, figures and PDF."""
-    d = _sweep(tmp_path_factory.mktemp("reported") / "tiny")
+    d = tiny_sweep(tmp_path_factory, "reported")
     proc = subprocess.run([sys.executable, "-m", "wmr_exp.report", str(d)], cwd=REPO, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = tmp_path_factory.mktemp("reported_zip") / "tiny.zip"

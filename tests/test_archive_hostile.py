@@ -22,6 +22,7 @@ import yaml
 
 from archive_forge import files as _files, index as _index, reseal as _reseal, set_index as _set_index
 from archive_forge import unpack as _unpack
+from sweep_util import tiny_sweep
 from wmr_exp.archive import Limits, pack, verify
 from wmr_exp.archive import unpack as unpack_mod
 from wmr_exp.archive.zipio import deflate, payload_problems, write_zip
@@ -36,12 +37,7 @@ SECRET = "H9-SECRET-7f3a"
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("hostile") / "tiny"
-    proc = subprocess.run([sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt", "sim.duration=1",
-                           f"hydra.sweep.dir={d}", "hydra/launcher=basic", "sweep.report=false", "output.mcap=false"],
-                          cwd=REPO, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return d
+    return tiny_sweep(tmp_path_factory, "hostile")
 
 
 @pytest.fixture(scope="module")
