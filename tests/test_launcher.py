@@ -9,6 +9,7 @@ launcher.
 
 from __future__ import annotations
 
+import logging
 import os
 import pickle
 
@@ -37,6 +38,8 @@ class Multirun:
     ``_run_hydra`` makes them (the mode, then the composition for a multirun)."""
 
     def __init__(self, overrides: list[str], task=None):
+        root = logging.getLogger()
+        self._logging = (root.handlers[:], root.level)
         GlobalHydra.instance().clear()
         self.hydra = Hydra.create_main_hydra2(task_name="wmr_exp",
                                               config_search_path=create_config_search_path(str(CONF_DIR)))
@@ -49,7 +52,20 @@ class Multirun:
         self.launch = Launch(HydraContext(config_loader=self.loader, callbacks=None), task or Task(), self.config)
 
     def close(self):
+        """Clear Hydra's state, and put back this process's logging: preparing a job sets up its job
+        logging, a file handler in a job folder no test makes, to which a later test's log line
+        (e.g. the launcher's, when a worker dies) would otherwise go and fail."""
         GlobalHydra.instance().clear()
+        root = logging.getLogger()
+        handlers, level = self._logging
+        for handler in root.handlers[:]:
+            if handler not in handlers:
+                root.removeHandler(handler)
+                handler.close()
+        for handler in handlers:
+            if handler not in root.handlers:
+                root.addHandler(handler)
+        root.setLevel(level)
 
     def jobs(self) -> list[list[str]]:
         args = list(self.config.hydra.overrides.task)

@@ -22,6 +22,8 @@ from mcap.reader import make_reader
 from wmr_exp.core.controllers import inner_loop, num
 from wmr_exp.core.fields import ConfigError
 
+pytestmark = pytest.mark.xdist_group("loop-signals")  # one worker builds its fixtures (conftest.py)
+
 MODULE = "own_signal_loops"
 K_P, K_I, K_X, K_Y, K_TH = 8.0, 16.0, 1.0, 4.0, 2.0
 LOOPS = f'''
@@ -30,8 +32,6 @@ from math import cos, sin
 
 from wmr_exp.core.controllers import inner_loop, num, outer_loop
 from wmr_exp.core.model import g_inverse
-
-pytestmark = pytest.mark.xdist_group("loop-signals")  # one worker builds its fixtures (conftest.py)
 
 
 @dataclass
@@ -84,6 +84,10 @@ def outer_short(p, z, u):
 @pytest.fixture(scope="module")
 def conf(tmp_path_factory):
     """The loops' module on sys.path and a Hydra folder of their presets; the search-path override."""
+    from wmr_exp.core.controllers import registry
+
+    registry.available("outer")  # the built-in and installed loops loaded: the registry as every test finds it
+    before = {part: dict(loops) for part, loops in registry._LOOPS.items()}
     root = tmp_path_factory.mktemp("own_signals")
     (root / f"{MODULE}.py").write_text(LOOPS)
     for part, names in (("inner", ("pi_obs", "pi_short", "pi_clash")), ("outer", ("kan_sig", "kan_short"))):
@@ -94,6 +98,12 @@ def conf(tmp_path_factory):
     sys.path.insert(0, str(root))
     yield f"hydra.searchpath=[file://{root / 'conf'}]"
     sys.path.remove(str(root))
+    # this worker's later tests see only the loops they would see without this module's (e.g. the
+    # factorial sweep, every registered outer loop x every inner loop, has no preset for kan_short)
+    for part, loops in before.items():
+        registry._LOOPS[part].clear()
+        registry._LOOPS[part].update(loops)
+    sys.modules.pop(MODULE, None)
 
 
 @pytest.fixture(scope="module")
