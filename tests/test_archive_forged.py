@@ -14,23 +14,16 @@ import pytest
 import yaml
 
 import archive_forge as F
+from sweep_util import tiny_sweep
 from wmr_exp.archive import pack, verify
 
 REPO = Path(__file__).resolve().parent.parent
 RUNS = ("controller=no_adapt,output.mcap=False,sim.duration=1", "controller=paper,output.mcap=False,sim.duration=1")
 
 
-def _sweep(d: Path, *extra: str) -> Path:
-    proc = subprocess.run([sys.executable, "-m", "wmr_exp", "-m", "controller=paper,no_adapt", "sim.duration=1",
-                           f"hydra.sweep.dir={d}", "hydra/launcher=basic", "sweep.report=false", "output.mcap=false",
-                           *extra], cwd=REPO, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return d
-
-
 @pytest.fixture(scope="module")
 def archive(tmp_path_factory) -> Path:
-    d = _sweep(tmp_path_factory.mktemp("forged") / "tiny")
+    d = tiny_sweep(tmp_path_factory, "forged")
     out = tmp_path_factory.mktemp("forged_zip") / "tiny.zip"
     pack([d], out, log=lambda m: None)
     return out
@@ -39,7 +32,7 @@ def archive(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def reported(tmp_path_factory) -> Path:
     """A sweep with its report: HTML, figures and PDF."""
-    d = _sweep(tmp_path_factory.mktemp("reported") / "tiny")
+    d = tiny_sweep(tmp_path_factory, "reported")
     proc = subprocess.run([sys.executable, "-m", "wmr_exp.report", str(d)], cwd=REPO, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = tmp_path_factory.mktemp("reported_zip") / "tiny.zip"
@@ -61,6 +54,7 @@ def _forged(archive: Path, tmp_path: Path, edit) -> Path:
 
 # ---------------------------------------------------------------- issue 19, point 1
 
+@pytest.mark.xdist_group("forged-archive")
 def test_swapped_controller_labels_fail(archive, tmp_path):
     """metrics.parquet credits paper's run to no_adapt and back: a report from it would too."""
     def swap(root):
@@ -75,6 +69,7 @@ def test_swapped_controller_labels_fail(archive, tmp_path):
             ".hydra/overrides.yaml") in out
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_labels_swapped_in_the_run_folders_too_fail(archive, tmp_path):
     """The forger swaps the runs' overrides (and Hydra's record of them) as well: the overrides no
     longer compose to the config each run was run from."""
@@ -108,6 +103,7 @@ def test_labels_swapped_in_the_run_folders_too_fail(archive, tmp_path):
     assert "column controller" not in out  # the table agrees with the (forged) overrides now
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_duplicated_rows_fail(archive, tmp_path):
     import pandas as pd
 
@@ -155,6 +151,7 @@ def test_edited_report_fails_and_an_honest_one_is_checked(reported, tmp_path):
     assert "FAIL sweeps/tiny/report.pdf: its text or images are not those of the re-rendered report" in out
 
 
+@pytest.mark.xdist_group("forged-archive")
 def test_edited_conf_in_the_snapshot_fails(archive, tmp_path):
     def edit(root):
         path = root / "code/src/conf/controller/paper.yaml"
@@ -245,6 +242,7 @@ BATCHES = {
 }
 
 
+@pytest.mark.xdist_group("forged-archive")
 @pytest.mark.parametrize("batch", sorted(BATCHES))
 def test_second_set_of_forgeries_fails(archive, tmp_path, batch):
     def edit(root):
