@@ -86,8 +86,6 @@ def conf(tmp_path_factory):
     """The loops' module on sys.path and a Hydra folder of their presets; the search-path override."""
     from wmr_exp.core.controllers import registry
 
-    registry.available("outer")  # the built-in and installed loops loaded: the registry as every test finds it
-    before = {part: dict(loops) for part, loops in registry._LOOPS.items()}
     root = tmp_path_factory.mktemp("own_signals")
     (root / f"{MODULE}.py").write_text(LOOPS)
     for part, names in (("inner", ("pi_obs", "pi_short", "pi_clash")), ("outer", ("kan_sig", "kan_short"))):
@@ -96,13 +94,11 @@ def conf(tmp_path_factory):
         for name in names:
             (folder / f"{name}.yaml").write_text(f"kind: {name}\nmodule: {MODULE}\n")
     sys.path.insert(0, str(root))
-    yield f"hydra.searchpath=[file://{root / 'conf'}]"
-    sys.path.remove(str(root))
     # this worker's later tests see only the loops they would see without this module's (e.g. the
     # factorial sweep, every registered outer loop x every inner loop, has no preset for kan_short)
-    for part, loops in before.items():
-        registry._LOOPS[part].clear()
-        registry._LOOPS[part].update(loops)
+    with registry.restored():
+        yield f"hydra.searchpath=[file://{root / 'conf'}]"
+    sys.path.remove(str(root))
     sys.modules.pop(MODULE, None)
 
 

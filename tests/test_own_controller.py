@@ -331,14 +331,21 @@ def test_every_compile_mistake_is_one_line_naming_the_function(tmp_path, monkeyp
     """The up-front check of ``python -m wmr_exp`` in process (the command's path, fast): exit 2,
     one line naming the loop, its function and what Numba or the declaration says."""
     from wmr_exp.cli import prevalidate
+    from wmr_exp.core.controllers import registry
 
     (tmp_path / "bad_loops.py").write_text(BAD_LOOPS)
     monkeypatch.syspath_prepend(str(tmp_path))
     conf = tmp_path / "conf" / "controller" / "inner"
     conf.mkdir(parents=True)
     (conf / f"{name}.yaml").write_text(f"kind: {name}\nmodule: bad_loops\n")
-    code, _ = prevalidate([f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"controller/inner={name}",
-                           "+controller.inner.k_p=5", "sim.duration=0.01"])
+    sys.modules.pop("bad_loops", None)   # imported afresh (its loops registered) by this case
+    try:
+        with registry.restored():        # and forgotten after: this worker's later tests do not see them
+            code, _ = prevalidate([f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"controller/inner={name}",
+                                   "+controller.inner.k_p=5", "sim.duration=0.01"])
+    finally:
+        sys.modules.pop("bad_loops", None)
+    assert name not in registry.available("inner")
     lines = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(lines) == 1, lines
     assert lines[0].startswith(f"wmr_exp: config error: controller.inner = '{name}': Numba cannot compile "

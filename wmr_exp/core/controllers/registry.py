@@ -12,6 +12,7 @@ inner_loop`). :func:`find` looks a name up among
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import pkgutil
 import sys
@@ -86,6 +87,20 @@ def available(part: str) -> list[str]:
     _load_builtins()
     _load_entry_points()
     return sorted(_LOOPS[part])
+
+
+@contextlib.contextmanager
+def restored():
+    """Run a block, then put the registry back as it was before it: the loops the block's imports
+    registered are forgotten (tests and tools that load loops of their own for a while)."""
+    available("outer")   # the built-in and installed loops first, so they stay
+    before = {part: dict(loops) for part, loops in _LOOPS.items()}
+    try:
+        yield
+    finally:
+        for part, loops in before.items():
+            _LOOPS[part].clear()
+            _LOOPS[part].update(loops)
 
 
 def all_loops() -> list:
