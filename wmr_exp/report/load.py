@@ -70,11 +70,12 @@ class Sweep:
     problems: list[dict] = field(default_factory=list)  # unreadable run files: {run_dir, file, reason}
     _seen: set = field(default_factory=set, repr=False, compare=False)   # (run_dir, file) of problems
 
+    def __post_init__(self) -> None:
+        self._seen = {(p["run_dir"], p["file"]) for p in self.problems}
+
     def problem(self, run_dir: str, file: str, reason: str) -> None:
         """Record an unreadable file once (the first reason given for it)."""
-        if len(self._seen) != len(self.problems):   # the problems the sweep was made with
-            self._seen = {(p["run_dir"], p["file"]) for p in self.problems}
-        if (run_dir, file) in self._seen:            # a set: a damaged 10,000-run sweep has as many
+        if (run_dir, file) in self._seen:   # a set: a damaged 10,000-run sweep has as many
             return
         self._seen.add((run_dir, file))
         self.problems.append({"run_dir": run_dir, "file": file, "reason": one_line(reason)})

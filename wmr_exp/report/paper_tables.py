@@ -116,15 +116,12 @@ def _ci(lo: float, hi: float) -> str:
     return f" [{_g(lo)}, {_g(hi)}]" if lo == lo and hi == hi else ""
 
 
-def reference_files(metric: str, unit: str, reference: str, scen_stats) -> dict[str, str]:
+def reference_files(metric: str, unit: str, reference: str, controllers: list[str], scen_stats) -> dict[str, str]:
     """Each controller against ``reference``, per scenario (the paired tests of page 1, full horizon):
     CSV, and a scenarios x controllers LaTeX table of the median difference [95 % BCa CI]
     (bold: p_Holm < 0.05); None when no scenario has a test of ``metric``."""
-    rows, body, others = [], [], []
-    for st in scen_stats:
-        for c, by in st.tests.items():
-            if metric in by and c not in others:
-                others.append(c)
+    rows, body = [], []
+    others = [c for c in controllers if c != reference]   # page 1's columns
     for st in scen_stats:
         cells, tested = [], False
         for c in others:
@@ -187,7 +184,7 @@ def paper_tables(headline: list[dict], analysis, metrics) -> dict[str, str]:
         out.update(headline_files(t))
     units = metric_units()
     for m in metrics:
-        out.update(reference_files(m, units.get(m, ""), analysis.reference, analysis.scen_stats))
+        out.update(reference_files(m, units.get(m, ""), analysis.reference, analysis.controllers, analysis.scen_stats))
         if any(t.metric == m for t in analysis.pairs_full):
             out.update(pairs_files(m, units.get(m, ""), analysis.controllers, analysis.pairs_full))
     out.update(ranking_files(analysis.rankings, analysis.controllers))
